@@ -1,0 +1,29 @@
+# The paper's helix flown in REP-103 ENU (z up, gravity -9.81 along z): it climbs.
+# Peak thrust is higher than in the paper (about 61 N instead of 46 N) because the vehicle
+# now works against gravity while it climbs.
+lgvi_plant:
+  ros__parameters:
+    use_sim_time: true
+    mass: 4.0
+    dt: 0.01
+    gravity: [0.0, 0.0, -9.81]
+    initial_position: [1.0, 0.0, 0.0]
+    initial_velocity: [0.0, 0.0, 0.0]
+    t_final: 5.0
+    mode: lockstep
+fts_controller:
+  ros__parameters:
+    use_sim_time: true
+    scheme: discrete
+    mass: 4.0
+    dt: 0.01
+    gravity: [0.0, 0.0, -9.81]
+    P: [4.0]
+    beta: 0.01
+    kappa: 0.009
+    p: 1.2
+trajectory_publisher:
+  ros__parameters:
+    use_sim_time: true
+    type: helix
+    dt: 0.01

@@ -1,0 +1,83 @@
+"""Read ROS 2 parameter YAML files (``node_name: ros__parameters: ...``) without ROS.
+
+The same files are passed to the nodes with ``--ros-args --params-file``; here they feed the
+offline path and the orchestration script, so both see one set of values.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import yaml
+
+from dftc_ros.core.errors import InvalidParameterError
+from dftc_ros.core.params import NODE_TABLES, check_settings
+
+NODES = tuple(NODE_TABLES)
+
+
+def load_params(path) -> dict:
+    """Return {node: {name: value}} for the three nodes, defaults filled in, all checked.
+
+    Raises
+    ------
+    InvalidParameterError
+        If the file is missing, not a parameters YAML, names an unknown node or key, or
+        holds a value outside its range.
+    """
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise InvalidParameterError(f'parameters file {str(path)!r} does not exist') from None
+    except yaml.YAMLError as error:
+        raise InvalidParameterError(f'{path}: not valid YAML: {error}') from None
+    if not isinstance(document, dict):
+        raise InvalidParameterError(f'{path}: expected "node_name: ros__parameters: ..."')
+    sections = {}
+    for key, body in document.items():
+        name = key.strip('/').split('/')[-1]
+        if name not in NODE_TABLES and key.strip('/') not in ('**',):
+            raise InvalidParameterError(
+                f'{path}: unknown node {key!r}; expected one of {", ".join(NODES)}')
+        if not isinstance(body, dict) or 'ros__parameters' not in body:
+            raise InvalidParameterError(f'{path}: section {key!r} has no ros__parameters')
+        sections[name] = body['ros__parameters'] or {}
+    shared = sections.pop('**', {})
+    result = {}
+    for node in NODES:
+        given = {k: v for k, v in shared.items() if k in NODE_TABLES[node]}
+        given.update(sections.get(node, {}))
+        try:
+            result[node] = check_settings(node, given).values
+        except InvalidParameterError as error:
+            raise InvalidParameterError(f'{path}: {error}') from None
+    return result
+
+
+def with_overrides(params: dict, overrides: dict) -> dict:
+    """Copy ``params`` with {name: value} set in every node that declares the name."""
+    merged = copy.deepcopy(params)
+    for name, value in overrides.items():
+        if value is None:
+            continue
+        hit = False
+        for node in NODES:
+            if name in NODE_TABLES[node]:
+                merged[node][name] = NODE_TABLES[node][name].check(value)
+                hit = True
+        if not hit:
+            raise InvalidParameterError(f'no node has a parameter {name!r}')
+    return merged
+
+
+def write_params(params: dict, path) -> None:
+    """Write {node: values} as a ROS 2 parameters YAML that ``--params-file`` accepts."""
+    document = {node: {'ros__parameters': {k: _plain(v) for k, v in values.items()}}
+                for node, values in params.items()}
+    Path(path).write_text(yaml.safe_dump(document, sort_keys=False))
+
+
+def _plain(value):
+    return list(value) if isinstance(value, tuple) else value

@@ -1,0 +1,91 @@
+"""The sampled continuous FTS law used for the comparison of Sec. IV-V (Table I).
+
+Eq. (17) of the paper's ref. [9] is not given in the paper; this is the standard two-step
+construction that the discrete law mirrors (docs/model.md, "The sampled continuous law"):
+
+    s = ṽ + P_r b̃ / (b̃ᵀP_r b̃)^{1-1/p}                                  (sliding vector)
+    ṡ = -κ_t s / (sᵀs)^{1-1/p}                                           (its FTS dynamics)
+
+solved for the force of the continuous model m ṽ' = m g + F - m a_d (eq. 2 in the force
+convention F = -φ), evaluated at t_k with the analytic v_d(t_k), a_d(t_k) and held over the
+step (zero-order hold). Its Lyapunov value is 𝒱_k = ½ s_kᵀs_k.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from dftc_ros.core.certificate import Certificate, ForceCommand
+from dftc_ros.core.discrete import DENOMINATOR_FLOOR, quadratic_form, saturate
+from dftc_ros.core.errors import InvalidStateError
+from dftc_ros.core.model import Matrix, State, VehicleModel, gain_matrix
+from dftc_ros.core.params import CONTROLLER
+from dftc_ros.core.trajectory import Preview
+
+
+@dataclass(frozen=True)
+class ContinuousGains:
+    """Gains of the sampled continuous law: P_r (SPD), κ_t > 0, p ∈ (1, 2)."""
+
+    P_r: Matrix = (5.0,)
+    kappa_t: float = CONTROLLER['kappa_t'].default
+    p: float = CONTROLLER['p'].default
+
+    def __post_init__(self):
+        object.__setattr__(self, 'P_r', gain_matrix('P_r', self.P_r))
+        for name in ('kappa_t', 'p'):
+            object.__setattr__(self, name, CONTROLLER[name].check(getattr(self, name)))
+
+
+class SampledContinuousFTSLaw:
+    """The continuous FTS law sampled at t_k and held for Δt; F_k world frame, N."""
+
+    preview_points = 1
+
+    def __init__(self, model: VehicleModel, gains: ContinuousGains, max_thrust: float = 0.0):
+        self.model = model
+        self.gains = gains
+        self.max_thrust = CONTROLLER['max_thrust'].check(max_thrust)
+
+    def force(self, state: State, preview: Preview) -> ForceCommand:
+        """Compute F_k from (b_k, v_k) and b_d, v_d, a_d at t_k."""
+        preview.require(1)
+        p0 = preview.points[0]
+        return self.force_from(state.position, state.velocity,
+                               p0.position, p0.velocity, p0.acceleration)
+
+    def force_from(self, b, v, bd, vd, ad) -> ForceCommand:
+        """Same as :meth:`force` on plain 3-sequences; the inputs are assumed checked."""
+        m, dt, g = self.model.mass, self.model.dt, self.model.gravity
+        P, kappa_t = self.gains.P_r, self.gains.kappa_t
+        r = 1.0 - 1.0 / self.gains.p
+        ex, ey, ez = b[0] - bd[0], b[1] - bd[1], b[2] - bd[2]          # b̃
+        wx, wy, wz = v[0] - vd[0], v[1] - vd[1], v[2] - vd[2]          # ṽ
+        a, bb, c, d, e, f, gg, h, i = P
+        px, py, pz = a * ex + bb * ey + c * ez, d * ex + e * ey + f * ez, gg * ex + h * ey + i * ez
+        qx, qy, qz = a * wx + bb * wy + c * wz, d * wx + e * wy + f * wz, gg * wx + h * wy + i * wz
+        w = ex * px + ey * py + ez * pz                                  # b̃ᵀP_r b̃
+        if w > 0.0:
+            wr = max(w, DENOMINATOR_FLOOR) ** -r                         # (b̃ᵀP_r b̃)^{-(1-1/p)}
+            cross = 2.0 * r * (ex * qx + ey * qy + ez * qz) / w          # 2r b̃ᵀP_r ṽ / w
+        else:
+            wr, cross = 0.0, 0.0                                         # b̃ = 0: σ = 0
+        sx, sy, sz = wx + px * wr, wy + py * wr, wz + pz * wr            # s = ṽ + σ
+        # σ' = P_r ṽ w^{-r} - 2r w^{-r-1} (b̃ᵀP_r ṽ) P_r b̃
+        dx, dy, dz = wr * (qx - cross * px), wr * (qy - cross * py), wr * (qz - cross * pz)
+        ss = sx * sx + sy * sy + sz * sz
+        k_s = kappa_t * ss ** -r if ss > 0.0 else 0.0                    # ṡ = -κ_t s/(sᵀs)^r
+        # ṽ' = ṡ - σ' ; v' = ṽ' + a_d ; F = m (v' - g)
+        fx = m * (-k_s * sx - dx + ad[0] - g[0])
+        fy = m * (-k_s * sy - dy + ad[1] - g[1])
+        fz = m * (-k_s * sz - dz + ad[2] - g[2])
+        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
+            raise InvalidStateError(
+                f'continuous law gave a non-finite force ({fx}, {fy}, {fz}) for position {b}, '
+                f'velocity {v}')
+        fx, fy, fz, clipped = saturate(fx, fy, fz, self.max_thrust)
+        lyap = 0.5 * ss
+        return ForceCommand((fx, fy, fz), Certificate(
+            (ex, ey, ez), (wx, wy, wz), (sx, sy, sz),
+            0.5 * w, lyap, lyap - dt * k_s * ss, clipped))

@@ -1,0 +1,252 @@
+"""The one parameter table of dftc_ros: names, defaults, ranges and units.
+
+Both the ROS nodes (their ``ParameterDescriptor``s and set-parameter checks) and the core
+(the constructors of gains, models and trajectories) read this table, so the two cannot
+disagree. Every entry names its unit; ranges are closed unless ``open_min``/``open_max``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from dftc_ros.core.errors import InvalidParameterError
+
+DOUBLE = 'double'
+DOUBLE_ARRAY = 'double_array'
+STRING = 'string'
+BOOL = 'bool'
+INTEGER = 'integer'
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: its ROS name, type, default, allowed values and unit."""
+
+    name: str
+    kind: str
+    default: object
+    unit: str
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    open_min: bool = False
+    open_max: bool = False
+    lengths: tuple[int, ...] = ()
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+    element_min: float | None = None
+    element_max: float | None = None
+
+    def range_text(self) -> str:
+        """Say the allowed values in words, as used in error messages and the README."""
+        if self.choices:
+            return 'one of ' + ', '.join(repr(c) for c in self.choices)
+        parts = []
+        if self.minimum is not None or self.maximum is not None:
+            lo = '(' if self.open_min else '['
+            hi = ')' if self.open_max else ']'
+            lo_v = '-inf' if self.minimum is None else f'{self.minimum:g}'
+            hi_v = 'inf' if self.maximum is None else f'{self.maximum:g}'
+            parts.append(f'{lo}{lo_v}, {hi_v}{hi}')
+        if self.lengths:
+            parts.append('length ' + ' or '.join(str(n) for n in self.lengths))
+        if self.element_min is not None or self.element_max is not None:
+            lo_v = '-inf' if self.element_min is None else f'{self.element_min:g}'
+            hi_v = 'inf' if self.element_max is None else f'{self.element_max:g}'
+            parts.append(f'elements in [{lo_v}, {hi_v}]')
+        return ', '.join(parts) if parts else 'any'
+
+    def check(self, value: object) -> object:
+        """Return ``value`` normalised (floats, tuples) or raise naming the rule it breaks.
+
+        Raises
+        ------
+        InvalidParameterError
+            If the type, length, range or choice is wrong, or a number is not finite.
+        """
+        where = f"parameter '{self.name}'"
+        if self.kind == STRING:
+            if not isinstance(value, str):
+                raise InvalidParameterError(f'{where} must be a string, got {value!r}')
+            if self.choices and value not in self.choices:
+                raise InvalidParameterError(
+                    f'{where} = {value!r} is not {self.range_text()}')
+            return value
+        if self.kind == BOOL:
+            if not isinstance(value, bool):
+                raise InvalidParameterError(f'{where} must be true or false, got {value!r}')
+            return value
+        if self.kind == INTEGER:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise InvalidParameterError(f'{where} must be an integer, got {value!r}')
+            self._check_range(value, where, self.minimum, self.maximum)
+            return int(value)
+        if self.kind == DOUBLE:
+            number = _as_float(value, where)
+            self._check_range(number, where, self.minimum, self.maximum)
+            return number
+        if self.kind == DOUBLE_ARRAY:
+            if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
+                raise InvalidParameterError(
+                    f'{where} must be a list of numbers ({self.range_text()}), got {value!r}')
+            numbers = tuple(_as_float(v, f'{where}[{i}]') for i, v in enumerate(value))
+            if self.lengths and len(numbers) not in self.lengths:
+                raise InvalidParameterError(
+                    f'{where} has {len(numbers)} elements; it needs '
+                    + ' or '.join(str(n) for n in self.lengths))
+            for i, number in enumerate(numbers):
+                self._check_range(number, f'{where}[{i}]', self.element_min, self.element_max)
+            return numbers
+        raise AssertionError(f'unknown parameter kind {self.kind!r}')  # pragma: no cover
+
+    def _check_range(self, number, where, lo, hi):
+        low_bad = lo is not None and (number <= lo if self.open_min else number < lo)
+        high_bad = hi is not None and (number >= hi if self.open_max else number > hi)
+        if low_bad or high_bad:
+            raise InvalidParameterError(f'{where} = {number:g} is outside {self.range_text()}')
+
+
+def _as_float(value: object, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InvalidParameterError(f'{where} must be a number, got {value!r}')
+    number = float(value)
+    if not math.isfinite(number):
+        raise InvalidParameterError(f'{where} must be finite, got {number!r}')
+    return number
+
+
+def _table(*specs: ParamSpec) -> dict[str, ParamSpec]:
+    return {spec.name: spec for spec in specs}
+
+
+_BIG = 1e6  # m, m/s, N: beyond this a value is a mistake, not a vehicle
+
+MASS = ParamSpec('mass', DOUBLE, 4.0, 'kg', 'vehicle mass m', 0.0, 1e4, open_min=True,
+                 read_only=True)
+DT = ParamSpec('dt', DOUBLE, 0.01, 's', 'sampling period Δt of the discrete-time loop',
+               0.0, 10.0, open_min=True, read_only=True)
+GRAVITY = ParamSpec('gravity', DOUBLE_ARRAY, (0.0, 0.0, -9.81), 'm/s^2',
+                    'gravity vector in the world frame (ENU: (0, 0, -9.81); paper: (0, 0, +9.81))',
+                    lengths=(3,), element_min=-100.0, element_max=100.0, read_only=True)
+P_VALUE = ParamSpec('p', DOUBLE, 1.2, '1', 'FTS exponent p of eqs. (16), (17), (27)',
+                    1.0, 2.0, open_min=True, open_max=True)
+
+PLANT = _table(
+    MASS, DT, GRAVITY,
+    ParamSpec('initial_position', DOUBLE_ARRAY, (1.0, 0.0, 0.0), 'm',
+              'position b_0 at t = 0 in the world frame', lengths=(3,),
+              element_min=-_BIG, element_max=_BIG, read_only=True),
+    ParamSpec('initial_velocity', DOUBLE_ARRAY, (0.0, 0.0, 0.0), 'm/s',
+              'velocity v_0 at t = 0 in the world frame', lengths=(3,),
+              element_min=-_BIG, element_max=_BIG, read_only=True),
+    ParamSpec('t_final', DOUBLE, 5.0, 's', 'end of the run; 0 runs until stopped',
+              0.0, 1e7),
+    ParamSpec('mode', STRING, 'lockstep', '', 'lockstep: step when the force for the last '
+              'odometry arrives; realtime: step on a wall timer at 1/dt with a zero-order hold',
+              choices=('lockstep', 'realtime'), read_only=True),
+    ParamSpec('disturbance_force', DOUBLE_ARRAY, (0.0, 0.0, 0.0), 'N',
+              'constant disturbance force added to the control force (world frame)',
+              lengths=(3,), element_min=-_BIG, element_max=_BIG),
+    ParamSpec('disturbance_amplitude', DOUBLE_ARRAY, (0.0, 0.0, 0.0), 'N',
+              'amplitude of a sinusoidal disturbance force (world frame)',
+              lengths=(3,), element_min=-_BIG, element_max=_BIG),
+    ParamSpec('disturbance_frequency', DOUBLE, 0.0, 'Hz',
+              'frequency of the sinusoidal disturbance', 0.0, 1e3),
+    ParamSpec('force_timeout', DOUBLE, 5.0, 's',
+              'wall time the lockstep plant waits for a force before it gives up', 0.0, 3600.0,
+              open_min=True),
+    ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of odom (REP-105)'),
+    ParamSpec('body_frame', STRING, 'base_link', '', 'child_frame_id of odom (REP-105)'),
+)
+
+CONTROLLER = _table(
+    ParamSpec('scheme', STRING, 'discrete', '', 'discrete: the paper\'s eq. (26); continuous: '
+              'the sampled continuous FTS law (docs/model.md)',
+              choices=('discrete', 'continuous')),
+    MASS, DT, GRAVITY,
+    ParamSpec('P', DOUBLE_ARRAY, (4.0,), '1/m^2 (scaled)',
+              'gain P of eq. (5): 1 value (P·I), 3 (diagonal) or 9 (row-major SPD matrix)',
+              lengths=(1, 3, 9), element_min=-_BIG, element_max=_BIG),
+    ParamSpec('beta', DOUBLE, 0.01, '1', 'gain β of eqs. (16)-(17)', 0.0, _BIG, open_min=True),
+    ParamSpec('kappa', DOUBLE, 0.009, '1', 'gain κ of eqs. (27), (30)', 0.0, _BIG,
+              open_min=True),
+    P_VALUE,
+    ParamSpec('P_r', DOUBLE_ARRAY, (5.0,), '1', 'gain P_r of the sampled continuous law: 1, 3 '
+              'or 9 values as for P', lengths=(1, 3, 9), element_min=-_BIG, element_max=_BIG),
+    ParamSpec('kappa_t', DOUBLE, 0.8, '1', 'gain κ_t of the sampled continuous law', 0.0, _BIG,
+              open_min=True),
+    ParamSpec('max_thrust', DOUBLE, 0.0, 'N', 'clip ‖F‖ to this value; 0 means no limit',
+              0.0, _BIG),
+    ParamSpec('world_frame', STRING, 'odom', '', 'frame the odometry pose must be given in'),
+)
+
+TRAJECTORY = _table(
+    ParamSpec('type', STRING, 'helix', '', 'helix, circle or hover',
+              choices=('helix', 'circle', 'hover')),
+    DT,
+    ParamSpec('radius_x', DOUBLE, 0.4, 'm', 'helix: x = centre_x + radius_x·sin(omega·t)',
+              -_BIG, _BIG),
+    ParamSpec('radius_y', DOUBLE, 0.6, 'm', 'helix: y = centre_y + radius_y·cos(omega·t)',
+              -_BIG, _BIG),
+    ParamSpec('radius', DOUBLE, 1.0, 'm', 'circle radius', -_BIG, _BIG),
+    ParamSpec('omega', DOUBLE, math.pi, 'rad/s', 'angular rate of helix and circle',
+              -1e4, 1e4),
+    ParamSpec('climb_rate', DOUBLE, 0.4, 'm/s', 'helix: z = centre_z + climb_rate·t',
+              -_BIG, _BIG),
+    ParamSpec('centre', DOUBLE_ARRAY, (0.0, 0.0, 0.0), 'm',
+              'offset of helix and circle; the hover setpoint', lengths=(3,),
+              element_min=-_BIG, element_max=_BIG),
+    ParamSpec('preview_points', INTEGER, 5, '1',
+              'points per reference message (t_k ... t_{k+n-1}); the discrete law needs 3',
+              3, 1000),
+    ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of the reference'),
+)
+
+NODE_TABLES = {
+    'lgvi_plant': PLANT,
+    'fts_controller': CONTROLLER,
+    'trajectory_publisher': TRAJECTORY,
+}
+
+
+@dataclass
+class Settings:
+    """Checked values of one node's parameters, defaults filled in."""
+
+    node: str
+    values: dict = field(default_factory=dict)
+
+    def __getitem__(self, name):
+        return self.values[name]
+
+
+def check_settings(node: str, given: dict) -> Settings:
+    """Check a node's parameters against its table and fill in defaults.
+
+    Parameters
+    ----------
+    node : str
+        One of ``lgvi_plant``, ``fts_controller``, ``trajectory_publisher``.
+    given : dict
+        Parameter name to value, as read from a ``ros__parameters`` section.
+
+    Raises
+    ------
+    InvalidParameterError
+        On an unknown node or key, or a value that breaks its rule.
+    """
+    if node not in NODE_TABLES:
+        raise InvalidParameterError(
+            f'unknown node {node!r}; expected one of {", ".join(NODE_TABLES)}')
+    table = NODE_TABLES[node]
+    unknown = sorted(set(given) - set(table) - {'use_sim_time'})
+    if unknown:
+        raise InvalidParameterError(
+            f'{node}: unknown parameter {unknown[0]!r}; known: {", ".join(sorted(table))}')
+    values = {name: spec.default for name, spec in table.items()}
+    for name, value in given.items():
+        if name == 'use_sim_time':
+            continue
+        values[name] = table[name].check(value)
+    return Settings(node, values)

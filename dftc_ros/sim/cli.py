@@ -1,0 +1,197 @@
+"""``dftc_sim``: run a scenario, Table I or a Δt sweep, offline or through the ROS 2 nodes.
+
+Examples
+--------
+    dftc_sim --table1 --out results/table1            # six paper cases over ROS 2 topics
+    dftc_sim --offline --table1 --out results/offline # the same with the core only
+    dftc_sim --params-file config/paper_dt0p05.yaml --scheme continuous --out results/c05
+    dftc_sim --offline --sweep --out results/sweep    # ΔV_max against Δt, 24 step sizes
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from dftc_ros.config import load_params, with_overrides
+from dftc_ros.core.errors import DftcError
+from dftc_ros.core.factory import law_from, plant_from, trajectory_from
+from dftc_ros.core.simulate import Run, simulate
+from dftc_ros.sim import plots
+from dftc_ros.sim.outputs import read_run_csv, write_run, write_table1
+
+PAPER_CASES = (('paper_dt0p01.yaml', 0.01, 5.0), ('paper_dt0p05.yaml', 0.05, 10.0),
+               ('paper_dt0p1.yaml', 0.1, 30.0))
+SCHEMES = ('discrete', 'continuous')
+SWEEP_STEPS = tuple(float(x) for x in np.round(np.geomspace(0.005, 0.2, 24), 6))
+
+
+class UsageError(Exception):
+    """A mistake on the command line or in a file: reported in one line, exit code 2."""
+
+
+def config_dir() -> Path:
+    """The folder holding the bundled configs: the source tree's or the installed share/."""
+    here = Path(__file__).resolve()
+    share = Path('share') / 'dftc_ros' / 'config'
+    candidates = [here.parents[2] / 'config', Path(sys.prefix) / share]  # source, pip
+    candidates += [parent / share for parent in here.parents]          # colcon install/
+    for candidate in candidates:
+        if (candidate / PAPER_CASES[0][0]).exists():
+            return candidate
+    raise UsageError('cannot find the bundled config/ folder; pass --params-file')
+
+
+def resolve_params_file(name) -> Path:
+    """A path as given, or a bundled config by file name (``paper_dt0p05.yaml``)."""
+    path = Path(name)
+    if path.exists() or path.is_absolute() or len(path.parts) > 1:
+        return path
+    return config_dir() / path
+
+
+def offline_run(params: dict, scheme: str) -> Run:
+    """One closed-loop run with the core only."""
+    law = law_from(params['fts_controller'])
+    plant, initial = plant_from(params['lgvi_plant'])
+    trajectory = trajectory_from(params['trajectory_publisher'])
+    return simulate(law, plant, trajectory, initial, params['lgvi_plant']['t_final'], scheme)
+
+
+def scenario_params(args, params_file, dt=None, t_final=None, scheme=None) -> dict:
+    """Parameters of one scenario: the YAML, then the CLI overrides."""
+    params = load_params(resolve_params_file(params_file))
+    return with_overrides(params, {'dt': dt if dt is not None else args.dt,
+                                   't_final': t_final if t_final is not None else args.t_final,
+                                   'scheme': scheme or args.scheme})
+
+
+def run_scenario(args, params: dict, out: Path, progress_label: str = '') -> dict:
+    """Run one scenario in the chosen mode; write run.csv, summary.json and the plot."""
+    scheme = params['fts_controller']['scheme']
+    if args.offline:
+        run = offline_run(params, scheme)
+    else:
+        from dftc_ros.sim.orchestrate import ros_run  # rclpy only on this path
+        run = ros_run(params, out, label=progress_label, timeout=args.timeout)
+    summary = write_run(run, out)
+    summary['mode'] = 'offline' if args.offline else 'ros'
+    (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    if not args.no_plots:
+        title = (f'{plots.SCHEME_TITLES[scheme]}, Δt = {run.dt:g} s, t_f = {run.t_final:g} s'
+                 f' ({summary["mode"]})')
+        plots.plot_run(read_run_csv(out / 'run.csv'), title, out / 'errors_thrust.png')
+    return summary
+
+
+def table1(args, out: Path) -> list[dict]:
+    """The six runs of Table I, Figs. 1-4, and the Δt sweep figure."""
+    rows = []
+    figures = plots.figure_paths(out)
+    for index, (name, dt, t_final) in enumerate(PAPER_CASES):
+        for scheme in SCHEMES:
+            case = out / f'{scheme}_dt{dt:g}_tf{t_final:g}'
+            params = scenario_params(args, name, scheme=scheme)
+            label = f'[{len(rows) + 1}/6] {scheme} Δt={dt:g}'
+            summary = run_scenario(args, params, case, label)
+            rows.append(summary)
+            _say(args, f'{label}: ΔV_max = {summary["dV_max"]:.4e}, final ‖b̃‖ = '
+                 f'{summary["final_position_error"]:.3e} m, max ‖F‖ = '
+                 f'{summary["max_thrust"]:.2f} N')
+            if (scheme, dt) in figures and not args.no_plots:
+                mode = 'offline' if args.offline else 'over ROS 2 topics'
+                fig = index * 2 + SCHEMES.index(scheme) + 1
+                plots.plot_run(read_run_csv(case / 'run.csv'),
+                               f'Fig. {fig}: {plots.SCHEME_TITLES[scheme]}, Δt = {dt:g} s, '
+                               f't_f = {t_final:g} s ({mode})', figures[(scheme, dt)])
+    write_table1(rows, out)
+    return rows
+
+
+def sweep(args, out: Path) -> dict:
+    """ΔV_max against Δt for both schemes (offline core), 24 step sizes 0.005 ... 0.2 s."""
+    result = {}
+    t_final = args.t_final or 10.0
+    for scheme in SCHEMES:
+        rows = []
+        for dt in SWEEP_STEPS:
+            params = scenario_params(args, args.params_file or PAPER_CASES[0][0], dt=dt,
+                                     t_final=t_final, scheme=scheme)
+            run = offline_run(params, scheme)
+            rows.append(run.summary())
+        result[scheme] = rows
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'sweep.json').write_text(json.dumps(result, indent=2) + '\n')
+    plots.plot_sweep(result, out / 'dv_max_vs_dt.png')
+    return result
+
+
+def _say(args, text):
+    if not args.quiet:
+        print(text, flush=True)
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line of dftc_sim."""
+    ap = argparse.ArgumentParser(
+        prog='dftc_sim', description=__doc__.split('\n\n')[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog='\n'.join(__doc__.split('\n')[2:]))
+    what = ap.add_mutually_exclusive_group()
+    what.add_argument('--table1', action='store_true',
+                      help='run the six cases of Table I and write table1.md/json and Figs. 1-4')
+    what.add_argument('--sweep', action='store_true',
+                      help='ΔV_max against Δt for both schemes (offline core), 24 step sizes')
+    ap.add_argument('--offline', action='store_true',
+                    help='use the core only, no ROS processes')
+    ap.add_argument('--params-file', metavar='YAML',
+                    help='ROS 2 parameters file (default: the bundled paper_dt0p01.yaml)')
+    ap.add_argument('--scheme', choices=SCHEMES, help='override fts_controller.scheme')
+    ap.add_argument('--dt', type=float, help='override dt (s) of all three nodes')
+    ap.add_argument('--t-final', type=float, help='override lgvi_plant.t_final (s)')
+    ap.add_argument('--out', default='results', metavar='DIR', help='output folder')
+    ap.add_argument('--timeout', type=float, default=120.0,
+                    help='wall-clock limit of one ROS run, s (default 120)')
+    ap.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    ap.add_argument('--quiet', action='store_true', help='print only errors')
+    return ap
+
+
+def main(argv=None) -> int:
+    """Entry point of ``dftc_sim``; returns the exit code."""
+    args = parser().parse_args(argv)
+    out = Path(args.out)
+    try:
+        if args.table1:
+            if args.params_file or args.dt or args.t_final:
+                raise UsageError('--table1 runs the bundled paper cases; it takes no '
+                                 '--params-file, --dt or --t-final')
+            table1(args, out)
+            _say(args, f'wrote {out / "table1.md"}')
+            if args.offline and not args.no_plots:
+                sweep(args, out)
+                _say(args, f'wrote {out / "dv_max_vs_dt.png"}')
+        elif args.sweep:
+            sweep(args, out)
+            _say(args, f'wrote {out / "dv_max_vs_dt.png"}')
+        else:
+            params = scenario_params(args, args.params_file or PAPER_CASES[0][0])
+            summary = run_scenario(args, params, out)
+            _say(args, json.dumps(summary, indent=2))
+            if summary.get('diverged'):
+                return 1
+    except (DftcError, UsageError) as error:
+        print(f'dftc_sim: error: {error}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('dftc_sim: interrupted', file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

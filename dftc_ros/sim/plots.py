@@ -1,0 +1,71 @@
+"""Figures of the paper (Figs. 1-4) and the ΔV_max-against-Δt sweep, as PNG files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+
+SCHEME_TITLES = {'discrete': 'discrete-time FTS', 'continuous': 'sampled continuous FTS'}
+
+
+def plot_run(columns: dict, title: str, path) -> None:
+    """Position errors, velocity errors and thrust over time from run.csv columns."""
+    t = columns['t']
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 8.0), sharex=True)
+    for axis, prefix, label in ((axes[0], 'e', 'position error b̃ (m)'),
+                                (axes[1], 'ev', 'velocity error ṽ (m/s)')):
+        for comp, colour in zip('xyz', ('tab:blue', 'tab:orange', 'tab:green')):
+            axis.plot(t, columns[prefix + comp], color=colour, label=comp)
+        axis.set_ylabel(label)
+        axis.grid(True, alpha=0.3)
+        axis.legend(loc='upper right', ncol=3)
+    axes[2].plot(t, columns['thrust'], color='tab:red')
+    axes[2].set_ylabel('thrust ‖F‖ (N)')
+    axes[2].set_xlabel('t (s)')
+    axes[2].grid(True, alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_sweep(sweep: dict, path) -> None:
+    """ΔV_max against Δt for each scheme; diverged runs drawn as red crosses at the top."""
+    fig, axis = plt.subplots(figsize=(7.5, 4.8))
+    floor = 1e-40
+    markers = {'discrete': 'o', 'continuous': 's'}
+    tops = [r['dV_max'] for rows in sweep.values() for r in rows
+            if not r['diverged'] and r['dV_max']]
+    top = max(tops) * 30 if tops else 1.0
+    for scheme, rows in sweep.items():
+        ok = [r for r in rows if not r['diverged']]
+        axis.semilogy([r['dt'] for r in ok], [max(r['dV_max'], floor) for r in ok],
+                      marker=markers.get(scheme, 'o'), label=SCHEME_TITLES.get(scheme, scheme))
+        bad = [r for r in rows if r['diverged']]
+        if bad:
+            axis.semilogy([r['dt'] for r in bad], [top] * len(bad), 'x', color='red',
+                          markersize=9, label=f'{SCHEME_TITLES.get(scheme, scheme)}: diverged')
+    axis.axhline(floor, color='grey', lw=0.8, ls=':')
+    axis.text(0.005, floor * 3, r'no increase of $\mathcal{V}$ at all ($\Delta\mathcal{V}_{max}$ = 0) is drawn here',
+              fontsize=8, color='grey')
+    axis.set_xlabel('Δt (s)')
+    axis.set_ylabel(r'$\Delta\mathcal{V}_{max} = \max(\mathcal{V}_{k+1} - \mathcal{V}_k > 0)$')
+    axis.set_title('Largest increase of the Lyapunov value against the sampling period')
+    axis.grid(True, which='both', alpha=0.3)
+    axis.legend(loc='center right')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_paths(directory) -> dict:
+    """Where the four paper figures go: {(scheme, dt): path}."""
+    directory = Path(directory)
+    return {('discrete', 0.01): directory / 'fig1_discrete_dt0.01.png',
+            ('continuous', 0.01): directory / 'fig2_continuous_dt0.01.png',
+            ('discrete', 0.05): directory / 'fig3_discrete_dt0.05.png',
+            ('continuous', 0.05): directory / 'fig4_continuous_dt0.05.png'}

@@ -1,0 +1,33 @@
+"""ament_python set-up of dftc_ros: the nodes, dftc_sim, and the bundled configs."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'dftc_ros'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='dftc_ros maintainers',
+    maintainer_email='dftc-maintainers@example.com',
+    description='Discrete-time finite-time-stable position tracking control for ROS 2',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'trajectory_publisher = dftc_ros.nodes.trajectory_publisher:main',
+            'fts_controller = dftc_ros.nodes.fts_controller:main',
+            'lgvi_plant = dftc_ros.nodes.lgvi_plant:main',
+            'dftc_sim = dftc_ros.sim.cli:main',
+        ],
+    },
+)
