@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 
 from dftc_ros.core.certificate import Certificate, ForceCommand
-from dftc_ros.core.discrete import DENOMINATOR_FLOOR, quadratic_form, saturate
+from dftc_ros.core.discrete import DENOMINATOR_FLOOR, saturate
 from dftc_ros.core.errors import InvalidStateError
 from dftc_ros.core.model import Matrix, State, VehicleModel, gain_matrix
 from dftc_ros.core.params import CONTROLLER

@@ -161,7 +161,7 @@ PLANT = _table(
 )
 
 CONTROLLER = _table(
-    ParamSpec('scheme', STRING, 'discrete', '', 'discrete: the paper\'s eq. (26); continuous: '
+    ParamSpec('scheme', STRING, 'discrete', '', "discrete: the paper's eq. (26); continuous: "
               'the sampled continuous FTS law (docs/model.md)',
               choices=('discrete', 'continuous')),
     MASS, DT, GRAVITY,

@@ -1,0 +1,1 @@
+"""The three ROS 2 nodes: thin adapters between topics and the core."""

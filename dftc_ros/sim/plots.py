@@ -50,7 +50,8 @@ def plot_sweep(sweep: dict, path) -> None:
             axis.semilogy([r['dt'] for r in bad], [top] * len(bad), 'x', color='red',
                           markersize=9, label=f'{SCHEME_TITLES.get(scheme, scheme)}: diverged')
     axis.axhline(floor, color='grey', lw=0.8, ls=':')
-    axis.text(0.005, floor * 3, r'no increase of $\mathcal{V}$ at all ($\Delta\mathcal{V}_{max}$ = 0) is drawn here',
+    axis.text(0.005, floor * 3,
+              r'no increase of $\mathcal{V}$ at all ($\Delta\mathcal{V}_{max}$ = 0) is drawn here',
               fontsize=8, color='grey')
     axis.set_xlabel('Δt (s)')
     axis.set_ylabel(r'$\Delta\mathcal{V}_{max} = \max(\mathcal{V}_{k+1} - \mathcal{V}_k > 0)$')
