@@ -13,11 +13,11 @@ step (zero-order hold). Its Lyapunov value is 𝒱_k = ½ s_kᵀs_k.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from math import isfinite, sqrt
 
-from dftc_ros.core.certificate import Certificate, ForceCommand
-from dftc_ros.core.discrete import DENOMINATOR_FLOOR, saturate
+from dftc_ros.core.certificate import ForceCommand
+from dftc_ros.core.discrete import DENOMINATOR_FLOOR, StepConstants, command
 from dftc_ros.core.errors import InvalidStateError
 from dftc_ros.core.model import Matrix, State, VehicleModel, gain_matrix
 from dftc_ros.core.params import CONTROLLER
@@ -38,15 +38,19 @@ class ContinuousGains:
             object.__setattr__(self, name, CONTROLLER[name].check(getattr(self, name)))
 
 
-class SampledContinuousFTSLaw:
+class SampledContinuousFTSLaw(StepConstants):
     """The continuous FTS law sampled at t_k and held for Δt; F_k world frame, N."""
 
     preview_points = 1
 
     def __init__(self, model: VehicleModel, gains: ContinuousGains, max_thrust: float = 0.0):
-        self.model = model
-        self.gains = gains
-        self.max_thrust = CONTROLLER['max_thrust'].check(max_thrust)
+        super().__init__(model, gains, max_thrust)
+
+    def _step_constants(self) -> tuple:
+        m, dt, g = self._model.mass, self._model.dt, self._model.gravity
+        gains = self._gains
+        r = 1.0 - 1.0 / gains.p
+        return (m, dt, *g, *gains.P_r, gains.kappa_t, r, 2.0 * r, self._max_thrust)
 
     def force(self, state: State, preview: Preview) -> ForceCommand:
         """Compute F_k from (b_k, v_k) and b_d, v_d, a_d at t_k."""
@@ -57,18 +61,46 @@ class SampledContinuousFTSLaw:
 
     def force_from(self, b, v, bd, vd, ad) -> ForceCommand:
         """Same as :meth:`force` on plain 3-sequences; the inputs are assumed checked."""
-        m, dt, g = self.model.mass, self.model.dt, self.model.gravity
-        P, kappa_t = self.gains.P_r, self.gains.kappa_t
-        r = 1.0 - 1.0 / self.gains.p
-        ex, ey, ez = b[0] - bd[0], b[1] - bd[1], b[2] - bd[2]          # b̃
-        wx, wy, wz = v[0] - vd[0], v[1] - vd[1], v[2] - vd[2]          # ṽ
-        a, bb, c, d, e, f, gg, h, i = P
+        return command(*self.force_tuple(b, v, bd, vd, ad))
+
+    def force_tuple(self, b, v, bd, vd, ad) -> tuple:
+        """The fast path of :meth:`force_from`: the same numbers as plain tuples.
+
+        Parameters
+        ----------
+        b, v : 3-sequence of float
+            b_k (m) and v_k (m/s), world frame; assumed finite.
+        bd, vd, ad : 3-sequence of float
+            b_d (m), v_d (m/s), a_d (m/s²) at t_k.
+
+        Returns
+        -------
+        tuple
+            ``(force, position_error, velocity_error, surface, position_lyapunov, lyapunov,
+            lyapunov_next, saturated)``: F_k (N) then the fields of :class:`Certificate` in
+            their order, vectors as 3-tuples.
+
+        Raises
+        ------
+        InvalidStateError
+            If the force is not finite.
+        """
+        (m, dt, gx, gy, gz, a, bb, c, d, e, f, gg, h, i,
+         kappa_t, r, two_r, max_thrust) = self._constants
+        bx, by, bz = b
+        vx, vy, vz = v
+        bdx, bdy, bdz = bd
+        vdx, vdy, vdz = vd
+        adx, ady, adz = ad
+        ex, ey, ez = bx - bdx, by - bdy, bz - bdz                       # b̃
+        wx, wy, wz = vx - vdx, vy - vdy, vz - vdz                       # ṽ
         px, py, pz = a * ex + bb * ey + c * ez, d * ex + e * ey + f * ez, gg * ex + h * ey + i * ez
         qx, qy, qz = a * wx + bb * wy + c * wz, d * wx + e * wy + f * wz, gg * wx + h * wy + i * wz
         w = ex * px + ey * py + ez * pz                                  # b̃ᵀP_r b̃
         if w > 0.0:
-            wr = max(w, DENOMINATOR_FLOOR) ** -r                         # (b̃ᵀP_r b̃)^{-(1-1/p)}
-            cross = 2.0 * r * (ex * qx + ey * qy + ez * qz) / w          # 2r b̃ᵀP_r ṽ / w
+            # (b̃ᵀP_r b̃)^{-(1-1/p)}
+            wr = (w if w > DENOMINATOR_FLOOR else DENOMINATOR_FLOOR) ** -r
+            cross = two_r * (ex * qx + ey * qy + ez * qz) / w            # 2r b̃ᵀP_r ṽ / w
         else:
             wr, cross = 0.0, 0.0                                         # b̃ = 0: σ = 0
         sx, sy, sz = wx + px * wr, wy + py * wr, wz + pz * wr            # s = ṽ + σ
@@ -77,15 +109,19 @@ class SampledContinuousFTSLaw:
         ss = sx * sx + sy * sy + sz * sz
         k_s = kappa_t * ss ** -r if ss > 0.0 else 0.0                    # ṡ = -κ_t s/(sᵀs)^r
         # ṽ' = ṡ - σ' ; v' = ṽ' + a_d ; F = m (v' - g)
-        fx = m * (-k_s * sx - dx + ad[0] - g[0])
-        fy = m * (-k_s * sy - dy + ad[1] - g[1])
-        fz = m * (-k_s * sz - dz + ad[2] - g[2])
-        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
+        fx = m * (-k_s * sx - dx + adx - gx)
+        fy = m * (-k_s * sy - dy + ady - gy)
+        fz = m * (-k_s * sz - dz + adz - gz)
+        if not (isfinite(fx) and isfinite(fy) and isfinite(fz)):
             raise InvalidStateError(
                 f'continuous law gave a non-finite force ({fx}, {fy}, {fz}) for position {b}, '
                 f'velocity {v}')
-        fx, fy, fz, clipped = saturate(fx, fy, fz, self.max_thrust)
+        clipped = False
+        if max_thrust > 0.0:                                             # saturate(), inlined
+            norm = sqrt(fx * fx + fy * fy + fz * fz)
+            if norm > max_thrust:
+                scale = max_thrust / norm
+                fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
         lyap = 0.5 * ss
-        return ForceCommand((fx, fy, fz), Certificate(
-            (ex, ey, ez), (wx, wy, wz), (sx, sy, sz),
-            0.5 * w, lyap, lyap - dt * k_s * ss, clipped))
+        return ((fx, fy, fz), (ex, ey, ez), (wx, wy, wz), (sx, sy, sz),
+                0.5 * w, lyap, lyap - dt * k_s * ss, clipped)

@@ -7,13 +7,16 @@ why the law takes positions at t_k, t_{k+1}, t_{k+2} and no analytic velocity.
 
 The arithmetic is on plain floats: for 3-vectors CPython floats are several times faster
 than small numpy arrays (docs/benchmarks.md); ``dftc_ros.core.reference`` holds the same
-equations in numpy as the cross-check.
+equations in numpy as the cross-check. :meth:`DiscreteFTSLaw.force_tuple` is the hot path (the
+step constants precomputed, the quadratic forms and the saturation inlined, plain tuples out);
+:meth:`DiscreteFTSLaw.force_from` wraps its result in a :class:`ForceCommand`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from math import isfinite, sqrt
 
 from dftc_ros.core.certificate import Certificate, ForceCommand
 from dftc_ros.core.errors import InvalidStateError, PreviewError
@@ -61,7 +64,83 @@ def saturate(fx: float, fy: float, fz: float, max_thrust: float):
     return fx, fy, fz, False
 
 
-class DiscreteFTSLaw:
+_new = object.__new__
+
+
+def command(force, position_error, velocity_error, surface, position_lyapunov, lyapunov,
+            lyapunov_next, saturated) -> ForceCommand:
+    """``ForceCommand(force, Certificate(...))``, built without the frozen-dataclass ``__init__``.
+
+    A frozen dataclass sets each field through ``object.__setattr__`` (about 0.1 µs a field
+    on the benchmark machine); writing the new instance's ``__dict__`` directly gives an
+    object equal, field for field, to the one the constructors build, in a third of the time
+    (0.4 µs instead of 1.25 µs, docs/benchmarks.md). The result is as frozen as any other.
+    This is only valid while neither class has a ``__post_init__`` or ``__slots__``;
+    test/test_fastpath.py checks both, and the equality.
+    """
+    certificate = _new(Certificate)
+    fields = certificate.__dict__
+    fields['position_error'] = position_error
+    fields['velocity_error'] = velocity_error
+    fields['surface'] = surface
+    fields['position_lyapunov'] = position_lyapunov
+    fields['lyapunov'] = lyapunov
+    fields['lyapunov_next'] = lyapunov_next
+    fields['saturated'] = saturated
+    result = _new(ForceCommand)
+    fields = result.__dict__
+    fields['force'] = force
+    fields['certificate'] = certificate
+    return result
+
+
+class StepConstants:
+    """``model``, ``gains`` and ``max_thrust`` of a law, with the constants of one step cached.
+
+    Setting any of the three recomputes ``self._constants`` (by the subclass's
+    ``_step_constants``), so the hot path reads one tuple instead of attribute chains, and
+    never a stale value.
+    """
+
+    def __init__(self, model: VehicleModel, gains, max_thrust: float = 0.0):
+        self._model, self._gains, self._max_thrust = model, gains, 0.0
+        self.max_thrust = max_thrust
+
+    @property
+    def model(self) -> VehicleModel:
+        """The vehicle model: m (kg), Δt (s), gravity (m/s²)."""
+        return self._model
+
+    @model.setter
+    def model(self, value: VehicleModel) -> None:
+        self._model = value
+        self._constants = self._step_constants()
+
+    @property
+    def gains(self):
+        """The gains of the law."""
+        return self._gains
+
+    @gains.setter
+    def gains(self, value) -> None:
+        self._gains = value
+        self._constants = self._step_constants()
+
+    @property
+    def max_thrust(self) -> float:
+        """Limit of ‖F_k‖, N; 0 means no limit."""
+        return self._max_thrust
+
+    @max_thrust.setter
+    def max_thrust(self, value: float) -> None:
+        self._max_thrust = CONTROLLER['max_thrust'].check(value)
+        self._constants = self._step_constants()
+
+    def _step_constants(self) -> tuple:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class DiscreteFTSLaw(StepConstants):
     """φ_k of Theorem 3.1, returned as the world-frame force F_k = -φ_k (docs/model.md).
 
     Parameters
@@ -77,9 +156,14 @@ class DiscreteFTSLaw:
     preview_points = 3
 
     def __init__(self, model: VehicleModel, gains: DiscreteGains, max_thrust: float = 0.0):
-        self.model = model
-        self.gains = gains
-        self.max_thrust = CONTROLLER['max_thrust'].check(max_thrust)
+        super().__init__(model, gains, max_thrust)
+
+    def _step_constants(self) -> tuple:
+        m, dt, g = self._model.mass, self._model.dt, self._model.gravity
+        gains = self._gains
+        return (dt, m / dt, 1.0 / dt, m * g[0], m * g[1], m * g[2], *gains.P,
+                gains.beta, 2.0 * gains.beta, gains.kappa, 1.0 - 1.0 / gains.p,
+                self._max_thrust)
 
     def force(self, state: State, preview: Preview) -> ForceCommand:
         """Compute F_k from (b_k, v_k) and b^d at t_k, t_{k+1}, t_{k+2}.
@@ -92,29 +176,61 @@ class DiscreteFTSLaw:
             If the result is not finite (a state far outside any flight envelope).
         """
         preview.require(3)
-        if preview.dt != self.model.dt:
+        if preview.dt != self._model.dt:
             raise PreviewError(
-                f'preview step {preview.dt!r} s differs from the model Δt {self.model.dt!r} s')
+                f'preview step {preview.dt!r} s differs from the model Δt {self._model.dt!r} s')
         p0, p1, p2 = preview.points[0], preview.points[1], preview.points[2]
         return self.force_from(state.position, state.velocity,
                                p0.position, p1.position, p2.position)
 
     def force_from(self, b, v, d0, d1, d2) -> ForceCommand:
         """Same as :meth:`force` on plain 3-sequences; the inputs are assumed checked."""
-        m, dt, g = self.model.mass, self.model.dt, self.model.gravity
-        P, beta, kappa = self.gains.P, self.gains.beta, self.gains.kappa
-        r = 1.0 - 1.0 / self.gains.p
+        return command(*self.force_tuple(b, v, d0, d1, d2))
+
+    def force_tuple(self, b, v, d0, d1, d2) -> tuple:
+        """The fast path of :meth:`force_from`: the same numbers as plain tuples.
+
+        Parameters
+        ----------
+        b, v : 3-sequence of float
+            b_k (m) and v_k (m/s), world frame; assumed finite.
+        d0, d1, d2 : 3-sequence of float
+            b^d_k, b^d_{k+1}, b^d_{k+2} (m) on the Δt grid.
+
+        Returns
+        -------
+        tuple
+            ``(force, position_error, velocity_error, surface, position_lyapunov, lyapunov,
+            lyapunov_next, saturated)``: F_k (N) then the fields of :class:`Certificate` in
+            their order, vectors as 3-tuples.
+
+        Raises
+        ------
+        InvalidStateError
+            If the force is not finite.
+        """
+        (dt, k, inv_dt, mgx, mgy, mgz, pa, pb, pc, pd, pe, pf, pg, ph, pi,
+         beta, two_beta, kappa, r, max_thrust) = self._constants
         bx, by, bz = b
         vx, vy, vz = v
+        d0x, d0y, d0z = d0
+        d1x, d1y, d1z = d1
+        d2x, d2y, d2z = d2
         # eq. (3): b̃_k = b_k - b^d_k
-        e0x, e0y, e0z = bx - d0[0], by - d0[1], bz - d0[2]
+        e0x, e0y, e0z = bx - d0x, by - d0y, bz - d0z
         # eq. (4): b_{k+1} = b_k + Δt v_k is known at k, hence b̃_{k+1} = b_{k+1} - b^d_{k+1}
-        e1x, e1y, e1z = bx + dt * vx - d1[0], by + dt * vy - d1[1], bz + dt * vz - d1[2]
+        e1x, e1y, e1z = bx + dt * vx - d1x, by + dt * vy - d1y, bz + dt * vz - d1z
         # Lemma 3.2: ṽ_k Δt = b̃_{k+1} - b̃_k
         wx, wy, wz = e1x - e0x, e1y - e0y, e1z - e0z
-        v0 = 0.5 * quadratic_form(P, e0x, e0y, e0z)              # V_k, eq. (5)
-        s0 = max((2.0 * v0) ** r, DENOMINATOR_FLOOR)             # (b̃_kᵀPb̃_k)^{1-1/p}
-        s1 = quadratic_form(P, e1x, e1y, e1z) ** r               # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
+        v0 = 0.5 * (e0x * (pa * e0x + pb * e0y + pc * e0z)      # V_k, eq. (5)
+                    + e0y * (pd * e0x + pe * e0y + pf * e0z)
+                    + e0z * (pg * e0x + ph * e0y + pi * e0z))
+        s0 = (2.0 * v0) ** r                                     # (b̃_kᵀPb̃_k)^{1-1/p}
+        if s0 < DENOMINATOR_FLOOR:
+            s0 = DENOMINATOR_FLOOR
+        s1 = (e1x * (pa * e1x + pb * e1y + pc * e1z)             # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
+              + e1y * (pd * e1x + pe * e1y + pf * e1z)
+              + e1z * (pg * e1x + ph * e1y + pi * e1z)) ** r
         # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}
         c0 = beta / s0
         lx, ly, lz = wx + c0 * (e1x + e0x), wy + c0 * (e1y + e0y), wz + c0 * (e1z + e0z)
@@ -124,22 +240,25 @@ class DiscreteFTSLaw:
         # eq. (27), numerator and denominator divided by (1 + κ/(lᵀl)^{1-1/p}) and multiplied
         # by (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}: ṽ_{k+1}Δt = (s1 𝓛 l_k - 2β b̃_{k+1}) / (s1 + β).
         # The two forms are equal; this one is finite at l_k = 0 and b̃_{k+1} = 0.
-        a1, a2 = s1 * L / (s1 + beta), 2.0 * beta / (s1 + beta)
+        den = s1 + beta
+        a1, a2 = s1 * L / den, two_beta / den
         ux, uy, uz = a1 * lx - a2 * e1x, a1 * ly - a2 * e1y, a1 * lz - a2 * e1z
         # v_{k+1} = ṽ_{k+1} + v^d_{k+1}, v^d_{k+1} = (b^d_{k+2} - b^d_{k+1})/Δt
-        nx = (ux + d2[0] - d1[0]) / dt
-        ny = (uy + d2[1] - d1[1]) / dt
-        nz = (uz + d2[2] - d1[2]) / dt
+        nx = (ux + d2x - d1x) / dt
+        ny = (uy + d2y - d1y) / dt
+        nz = (uz + d2z - d1z) / dt
         # eq. (26) with F = -φ: m v_{k+1} = m v_k + Δt (m g + F_k)
-        k = m / dt
-        fx, fy, fz = k * (nx - vx) - m * g[0], k * (ny - vy) - m * g[1], k * (nz - vz) - m * g[2]
-        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
+        fx, fy, fz = k * (nx - vx) - mgx, k * (ny - vy) - mgy, k * (nz - vz) - mgz
+        if not (isfinite(fx) and isfinite(fy) and isfinite(fz)):
             raise InvalidStateError(
                 f'discrete law gave a non-finite force ({fx}, {fy}, {fz}) for position {b}, '
                 f'velocity {v}')
-        fx, fy, fz, clipped = saturate(fx, fy, fz, self.max_thrust)
+        clipped = False
+        if max_thrust > 0.0:                                     # saturate(), inlined
+            norm = sqrt(fx * fx + fy * fy + fz * fz)
+            if norm > max_thrust:
+                scale = max_thrust / norm
+                fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
         lyap = 0.5 * ll                                          # 𝒱_k, eq. (25)
-        inv_dt = 1.0 / dt
-        return ForceCommand((fx, fy, fz), Certificate(
-            (e0x, e0y, e0z), (wx * inv_dt, wy * inv_dt, wz * inv_dt), (lx, ly, lz),
-            v0, lyap, L * L * lyap, clipped))
+        return ((fx, fy, fz), (e0x, e0y, e0z), (wx * inv_dt, wy * inv_dt, wz * inv_dt),
+                (lx, ly, lz), v0, lyap, L * L * lyap, clipped)
