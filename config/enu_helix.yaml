@@ -3,7 +3,7 @@
 # now works against gravity while it climbs.
 lgvi_plant:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false  # the plant is the clock: it publishes /clock
     mass: 4.0
     dt: 0.01
     gravity: [0.0, 0.0, -9.81]

@@ -5,7 +5,7 @@
 #        fts_controller --ros-args --params-file config/paper_dt0p1.yaml
 lgvi_plant:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false  # the plant is the clock: it publishes /clock
     mass: 4.0
     dt: 0.1
     gravity: [0.0, 0.0, 9.81]

@@ -72,9 +72,14 @@ def with_overrides(params: dict, overrides: dict) -> dict:
     return merged
 
 
-def write_params(params: dict, path) -> None:
-    """Write {node: values} as a ROS 2 parameters YAML that ``--params-file`` accepts."""
-    document = {node: {'ros__parameters': {k: _plain(v) for k, v in values.items()}}
+def write_params(params: dict, path, sim_time: dict | None = None) -> None:
+    """Write {node: values} as a ROS 2 parameters YAML that ``--params-file`` accepts.
+
+    ``use_sim_time`` is true for every node unless ``sim_time`` says otherwise by node name.
+    """
+    sim_time = sim_time or {}
+    document = {node: {'ros__parameters': {'use_sim_time': sim_time.get(node, True)}
+                       | {k: _plain(v) for k, v in values.items()}}
                 for node, values in params.items()}
     Path(path).write_text(yaml.safe_dump(document, sort_keys=False))
 

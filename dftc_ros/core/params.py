@@ -158,6 +158,9 @@ PLANT = _table(
               open_min=True),
     ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of odom (REP-105)'),
     ParamSpec('body_frame', STRING, 'base_link', '', 'child_frame_id of odom (REP-105)'),
+    ParamSpec('autostart', BOOL, True, '', 'lockstep: publish the first sample at once; if '
+              'false, wait for a call of the ~/start service (std_srvs/Trigger)',
+              read_only=True),
 )
 
 CONTROLLER = _table(

@@ -77,7 +77,8 @@ def run_scenario(args, params: dict, out: Path, progress_label: str = '') -> dic
         run = offline_run(params, scheme)
     else:
         from dftc_ros.sim.orchestrate import ros_run  # rclpy only on this path
-        run = ros_run(params, out, label=progress_label, timeout=args.timeout)
+        run = ros_run(params, out, label=progress_label, timeout=args.timeout,
+                      quiet=args.quiet)
     summary = write_run(run, out)
     summary['mode'] = 'offline' if args.offline else 'ros'
     (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')

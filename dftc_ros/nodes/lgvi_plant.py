@@ -1,0 +1,170 @@
+"""lgvi_plant: the LGVI translational simulator; publishes odom and /clock, takes force_setpoint.
+
+Modes
+-----
+lockstep (default)
+    Publish /clock and odom at t_k, wait for the force stamped t_k, step, repeat: the run is
+    deterministic and as fast as the loop allows. While it waits it re-sends odom_k every
+    0.25 s (wall), so a late subscriber still starts the loop; after ``force_timeout`` s
+    without an answer it stops with an error instead of waiting for ever.
+realtime
+    Step on a wall timer at 1/Δt, holding the last force (zero-order hold).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
+
+from dftc_ros.core.errors import DftcError, InvalidParameterError
+from dftc_ros.core.factory import plant_from
+from dftc_ros.core.params import PLANT
+from dftc_ros.core.simulate import steps_for
+from dftc_ros.ros import conversions, qos
+from dftc_ros.ros.parameters import check_changes, declare_table, undeclared_overrides
+from dftc_ros.ros.runner import EXIT_FAILED, EXIT_OK, run_node
+
+RESEND_PERIOD = 0.25  # s, wall time
+
+
+class LGVIPlantNode(Node):
+    """The simulated vehicle; its clock is the simulation's /clock."""
+
+    def __init__(self):
+        super().__init__('lgvi_plant')
+        unknown = undeclared_overrides(self, PLANT)
+        if unknown:
+            raise InvalidParameterError(f'unknown parameter {unknown[0]!r} for lgvi_plant')
+        self.settings = declare_table(self, PLANT)
+        self.plant, self.state = plant_from(self.settings)
+        self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
+        t_final = self.settings['t_final']
+        self.last_step = steps_for(t_final, self.settings['dt']) if t_final > 0 else None
+        self.k = 0
+        self.force = (0.0, 0.0, 0.0)  # realtime: held until the first setpoint arrives
+        self.finished = Future()
+        self.odom_msg = Odometry()
+        self.odom_pub = self.create_publisher(Odometry, 'odom', qos.CONTROL)
+        self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
+        self.force_sub = self.create_subscription(
+            WrenchStamped, 'force_setpoint', self.on_force, qos.CONTROL)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.wall = wall
+        self.waiting_since = wall.now()
+        if self.settings['mode'] == 'lockstep':
+            self.timer = self.create_timer(RESEND_PERIOD, self.on_resend, clock=wall)
+        else:
+            self.timer = self.create_timer(self.settings['dt'], self.on_realtime_tick,
+                                           clock=wall)
+        self.started = self.settings['autostart']
+        self.start_srv = self.create_service(Trigger, '~/start', self.on_start)
+        self.get_logger().info(
+            f"{self.settings['mode']} plant: m = {self.settings['mass']} kg, "
+            f"dt = {self.settings['dt']} s, t_final = {t_final} s"
+            + ('' if self.started else '; waiting for ~/start'))
+        if self.started:
+            self.publish_sample()
+
+    def on_start(self, request, response):
+        """~/start: begin the run (for ``autostart: false``)."""
+        response.success = not self.started
+        response.message = 'started' if not self.started else 'already running'
+        if not self.started:
+            self.started = True
+            self.waiting_since = self.wall.now()
+            self.publish_sample()
+        return response
+
+    # -- publishing -------------------------------------------------------------------------
+    def publish_sample(self):
+        """Publish /clock and odom for the current sample k."""
+        ns = self.k * self.dt_ns
+        self.clock_pub.publish(conversions.clock(ns))
+        self.odom_pub.publish(conversions.state_to_odometry(
+            self.state, ns, self.settings['world_frame'], self.settings['body_frame'],
+            self.odom_msg))
+
+    def advance(self, force):
+        """Apply F_k for one step, publish sample k+1; finish after the last step."""
+        try:
+            self.state = self.plant.step(self.state, force, self.k * self.settings['dt'])
+        except DftcError as error:
+            self.get_logger().error(f'step {self.k}: the vehicle left the envelope: {error}')
+            self.finish(EXIT_FAILED)
+            return
+        self.k += 1
+        self.waiting_since = self.wall.now()
+        self.publish_sample()
+        if self.last_step is not None and self.k >= self.last_step:
+            self.get_logger().info(f'reached t_final = {self.settings["t_final"]} s '
+                                   f'after {self.k} steps; holding the last state')
+            self.timer.cancel()
+            self.last_step = -1  # done: forces are no longer applied
+
+    def finish(self, code: int):
+        if not self.finished.done():
+            self.finished.set_result(code)
+
+    # -- callbacks --------------------------------------------------------------------------
+    def on_force(self, msg: WrenchStamped):
+        """Lockstep: a force stamped t_k advances the plant; others are ignored by stamp."""
+        try:
+            force = conversions.wrench_to_force(msg)
+            k = conversions.stamp_index(conversions.from_time(msg.header.stamp), self.dt_ns)
+        except DftcError as error:
+            self.get_logger().warn(f'ignored force setpoint: {error}',
+                                   throttle_duration_sec=1.0)
+            return
+        if self.settings['mode'] == 'realtime':
+            self.force = force
+            return
+        if k != self.k or self.last_step == -1 or not self.started:
+            return  # a duplicate, late or early answer: not the one the plant waits for
+        self.advance(force)
+
+    def on_resend(self):
+        """Lockstep: re-send odom_k while waiting; give up after force_timeout."""
+        if self.last_step == -1 or not self.started:
+            return
+        waited = (self.wall.now() - self.waiting_since).nanoseconds * 1e-9
+        if waited > self.settings['force_timeout']:
+            self.get_logger().error(
+                f'no force_setpoint for t = {self.k * self.dt_ns * 1e-9:.6f} s (step {self.k}) '
+                f'within force_timeout = {self.settings["force_timeout"]} s; stopping')
+            self.finish(EXIT_FAILED)
+            return
+        self.publish_sample()
+
+    def on_realtime_tick(self):
+        """Realtime: step with the last force held (zero-order hold)."""
+        if self.last_step == -1 or not self.started:
+            return
+        self.advance(self.force)
+
+    def on_set_parameters(self, params):
+        result, values = check_changes(PLANT, self.settings, params, plant_from)
+        if values is not None:
+            self.settings = values
+            self.plant, _ = plant_from(values)
+            if self.last_step != -1:
+                t_final = values['t_final']
+                self.last_step = steps_for(t_final, values['dt']) if t_final > 0 else None
+        return result
+
+
+def main(args=None):
+    """Entry point of ``lgvi_plant``."""
+    code = run_node(LGVIPlantNode, 'lgvi_plant', args)
+    sys.exit(code if code != EXIT_OK else 0)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,89 @@
+"""trajectory_publisher: the desired trajectory with its preview, on the simulation clock.
+
+On every /clock tick t_k it publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory)
+whose points are b_d, v_d, a_d at t_k, t_{k+1}, ..., t_{k+n-1} (n = ``preview_points``), so
+the controller always holds the t_{k+1}, t_{k+2} points it needs before odom_k arrives.
+Without a /clock (``use_sim_time`` false) it publishes on a wall timer at 1/Δt, with t = 0 at
+start-up. Changing a trajectory parameter at run time switches the trajectory at once.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from dftc_ros.core.errors import DftcError, InvalidParameterError
+from dftc_ros.core.factory import trajectory_from
+from dftc_ros.core.params import TRAJECTORY
+from dftc_ros.ros import conversions, qos
+from dftc_ros.ros.parameters import check_changes, declare_table, undeclared_overrides
+from dftc_ros.ros.runner import run_node
+
+
+class TrajectoryPublisherNode(Node):
+    """Samples a core Trajectory on the Δt grid and publishes the preview window."""
+
+    def __init__(self):
+        super().__init__('trajectory_publisher')
+        unknown = undeclared_overrides(self, TRAJECTORY)
+        if unknown:
+            raise InvalidParameterError(
+                f'unknown parameter {unknown[0]!r} for trajectory_publisher')
+        self.settings = declare_table(self, TRAJECTORY)
+        self.trajectory = trajectory_from(self.settings)
+        self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
+        self.last_k = None
+        self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference', qos.CONTROL)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        if self.get_parameter('use_sim_time').value:
+            self.clock_sub = self.create_subscription(ClockMsg, '/clock', self.on_clock,
+                                                      qos.CLOCK)
+        else:
+            wall = Clock(clock_type=ClockType.STEADY_TIME)
+            self.start = wall.now()
+            self.wall = wall
+            self.timer = self.create_timer(self.settings['dt'], self.on_timer, clock=wall)
+        self.get_logger().info(f"{self.settings['type']} trajectory, "
+                               f"{self.settings['preview_points']} preview points")
+
+    def on_clock(self, msg: ClockMsg):
+        try:
+            k = conversions.stamp_index(conversions.from_time(msg.clock), self.dt_ns)
+        except DftcError as error:
+            self.get_logger().warn(f'ignored /clock: {error}', throttle_duration_sec=1.0)
+            return
+        self.publish_from(k)
+
+    def on_timer(self):
+        elapsed = (self.wall.now() - self.start).nanoseconds
+        self.publish_from(elapsed // self.dt_ns)
+
+    def publish_from(self, k: int):
+        """Publish the window t_k ... t_{k+n-1}."""
+        preview = self.trajectory.preview(k, self.settings['dt'], self.settings['preview_points'])
+        self.pub.publish(conversions.preview_to_trajectory(
+            preview.points, k * self.dt_ns, self.dt_ns, self.settings['world_frame']))
+        self.last_k = k
+
+    def on_set_parameters(self, params):
+        result, values = check_changes(TRAJECTORY, self.settings, params, trajectory_from)
+        if values is not None:
+            self.settings = values
+            self.trajectory = trajectory_from(values)
+            self.get_logger().info(f"switched to a {values['type']} trajectory")
+            if self.last_k is not None:
+                self.publish_from(self.last_k)
+        return result
+
+
+def main(args=None):
+    """Entry point of ``trajectory_publisher``."""
+    sys.exit(run_node(TrajectoryPublisherNode, 'trajectory_publisher', args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,1 @@
+"""The ROS 2 layer: conversions between messages and core types, parameters, QoS."""

@@ -1,0 +1,42 @@
+"""The Jazzy ``main()`` of every node: init, spin, clean stop on Ctrl-C, clear start-up errors."""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.task import Future
+
+from dftc_ros.core.errors import DftcError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
+
+
+def run_node(node_class, name: str, args=None) -> int:
+    """Build ``node_class()`` and spin it until Ctrl-C, SIGTERM or its ``finished`` future.
+
+    A node sets ``self.finished`` (a Future) to an exit code to stop itself, e.g. the plant on
+    a force time-out. A bad parameter at start-up ends the process with exit code 2 and one
+    line naming the parameter, never a traceback.
+    """
+    rclpy.init(args=args)
+    node, code = None, EXIT_OK
+    try:
+        node = node_class()
+        finished = getattr(node, 'finished', None) or Future()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin_until_future_complete(finished)
+        code = finished.result() if finished.done() else EXIT_OK
+    except (DftcError, ParameterException) as error:
+        print(f'{name}: error: {error}', file=sys.stderr, flush=True)
+        code = EXIT_BAD_PARAMETERS
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

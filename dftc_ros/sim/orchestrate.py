@@ -1,0 +1,237 @@
+"""Start the three nodes as separate processes, record the run, stop them, read the bag.
+
+This is what ``ros2 launch`` would do, written out because launch is not on PyPI: every node
+is its own process started as ``<prefix>/lib/dftc_ros/<node> --ros-args --params-file ...``;
+this process records every topic into a rosbag2 (MCAP) bag and supervises the children. A
+child that dies ends the run within RUN_POLL seconds, naming it and its last log lines;
+whatever happens, every child is stopped (SIGINT, then SIGTERM, then SIGKILL).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from dftc_ros.config import write_params
+from dftc_ros.core.errors import DftcError
+from dftc_ros.core.simulate import Run, steps_for
+
+NODES = ('lgvi_plant', 'fts_controller', 'trajectory_publisher')
+RUN_POLL = 0.05        # s between supervision checks
+STOP_GRACE = (4.0, 2.0)  # s to wait after SIGINT, then after SIGTERM, before SIGKILL
+
+
+class RunFailed(DftcError):
+    """The ROS run did not complete: a node died, timed out, or the bag is incomplete."""
+
+
+def node_command(name: str) -> list[str]:
+    """How ``ros2 run dftc_ros <name>`` would start the node."""
+    found = shutil.which(name)
+    if found is None:
+        candidate = Path(sys.prefix) / 'lib' / 'dftc_ros' / name
+        found = str(candidate) if candidate.exists() else None
+    return [found] if found else [sys.executable, '-m', f'dftc_ros.nodes.{name}']
+
+
+class NodeProcess:
+    """One node in its own process (own session, so a terminal Ctrl-C reaches us first)."""
+
+    def __init__(self, name: str, args: list[str], log_path: Path, env: dict):
+        self.name = name
+        self.log_path = log_path
+        self.log = open(log_path, 'wb')
+        self.proc = subprocess.Popen(node_command(name) + args, stdout=self.log,
+                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                     env=env, start_new_session=True)
+
+    def exited(self):
+        return self.proc.poll()
+
+    def tail(self, lines: int = 8) -> str:
+        self.log.flush()
+        try:
+            text = self.log_path.read_text(errors='replace').strip().splitlines()
+        except OSError:
+            return ''
+        return '\n'.join('    ' + line for line in text[-lines:])
+
+    def stop(self):
+        """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
+        for sig, grace in ((signal.SIGINT, STOP_GRACE[0]), (signal.SIGTERM, STOP_GRACE[1]),
+                           (signal.SIGKILL, 5.0)):
+            if self.proc.poll() is not None:
+                break
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(grace)
+            except subprocess.TimeoutExpired:
+                continue
+        self.log.close()
+        return self.proc.poll()
+
+
+class Progress:
+    """A bar of sim time / t_final on a terminal, a line every 10 % otherwise."""
+
+    def __init__(self, label: str, total: int, quiet: bool = False):
+        self.label, self.total, self.quiet = label, max(total, 1), quiet
+        self.tty = sys.stderr.isatty()
+        self.shown = -1
+
+    def update(self, k: int, dt: float):
+        if self.quiet:
+            return
+        fraction = min(k / self.total, 1.0)
+        if self.tty:
+            bar = '#' * int(30 * fraction)
+            sys.stderr.write(f'\r{self.label} [{bar:<30}] {k * dt:7.2f}/{self.total * dt:g} s')
+            sys.stderr.flush()
+        elif int(fraction * 10) > self.shown:
+            self.shown = int(fraction * 10)
+            print(f'{self.label} {k * dt:.2f}/{self.total * dt:g} s', file=sys.stderr,
+                  flush=True)
+
+    def done(self):
+        if self.tty and not self.quiet:
+            sys.stderr.write('\n')
+
+
+def _topics(namespace: str):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rcl_interfaces.msg import Log
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from dftc_ros.sim.recorder import Topic
+    ns = namespace.rstrip('/')
+    return [Topic(f'{ns}/odom', 'nav_msgs/msg/Odometry', Odometry),
+            Topic(f'{ns}/force_setpoint', 'geometry_msgs/msg/WrenchStamped', WrenchStamped),
+            Topic(f'{ns}/reference', 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+                  MultiDOFJointTrajectory),
+            Topic(f'{ns}/certificate', 'std_msgs/msg/Float64MultiArray', Float64MultiArray),
+            Topic('/clock', 'rosgraph_msgs/msg/Clock', Clock),
+            Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', DiagnosticArray),
+            Topic('/rosout', 'rcl_interfaces/msg/Log', Log)]
+
+
+def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
+            namespace: str = '', quiet: bool = False) -> Run:
+    """Run one scenario through the three node processes and return it as read from the bag.
+
+    Writes ``out/params.yaml`` (what the nodes were given), ``out/logs/<node>.log`` and the
+    bag ``out/bag`` (rosbag2, MCAP).
+
+    Raises
+    ------
+    RunFailed
+        If a node exits early, the run exceeds ``timeout`` s, or the bag lacks a sample.
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    from std_srvs.srv import Trigger
+
+    from dftc_ros.ros import qos as qos_profiles
+    from dftc_ros.ros.conversions import dt_nanoseconds
+    from dftc_ros.sim.recorder import BagRecorder, header_stamp_ns, run_from_bag
+
+    out = Path(out)
+    (out / 'logs').mkdir(parents=True, exist_ok=True)
+    bag_path = out / 'bag'
+    if bag_path.exists():
+        shutil.rmtree(bag_path)
+    plant = params['lgvi_plant']
+    dt, t_final = plant['dt'], plant['t_final']
+    if t_final <= 0:
+        raise RunFailed('a dftc_sim run needs t_final > 0')
+    steps = steps_for(t_final, dt)
+    last_ns = steps * dt_nanoseconds(dt)
+    params_file = out / 'params.yaml'
+    write_params(params, params_file, sim_time={'lgvi_plant': False})
+    ns = namespace.rstrip('/')
+    progress = Progress(label or 'dftc_sim', steps, quiet)
+    state = {'k': 0, 'done': threading.Event()}
+    force_topic = f'{ns}/force_setpoint'
+
+    def on_message(topic, data):
+        if topic == force_topic:
+            stamp = header_stamp_ns(data)
+            state['k'] = max(state['k'], stamp // max(dt_nanoseconds(dt), 1))
+            if stamp >= last_ns:
+                state['done'].set()
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('dftc_sim_recorder', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    recorder = BagRecorder(node, bag_path, _topics(ns),
+                           lambda topic: qos_profiles.RECORDER, on_message)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    processes = []
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
+
+    def terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        for sig in previous:
+            signal.signal(sig, terminate)
+    try:
+        for name in NODES:
+            args = ['--ros-args', '--params-file', str(params_file)]
+            if ns:
+                args += ['-r', f'__ns:={ns}']
+            if name == 'lgvi_plant':
+                args += ['-p', 'autostart:=false']
+            processes.append(NodeProcess(name, args, out / 'logs' / f'{name}.log', env))
+        start = node.create_client(Trigger, f'{ns}/lgvi_plant/start')
+        deadline = time.monotonic() + timeout
+        # Start only when the recorder is matched with every publisher, so it misses nothing.
+        while not (recorder.all_matched() and start.service_is_ready()):
+            _check(processes, deadline, f'waiting for {", ".join(recorder.unmatched()) or "the plant"}')
+            time.sleep(RUN_POLL)
+        future = start.call_async(Trigger.Request())
+        while not state['done'].is_set():
+            _check(processes, deadline, f'running (sim time {state["k"] * dt:.2f} s)')
+            progress.update(state['k'], dt)
+            state['done'].wait(RUN_POLL)
+        progress.update(steps, dt)
+        progress.done()
+        del future
+    finally:
+        for process in processes:
+            process.stop()
+        executor.shutdown(timeout_sec=1.0)
+        recorder.close()
+        node.destroy_node()
+        context.try_shutdown()
+        if threading.current_thread() is threading.main_thread():
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+    return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller']['scheme'])
+
+
+def _check(processes, deadline, doing):
+    for process in processes:
+        code = process.exited()
+        if code is not None:
+            raise RunFailed(f'node {process.name} exited with code {code} while {doing}; '
+                            f'its last log lines:\n{process.tail()}')
+    if time.monotonic() > deadline:
+        raise RunFailed(f'timed out while {doing}')

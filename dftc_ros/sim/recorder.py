@@ -1,0 +1,144 @@
+"""Record topics into a rosbag2 bag (MCAP storage) and read a run back from it.
+
+The recorder subscribes with ``raw=True`` and writes the serialized CDR bytes as they came
+off the wire, so the bag holds exactly what crossed DDS; ``rosbags`` writes the rosbag2
+metadata that ``ros2 bag info`` and Foxglove read.
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from dftc_ros.core.errors import DftcError
+from dftc_ros.core.simulate import Run
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+@dataclass(frozen=True)
+class Topic:
+    """A recorded topic: its resolved name, rosbag2 type name and rclpy message class."""
+
+    name: str
+    msgtype: str
+    cls: type
+
+
+def header_stamp_ns(data) -> int:
+    """Stamp (ns) of a serialized message that starts with std_msgs/Header (CDR, 4-byte head)."""
+    sec, nanosec = struct.unpack_from('<iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+class BagRecorder:
+    """Subscriptions of ``node`` to ``topics`` written into an MCAP rosbag2 at ``path``."""
+
+    def __init__(self, node, path, topics, qos, on_message=None):
+        self.path = Path(path)
+        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.lock = threading.Lock()
+        self.counts = {}
+        self.closed = False
+        self.on_message = on_message
+        self.subscriptions = []
+        for topic in topics:
+            connection = self.writer.add_connection(topic.name, topic.msgtype,
+                                                    typestore=TYPESTORE)
+            self.counts[topic.name] = 0
+            self.subscriptions.append(node.create_subscription(
+                topic.cls, topic.name, self._callback(topic, connection), qos(topic), raw=True))
+
+    def _callback(self, topic, connection):
+        def record(data):
+            with self.lock:
+                if self.closed:
+                    return
+                self.writer.write(connection, time.time_ns(), data)
+                self.counts[topic.name] += 1
+            if self.on_message is not None:
+                self.on_message(topic.name, data)
+        return record
+
+    def all_matched(self) -> bool:
+        """True when every subscription has at least one matched publisher."""
+        return all(sub.get_publisher_count() > 0 for sub in self.subscriptions)
+
+    def unmatched(self) -> list[str]:
+        return [sub.topic_name for sub in self.subscriptions if sub.get_publisher_count() == 0]
+
+    def close(self):
+        with self.lock:
+            if not self.closed:
+                self.closed = True
+                self.writer.close()
+
+
+def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -> Run:
+    """Rebuild a :class:`Run` from the odom, force_setpoint, reference and certificate
+    messages of a bag: run.csv then shows what crossed the wire.
+
+    Raises
+    ------
+    DftcError
+        If a sample k = 0 ... N is missing for any of those topics.
+    """
+    from dftc_ros.core.simulate import steps_for
+    from dftc_ros.ros.conversions import CERTIFICATE_FIELDS, dt_nanoseconds
+
+    dt_ns = dt_nanoseconds(dt)
+    n = steps_for(t_final, dt)
+    prefix = namespace.rstrip('/')
+    odom, force, cert, desired = {}, {}, {}, {}
+    with Reader(path) as reader:
+        for connection, _, raw in reader.messages():
+            name = connection.topic
+            if name not in (f'{prefix}/odom', f'{prefix}/force_setpoint', f'{prefix}/reference',
+                            f'{prefix}/certificate'):
+                continue
+            msg = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
+            if name.endswith('/odom'):
+                k = _index(msg.header.stamp, dt_ns)
+                p, v = msg.pose.pose.position, msg.twist.twist.linear
+                odom.setdefault(k, ((p.x, p.y, p.z), (v.x, v.y, v.z)))
+            elif name.endswith('/force_setpoint'):
+                f = msg.wrench.force
+                force.setdefault(_index(msg.header.stamp, dt_ns), (f.x, f.y, f.z))
+            elif name.endswith('/certificate'):
+                values = dict(zip(CERTIFICATE_FIELDS, msg.data))
+                cert.setdefault(int(round(values['t'] / dt)), values)
+            else:
+                start = _index(msg.header.stamp, dt_ns)
+                for i, point in enumerate(msg.points):
+                    tr = point.transforms[0].translation
+                    desired.setdefault(start + i, (tr.x, tr.y, tr.z))
+    missing = [(label, k) for label, table in (('odom', odom), ('force_setpoint', force),
+                                               ('reference', desired), ('certificate', cert))
+               for k in range(n + 1) if k not in table]
+    if missing:
+        label, k = missing[0]
+        raise DftcError(f'the bag {path} lacks {label} for sample k = {k} '
+                        f'({len(missing)} samples missing in all)')
+    ks = range(n + 1)
+    position = np.array([odom[k][0] for k in ks])
+    velocity = np.array([odom[k][1] for k in ks])
+    bd = np.array([desired[k] for k in ks])
+    c = [cert[k] for k in ks]
+    return Run(scheme, dt, t_final, np.array([k * dt for k in ks]), position, velocity, bd,
+               np.array([force[k] for k in ks]), position - bd,
+               np.array([(r['evx'], r['evy'], r['evz']) for r in c]),
+               np.array([r['V'] for r in c]), np.array([r['V_position'] for r in c]),
+               np.array([r['saturated'] > 0.5 for r in c]))
+
+
+def _index(stamp, dt_ns):
+    ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    return int(round(ns / dt_ns))
