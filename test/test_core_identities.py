@@ -1,0 +1,248 @@
+"""The identities the stability proofs rest on, on random states, gains and Δt (hypothesis).
+
+- eqs. (17), (21)-(23): on b̃_{k+1} = 𝓑 b̃_k, V_{k+1} - V_k = -γ_k V_k^{1/p};
+- eqs. (29)-(33): law + LGVI plant give l_{k+1} = 𝓛 l_k and 𝒱_{k+1} - 𝒱_k = -λ_k 𝒱_k^{1/p};
+- eq. (27): the rearranged form of ``discrete`` equals the printed form of ``reference``,
+  and both solve eq. (34);
+- the fast laws equal the numpy reference to 1e-12 (relative to the force).
+
+Tolerances are relative to the size of the terms that are added (rounding is relative to
+them, not to a result that may cancel), with a margin of about 1e3 over what 2·10⁵ random
+draws produced; a wrong sign, exponent or v^d misses by many orders more (see
+test_core_sensitivity.py, which runs these checks on such mutants).
+"""
+
+import numpy as np
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from dftc_ros.core import reference as ref
+from dftc_ros.core.continuous import ContinuousGains, SampledContinuousFTSLaw
+from dftc_ros.core.discrete import DiscreteFTSLaw, DiscreteGains
+from dftc_ros.core.model import State, VehicleModel
+from dftc_ros.core.plant import LGVIPlant
+
+EXAMPLES = settings(max_examples=150, deadline=None)
+TOL = 1e-11
+
+
+def log_uniform(lo: float, hi: float):
+    """Floats spread evenly over the decades between lo and hi."""
+    return st.floats(np.log10(lo), np.log10(hi)).map(lambda u: float(10.0 ** u))
+
+
+@st.composite
+def vectors(draw, lo: float = 1e-3, hi: float = 10.0):
+    """A 3-vector whose norm is log-uniform in [lo, hi] and whose direction is random."""
+    direction = np.array(draw(st.tuples(*[st.floats(-1.0, 1.0)] * 3)))
+    assume(np.linalg.norm(direction) > 0.1)
+    return tuple(direction / np.linalg.norm(direction) * draw(log_uniform(lo, hi)))
+
+
+@st.composite
+def spd_matrices(draw):
+    """A symmetric positive definite 3×3 gain as a row-major 9-tuple, condition ≤ ~1e3."""
+    a = np.array(draw(st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9))).reshape(3, 3)
+    scale = draw(log_uniform(0.1, 10.0))
+    matrix = scale * (a @ a.T + draw(st.floats(0.05, 2.0)) * np.eye(3))
+    matrix = 0.5 * (matrix + matrix.T)
+    return tuple(float(x) for x in matrix.ravel())
+
+
+exponents = st.floats(1.05, 1.95)
+gains_scale = log_uniform(1e-3, 1.0)
+steps = log_uniform(1e-3, 0.3)
+models = st.builds(VehicleModel, mass=st.floats(0.1, 50.0), dt=steps,
+                   gravity=st.tuples(*[st.floats(-15.0, 15.0)] * 3))
+discrete_gains = st.builds(DiscreteGains, P=spd_matrices(), beta=gains_scale, kappa=gains_scale,
+                           p=exponents)
+continuous_gains = st.builds(ContinuousGains, P_r=spd_matrices(), kappa_t=gains_scale,
+                             p=exponents)
+points = st.tuples(*[st.floats(-10.0, 10.0)] * 3)
+
+
+def quadratic(P, x) -> float:
+    return float(np.asarray(x) @ ref.gain_array(P) @ np.asarray(x))
+
+
+# eqs. (17), (21), (22), (23) ---------------------------------------------------------------
+
+@EXAMPLES
+@given(error=vectors(), P=spd_matrices(), beta=gains_scale, p=exponents)
+def test_lyapunov_decrease_on_the_position_manifold(error, P, beta, p):
+    r = 1.0 - 1.0 / p
+    e0 = np.array(error)
+    s = quadratic(P, e0) ** r                                 # (b̃_kᵀPb̃_k)^{1-1/p}
+    contraction = (s - beta) / (s + beta)                     # 𝓑, eq. (17)
+    assert ref.position_contraction(e0, P, beta, p) == contraction
+    e1 = contraction * e0                                     # b̃_{k+1} = 𝓑 b̃_k
+    v0, v1 = 0.5 * quadratic(P, e0), 0.5 * quadratic(P, e1)   # eq. (5)
+    gamma = 4 * beta * 2 ** r * v0 ** (2 * r) / ((2 * v0) ** r + beta) ** 2   # eq. (23)
+    np.testing.assert_allclose(ref.decrease_rate(v0, beta, p), gamma, rtol=1e-14)
+    # eq. (22); V_{k+1} - V_k cancels when 𝓑² ≈ 1, so the tolerance is relative to V_k
+    assert abs((v1 - v0) - (-gamma * v0 ** (1.0 / p))) <= TOL * v0
+    # eq. (21), the form before γ_k is introduced
+    eq21 = -0.5 * beta * quadratic(P, e1 + e0) / s
+    assert abs((v1 - v0) - eq21) <= TOL * v0
+    # eq. (19): the manifold is l_k = 0 of eq. (16)
+    lvec = ref.surface(e0, e1, P, beta, p)
+    assert np.linalg.norm(lvec) <= TOL * (1.0 + beta / s) * np.linalg.norm(e0)
+    # the bound below eq. (23) that makes V decrease strictly
+    assert 0.0 < gamma < 4 * beta / 2 ** r
+
+
+# eqs. (29)-(33): one closed-loop step of law + plant ---------------------------------------
+
+def closed_loop_step(law, plant, b, v, d0, d1, d2, d3):
+    """Certificates at k and k+1 and the states, for one step of law + LGVI plant."""
+    now = law.force_from(b, v, d0, d1, d2)
+    following = plant.step(State(b, v), now.force)
+    after = law.force_from(following.position, following.velocity, d1, d2, d3)
+    return now, after, following
+
+
+@EXAMPLES
+@given(model=models, gains=discrete_gains, b=points, d=st.tuples(points, vectors(1e-3, 1.0),
+       vectors(1e-3, 1.0), vectors(1e-3, 1.0)), v=vectors(1e-3, 10.0))
+def test_closed_loop_surface_contracts_by_eq30(model, gains, b, d, v):
+    # Reference points: b^d_k anywhere, then steps of up to 1 m per sample.
+    d0 = np.array(d[0])
+    d1, d2, d3 = d0 + d[1], d0 + d[1] + d[2], d0 + d[1] + d[2] + d[3]
+    # Eq. (16) is singular at b̃_k = 0 (the proofs assume b̃_k ≠ 0); that point is tested in
+    # test_core_validation.py.
+    assume(np.linalg.norm(np.array(b) - d0) > 1e-6)
+    law, plant = DiscreteFTSLaw(model, gains), LGVIPlant(model)
+    now, after, _ = closed_loop_step(law, plant, b, v, tuple(d0), tuple(d1), tuple(d2),
+                                     tuple(d3))
+    l0, l1 = np.array(now.certificate.surface), np.array(after.certificate.surface)
+    r = 1.0 - 1.0 / gains.p
+    ll = float(l0 @ l0) ** r
+    contraction = (ll - gains.kappa) / (ll + gains.kappa)     # 𝓛, eq. (30)
+    # rounding: b_{k+1}, b^d are O(size), scaled by 1 + β/(b̃ᵀPb̃)^{1-1/p} in l
+    e1, e2 = np.array(after.certificate.position_error), np.array(b) + model.dt * np.array(v)
+    size = max(np.abs(np.concatenate([b, d0, d1, d2, d3, e2])).max(), np.linalg.norm(l0))
+    gain1 = 1.0 + gains.beta / max(quadratic(gains.P, e1), 1e-300) ** r
+    gain0 = 1.0 + gains.beta / max(quadratic(gains.P, now.certificate.position_error),
+                                   1e-300) ** r
+    tol = TOL * size * (gain0 + gain1)
+    assume(np.linalg.norm(l0) > 1e3 * tol)                    # else the check says nothing
+    assert np.linalg.norm(l1 - contraction * l0) <= tol       # eq. (29)
+    # eqs. (32)-(33): 𝒱_{k+1} - 𝒱_k = -λ_k 𝒱_k^{1/p}
+    v0, v1 = now.certificate.lyapunov, after.certificate.lyapunov
+    lam = ref.decrease_rate(v0, gains.kappa, gains.p)
+    assert abs((v1 - v0) + lam * v0 ** (1.0 / gains.p)) <= 4 * tol * np.linalg.norm(l0)
+    # the law's own prediction of 𝒱_{k+1} (its certificate) is the same number
+    assert abs(now.certificate.lyapunov_next - v1) <= 4 * tol * np.linalg.norm(l0)
+
+
+@EXAMPLES
+@given(model=models, gains=discrete_gains, b=points, v=vectors(1e-3, 10.0),
+       d=st.tuples(points, points, points))
+def test_certificate_is_eq16_of_the_reference(model, gains, b, v, d):
+    cert = DiscreteFTSLaw(model, gains).force_from(b, v, *d).certificate
+    e0 = np.array(b) - np.array(d[0])                          # eq. (3)
+    e1 = np.array(b) + model.dt * np.array(v) - np.array(d[1])  # eq. (4)
+    assume(np.linalg.norm(e0) > 1e-6)
+    np.testing.assert_array_equal(cert.position_error, e0)
+    lvec = ref.surface(e0, e1, gains.P, gains.beta, gains.p)
+    size = (1.0 + gains.beta / quadratic(gains.P, e0) ** (1 - 1 / gains.p)) * 30.0
+    np.testing.assert_allclose(cert.surface, lvec, rtol=0, atol=TOL * size)
+    np.testing.assert_allclose(np.array(cert.velocity_error) * model.dt, e1 - e0, rtol=0,
+                               atol=TOL * 30.0)
+    np.testing.assert_allclose(cert.position_lyapunov, 0.5 * quadratic(gains.P, e0),
+                               rtol=1e-13)
+    np.testing.assert_allclose(cert.lyapunov, 0.5 * float(lvec @ lvec), rtol=1e-12,
+                               atol=2.0 * TOL * size * np.linalg.norm(lvec))
+
+
+# eq. (27) in both forms, and eq. (34) ------------------------------------------------------
+
+def eq34_residual(e0, e1, e2, dt, P, beta, kappa, p):
+    """LHS - RHS of eq. (34) from b̃_k, b̃_{k+1}, b̃_{k+2}, with the scale of its rounding.
+
+    Returns the residual, the largest term added in it, and the factor by which an error
+    in b̃_{k+2} reaches the residual, (1 + κ/(lᵀl)^{1-1/p}) (1 + β/(b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}).
+    """
+    r = 1.0 - 1.0 / p
+    w0, w1 = (e1 - e0) / dt, (e2 - e1) / dt                   # ṽ_k, ṽ_{k+1}
+    s0, s1 = quadratic(P, e0) ** r, quadratic(P, e1) ** r
+    lvec = w0 * dt + beta * (e1 + e0) / s0                    # eq. (16)
+    k_l = kappa / float(lvec @ lvec) ** r
+    lhs = (w1 - w0) * dt + beta * ((e2 + e1) / s1 - (e1 + e0) / s0)
+    rhs = -k_l * ((w1 + w0) * dt + beta * ((e2 + e1) / s1 + (e1 + e0) / s0))
+    terms = (1 + k_l) * (np.abs(w1 * dt) + np.abs(w0 * dt)
+                         + beta * (np.abs(e2 + e1) / s1 + np.abs(e1 + e0) / s0))
+    return lhs - rhs, terms.max(), (1 + k_l) * (1 + beta / s1)
+
+
+@EXAMPLES
+@given(model=models, gains=discrete_gains, b=points, v=vectors(1e-3, 10.0),
+       d=st.tuples(points, vectors(1e-3, 1.0), vectors(1e-3, 1.0)))
+def test_rearranged_eq27_is_the_printed_eq27_and_solves_eq34(model, gains, b, v, d):
+    d0 = np.array(d[0])
+    d1, d2 = d0 + d[1], d0 + d[1] + d[2]
+    b, v = np.array(b), np.array(v)
+    dt, m, g = model.dt, model.mass, np.array(model.gravity)
+    e0, e1 = b - d0, b + dt * v - d1
+    assume(np.linalg.norm(e0) > 1e-6 and np.linalg.norm(e1) > 1e-6)
+    force = np.array(DiscreteFTSLaw(model, gains).force_from(
+        tuple(b), tuple(v), tuple(d0), tuple(d1), tuple(d2)).force)
+    # ṽ_{k+1} that discrete.py's force produces through eq. (4)
+    v1 = v + dt * (g + force / m)
+    fast = v1 - (d2 - d1) / dt
+    lvec = ref.surface(e0, e1, gains.P, gains.beta, gains.p)
+    printed = ref.velocity_error_next(e0, e1, lvec, gains.P, gains.beta, gains.kappa,
+                                      gains.p, dt)
+    # rounding of v_{k+1} and v^d_{k+1} (fast), and of l_k and b̃_{k+1} in eq. (27) (printed)
+    size = (np.abs(v) + np.abs(v1) + dt * np.abs(g) + np.abs(d2 - d1) / dt
+            + (np.abs(lvec) + np.abs(e1)) / dt).max()
+    np.testing.assert_allclose(fast, printed, rtol=0, atol=TOL * size)
+    for w1 in (fast, printed):
+        residual, terms, gain = eq34_residual(e0, e1, e1 + w1 * dt, dt, gains.P, gains.beta,
+                                              gains.kappa, gains.p)
+        assert np.all(np.abs(residual) <= TOL * (terms + gain * size * dt))
+
+
+# the fast laws against the numpy reference -------------------------------------------------
+
+def assert_same_force(fast, slow, scale):
+    fast, slow = np.asarray(fast), np.asarray(slow)
+    assert np.all(np.isfinite(slow))
+    np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-12 * scale)
+
+
+@EXAMPLES
+@given(model=models, gains=discrete_gains, b=points, v=vectors(1e-3, 10.0),
+       d=st.tuples(points, points, points))
+def test_discrete_force_equals_reference(model, gains, b, v, d):
+    e0 = np.array(b) - np.array(d[0])
+    e1 = np.array(b) + model.dt * np.array(v) - np.array(d[1])
+    assume(np.linalg.norm(e0) > 1e-6 and np.linalg.norm(e1) > 1e-6)
+    fast = DiscreteFTSLaw(model, gains).force_from(b, v, *d).force
+    slow = ref.ReferenceDiscreteLaw(model, gains).force_from(b, v, *d)
+    assert isinstance(slow, np.ndarray)
+    assert_same_force(fast, slow, np.linalg.norm(slow))
+
+
+@EXAMPLES
+@given(model=models, gains=continuous_gains, b=points, bd=points, v=vectors(1e-3, 10.0),
+       vd=vectors(1e-3, 10.0), ad=vectors(1e-3, 50.0))
+def test_continuous_force_equals_reference(model, gains, b, bd, v, vd, ad):
+    assume(np.linalg.norm(np.array(b) - np.array(bd)) > 1e-3)
+    fast = SampledContinuousFTSLaw(model, gains).force_from(b, v, bd, vd, ad).force
+    slow = ref.ReferenceContinuousLaw(model, gains).force_from(b, v, bd, vd, ad)
+    assert isinstance(slow, np.ndarray)
+    assert_same_force(fast, slow, np.linalg.norm(slow))
+
+
+def test_reference_laws_take_the_same_state_and_preview():
+    # The benchmark swaps the reference in for the fast law: same force(state, preview).
+    from dftc_ros.core.trajectory import Helix
+    model = VehicleModel(4.0, 0.05, (0.0, 0.0, 9.81))
+    state, preview = State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), Helix().preview(3, 0.05, 3)
+    fast = DiscreteFTSLaw(model, DiscreteGains()).force(state, preview).force
+    assert_same_force(fast, ref.ReferenceDiscreteLaw(model, DiscreteGains()).force(
+        state, preview), 40.0)
+    fast = SampledContinuousFTSLaw(model, ContinuousGains()).force(state, preview).force
+    assert_same_force(fast, ref.ReferenceContinuousLaw(model, ContinuousGains()).force(
+        state, preview), 40.0)

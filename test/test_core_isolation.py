@@ -1,0 +1,53 @@
+"""dftc_ros.core imports only the standard library and numpy: never rclpy (STYLE.md, habit 1).
+
+Each module is imported in a fresh interpreter, so a module that pulls in rclpy cannot hide
+behind one imported earlier in the pytest process.
+"""
+
+import importlib.util
+import json
+import pkgutil
+import subprocess
+import sys
+
+import pytest
+
+CORE = importlib.util.find_spec('dftc_ros.core')
+MODULES = sorted(info.name for info in pkgutil.iter_modules(CORE.submodule_search_locations))
+
+PROBE = r"""
+import importlib, json, sys
+before = set(sys.modules)
+importlib.import_module(sys.argv[1])
+added = sorted({name.split('.')[0] for name in set(sys.modules) - before})
+print(json.dumps({'rclpy': sorted(n for n in sys.modules if n.split('.')[0] == 'rclpy'),
+                  'third_party': [n for n in added
+                                  if n not in sys.stdlib_module_names
+                                  and n not in ('numpy', 'dftc_ros')]}))
+"""
+
+
+def probe(module: str) -> dict:
+    done = subprocess.run([sys.executable, '-c', PROBE, module], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, f'importing {module} failed:\n{done.stderr}'
+    return json.loads(done.stdout)
+
+
+def test_every_core_module_is_probed():
+    # The list is read from the package folder, not typed in: a new module is probed too.
+    for expected in ('continuous', 'discrete', 'metrics', 'model', 'params', 'plant',
+                     'reference', 'simulate', 'trajectory'):
+        assert expected in MODULES
+
+
+@pytest.mark.parametrize('module', ['dftc_ros.core'] + [f'dftc_ros.core.{m}' for m in MODULES])
+def test_core_module_imports_no_rclpy(module):
+    found = probe(module)
+    assert found['rclpy'] == [], f'{module} imported {found["rclpy"]}'
+    assert found['third_party'] == [], f'{module} imported {found["third_party"]}'
+
+
+def test_probe_sees_a_third_party_import():
+    # The probe itself can fail: yaml is not stdlib, so dftc_ros.config is reported.
+    assert 'yaml' in probe('dftc_ros.config')['third_party']
