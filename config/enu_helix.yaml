@@ -1,7 +1,7 @@
 # The paper's helix flown in REP-103 ENU (z up, gravity -9.81 along z): it climbs.
 # Peak thrust is higher than in the paper (about 61 N instead of 46 N) because the vehicle
 # now works against gravity while it climbs.
-lgvi_plant:
+/**/lgvi_plant:
   ros__parameters:
     use_sim_time: false  # the plant is the clock: it publishes /clock
     mass: 4.0
@@ -11,7 +11,7 @@ lgvi_plant:
     initial_velocity: [0.0, 0.0, 0.0]
     t_final: 5.0
     mode: lockstep
-fts_controller:
+/**/fts_controller:
   ros__parameters:
     use_sim_time: true
     scheme: discrete
@@ -22,7 +22,7 @@ fts_controller:
     beta: 0.01
     kappa: 0.009
     p: 1.2
-trajectory_publisher:
+/**/trajectory_publisher:
   ros__parameters:
     use_sim_time: true
     type: helix

@@ -3,7 +3,7 @@
 # names of REP-103/105), so the helix that "climbs" along +e3 descends. F = -phi.
 # Usage: dftc_sim --params-file config/paper_dt0p01.yaml    or, for one node,
 #        fts_controller --ros-args --params-file config/paper_dt0p01.yaml
-lgvi_plant:
+/**/lgvi_plant:
   ros__parameters:
     use_sim_time: false  # the plant is the clock: it publishes /clock
     mass: 4.0
@@ -15,7 +15,7 @@ lgvi_plant:
     mode: lockstep
     world_frame: odom_ned
     body_frame: base_link_frd
-fts_controller:
+/**/fts_controller:
   ros__parameters:
     use_sim_time: true
     scheme: discrete
@@ -30,7 +30,7 @@ fts_controller:
     kappa_t: 0.8
     max_thrust: 0.0
     world_frame: odom_ned
-trajectory_publisher:
+/**/trajectory_publisher:
   ros__parameters:
     use_sim_time: true
     type: helix

@@ -1,4 +1,4 @@
-"""Read ROS 2 parameter YAML files (``node_name: ros__parameters: ...``) without ROS.
+"""Read ROS 2 parameter YAML files (``/**/node_name: ros__parameters: ...``) without ROS.
 
 The same files are passed to the nodes with ``--ros-args --params-file``; here they feed the
 offline path and the orchestration script, so both see one set of values.
@@ -78,7 +78,9 @@ def write_params(params: dict, path, sim_time: dict | None = None) -> None:
     ``use_sim_time`` is true for every node unless ``sim_time`` says otherwise by node name.
     """
     sim_time = sim_time or {}
-    document = {node: {'ros__parameters': {'use_sim_time': sim_time.get(node, True)}
+    # '/**/name' matches the node in any namespace (``-r __ns:=/uav1``), as a plain
+    # 'name' key would not.
+    document = {f'/**/{node}': {'ros__parameters': {'use_sim_time': sim_time.get(node, True)}
                        | {k: _plain(v) for k, v in values.items()}}
                 for node, values in params.items()}
     Path(path).write_text(yaml.safe_dump(document, sort_keys=False))

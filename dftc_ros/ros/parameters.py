@@ -9,8 +9,9 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.exceptions import ParameterException
 
-from dftc_ros.core.errors import DftcError
+from dftc_ros.core.errors import DftcError, InvalidParameterError
 from dftc_ros.core.params import BOOL, DOUBLE, DOUBLE_ARRAY, INTEGER, STRING, ParamSpec
 
 _TYPES = {DOUBLE: ParameterType.PARAMETER_DOUBLE,
@@ -50,7 +51,14 @@ def declare_table(node, table: dict[str, ParamSpec]) -> dict:
     values = {}
     for name, spec in table.items():
         default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
-        param = node.declare_parameter(name, default, descriptor(spec))
+        try:
+            param = node.declare_parameter(name, default, descriptor(spec))
+        except ParameterException as error:
+            # rclpy refused the start-up value (type or range): say it in the table's words.
+            given = node._parameter_overrides.get(name)
+            if given is not None:
+                spec.check(given.value)
+            raise InvalidParameterError(f"parameter '{name}': {error}") from None
         values[name] = spec.check(param.value)
     return values
 

@@ -122,7 +122,7 @@ def _topics(namespace: str):
             Topic(f'{ns}/reference', 'trajectory_msgs/msg/MultiDOFJointTrajectory',
                   MultiDOFJointTrajectory),
             Topic(f'{ns}/certificate', 'std_msgs/msg/Float64MultiArray', Float64MultiArray),
-            Topic('/clock', 'rosgraph_msgs/msg/Clock', Clock),
+            Topic(f'{ns}/clock' if ns else '/clock', 'rosgraph_msgs/msg/Clock', Clock),
             Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', DiagnosticArray),
             Topic('/rosout', 'rcl_interfaces/msg/Log', Log)]
 
@@ -195,8 +195,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     try:
         for name in NODES:
             args = ['--ros-args', '--params-file', str(params_file)]
-            if ns:
-                args += ['-r', f'__ns:={ns}']
+            if ns:  # each vehicle runs on its own clock: /clock is global otherwise
+                args += ['-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock']
             if name == 'lgvi_plant':
                 args += ['-p', 'autostart:=false']
             processes.append(NodeProcess(name, args, out / 'logs' / f'{name}.log', env))
@@ -218,6 +218,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         for process in processes:
             process.stop()
         executor.shutdown(timeout_sec=1.0)
+        spinner.join(5.0)
         recorder.close()
         node.destroy_node()
         context.try_shutdown()

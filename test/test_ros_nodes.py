@@ -1,0 +1,149 @@
+"""The nodes as a ROS user meets them: real processes, live parameters, namespaces, Ctrl-C."""
+
+import os
+import re
+import signal
+
+import pytest
+from conftest import CONFIG, wait_until
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+
+from dftc_ros.config import load_params, with_overrides
+from dftc_ros.core.factory import law_from, trajectory_from
+from dftc_ros.ros import conversions as cv
+
+pytestmark = pytest.mark.ros
+
+PAPER = os.path.join(CONFIG, 'paper_dt0p01.yaml')
+ENU = os.path.join(CONFIG, 'enu_helix.yaml')
+
+
+def start_loop(launch, params_file, *trajectory, ns=None, plant=()):
+    """Start the three nodes; ``trajectory`` and ``plant`` hold extra args for those."""
+    args = ['--params-file', params_file]
+    if ns:
+        args += ['-r', f'__ns:=/{ns}', '-r', f'/clock:=/{ns}/clock']
+    own = {'lgvi_plant': ['-p', 't_final:=0.0', *plant],
+           'trajectory_publisher': list(trajectory),
+           'fts_controller': []}
+    return {name: launch(name, *args, *own[name], log_name=f'{ns or ""}{name}')
+            for name in ('fts_controller', 'trajectory_publisher', 'lgvi_plant')}
+
+
+def by_stamp(messages):
+    return {cv.from_time(m.header.stamp): m for m in list(messages)}
+
+
+def call(future, timeout=10.0):
+    wait_until(future.done, timeout, 'a parameter service answer')
+    return future.result()
+
+
+def expected_force(settings, odom, dt):
+    law = law_from(settings)
+    traj = trajectory_from(load_params(PAPER)['trajectory_publisher'])
+    k = cv.stamp_index(cv.from_time(odom.header.stamp), cv.dt_nanoseconds(dt))
+    return law.force(cv.odometry_to_state(odom), traj.preview(k, dt, 3)).force
+
+
+def test_gain_change_mid_run_shapes_the_next_force(launch, probe):
+    # realtime at 100 Hz with a steady push, so the errors (and beta's effect) persist
+    start_loop(launch, PAPER, plant=['-p', 'mode:=realtime',
+                                     '-p', 'disturbance_force:=[3.0, -2.0, 1.0]'])
+    odom_sub, odoms = probe.collect(Odometry, '/odom')
+    force_sub, forces = probe.collect(WrenchStamped, '/force_setpoint')
+    probe.matched(odom_sub, force_sub)
+    wait_until(lambda: len(forces) > 20 and len(odoms) > 20, 30, 'the closed loop to run')
+    client = AsyncParameterClient(probe.node, 'fts_controller')
+    assert client.wait_for_services(10.0)
+    result = call(client.set_parameters([Parameter('beta', value=0.05)]))
+    assert result.results[0].successful, result.results[0].reason
+    k_set = max(by_stamp(forces))
+    wait_until(lambda: max(by_stamp(forces)) > k_set + 30 * 10_000_000, 30, 'more forces')
+    settings = load_params(PAPER)['fts_controller']
+    new = dict(settings, beta=0.05)
+    odom_by, force_by = by_stamp(odoms), by_stamp(forces)
+    later = sorted(s for s in force_by if s > k_set + 10 * 10_000_000 and s in odom_by)
+    assert later, (k_set, sorted(force_by)[-5:], sorted(odom_by)[-5:])
+    for stamp in later[:10]:
+        got = cv.wrench_to_force(force_by[stamp])
+        odom = odom_by[stamp]
+        assert got == pytest.approx(expected_force(new, odom, 0.01), rel=1e-12, abs=1e-12)
+        assert got != pytest.approx(expected_force(settings, odom, 0.01), rel=1e-6)
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('p', 2.5, r"\bp'? (=|out of range)"),
+    ('beta', -1.0, r"\bbeta'? (=|out of range)"),
+    ('kappa', 0.0, r"'kappa' = 0 is outside \(0"),
+    ('P', [1.0, 2.0], "'P' has 2 elements; it needs 1 or 3 or 9"),
+    ('P', [-4.0], 'positive definite'),
+    ('P', [1.0, 2.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], 'symmetric'),
+    ('mass', 5.0, 'read-only'),
+    ('dt', 0.02, 'read-only'),
+    ('scheme', 'pid', "'scheme'"),
+    ('beta', 'fast', "'beta' must be a number"),
+])
+def test_invalid_parameter_set_is_refused_with_a_reason(launch, probe, name, value, reason):
+    launch('fts_controller', '--params-file', PAPER)
+    client = AsyncParameterClient(probe.node, 'fts_controller')
+    assert client.wait_for_services(15.0)
+    result = call(client.set_parameters([Parameter(name, value=value)])).results[0]
+    assert not result.successful
+    assert re.search(reason, result.reason), result.reason
+    current = call(client.get_parameters(['beta', 'p', 'mass'])).values
+    assert [v.double_value for v in current] == [0.01, 1.2, 4.0]
+
+
+def test_namespaced_vehicles_fly_their_own_trajectories(launch, probe):
+    start_loop(launch, ENU, ns='uav1')
+    start_loop(launch, ENU, '-p', 'type:=hover', '-p', 'centre:=[0.0, 0.0, 2.0]', ns='uav2')
+    sub1, odom1 = probe.collect(Odometry, '/uav1/odom')
+    sub2, odom2 = probe.collect(Odometry, '/uav2/odom')
+    probe.matched(sub1, sub2)
+    wait_until(lambda: len(odom1) > 400 and len(odom2) > 400, 60, 'both vehicles to fly 4 s')
+    dt_ns = cv.dt_nanoseconds(0.01)
+    helix = trajectory_from(load_params(ENU)['trajectory_publisher'])
+    last1 = max(list(odom1), key=lambda m: cv.from_time(m.header.stamp))
+    k1 = cv.stamp_index(cv.from_time(last1.header.stamp), dt_ns)
+    b1 = cv.odometry_to_state(last1).position
+    assert b1 == pytest.approx(helix.sample(k1 * 0.01).position, abs=1e-6)
+    b2 = cv.odometry_to_state(list(odom2)[-1]).position
+    assert b2 == pytest.approx((0.0, 0.0, 2.0), abs=1e-6)
+
+
+@pytest.mark.parametrize('name', ['fts_controller', 'trajectory_publisher', 'lgvi_plant'])
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_node_stops_cleanly_on_signal(launch, probe, name, sig):
+    process = launch(name, '--params-file', PAPER)
+    wait_until(lambda: name in probe.node.get_node_names(), 15, f'{name} to be discovered')
+    os.killpg(process.proc.pid, sig)
+    assert process.proc.wait(10) == 0
+    assert 'Traceback' not in process.log_path.read_text()
+
+
+@pytest.mark.parametrize('old, new, named', [
+    ('    beta: 0.01', '    betta: 0.02', "'betta'"),
+    ('    p: 1.2', '    p: 3.0', "'p'"),
+    ('    P: [4.0]', '    P: [1.0, 2.0]', "'P'"),
+    ('    scheme: discrete', '    scheme: pid', "'scheme'"),
+    ('    beta: 0.01', '    beta: fast', "'beta'"),
+])
+def test_bad_yaml_exits_at_start_up_naming_the_key(launch, tmp_path, old, new, named):
+    text = open(PAPER).read()
+    assert old in text
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(text.replace(old, new))
+    process = launch('fts_controller', '--params-file', str(bad))
+    assert process.proc.wait(20) == 2
+    log = process.log_path.read_text()
+    assert named in log
+    assert 'Traceback' not in log
+
+
+def test_override_params_reach_the_core(tmp_path):
+    params = with_overrides(load_params(PAPER), {'beta': 0.5})
+    assert params['fts_controller']['beta'] == 0.5

@@ -1,0 +1,75 @@
+"""The closed loop over real node processes and DDS equals the offline core, sample by sample."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import CONFIG
+from rosbags.rosbag2 import Reader
+
+from dftc_ros.config import load_params, with_overrides
+from dftc_ros.core.factory import law_from, plant_from, trajectory_from
+from dftc_ros.core.simulate import simulate
+from dftc_ros.sim.orchestrate import ros_run
+
+pytestmark = pytest.mark.ros
+
+
+def offline(params):
+    plant, initial = plant_from(params['lgvi_plant'])
+    return simulate(law_from(params['fts_controller']), plant,
+                    trajectory_from(params['trajectory_publisher']), initial,
+                    params['lgvi_plant']['t_final'])
+
+
+@pytest.mark.parametrize('scheme', ['discrete', 'continuous'])
+def test_ros_run_equals_offline_run(tmp_path, scheme):
+    params = with_overrides(load_params(os.path.join(CONFIG, 'paper_dt0p05.yaml')),
+                            {'scheme': scheme})
+    ros = ros_run(params, tmp_path, quiet=True, timeout=90)
+    ref = offline(params)
+    assert ros.t.shape == ref.t.shape == (201,)
+    assert np.max(np.abs(ros.position - ref.position)) <= 1e-12
+    assert np.max(np.abs(ros.force - ref.force)) <= 1e-9
+    np.testing.assert_allclose(ros.lyapunov, ref.lyapunov, rtol=1e-12, atol=1e-300)
+    summary = ros.summary()
+    if scheme == 'discrete':  # Table I targets hold over topics
+        assert summary['dV_max'] <= 1e-20
+        assert summary['final_position_error'] <= 1e-9
+    else:
+        assert summary['dV_max'] > 1e-7
+
+
+def test_bag_is_a_rosbag2_mcap_with_every_topic(tmp_path):
+    params = with_overrides(load_params(os.path.join(CONFIG, 'paper_dt0p1.yaml')),
+                            {'t_final': 3.0})
+    ros_run(params, tmp_path, quiet=True, timeout=90)
+    bag = tmp_path / 'bag'
+    assert 'storage_identifier: mcap' in (bag / 'metadata.yaml').read_text()
+    with Reader(bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        types = {c.topic: c.msgtype for c in reader.connections}
+    for topic in ('/odom', '/force_setpoint', '/reference', '/certificate', '/clock'):
+        assert counts[topic] >= 31, (topic, counts[topic])
+    assert types['/odom'] == 'nav_msgs/msg/Odometry'
+    assert types['/force_setpoint'] == 'geometry_msgs/msg/WrenchStamped'
+    assert types['/reference'] == 'trajectory_msgs/msg/MultiDOFJointTrajectory'
+    assert counts['/diagnostics'] >= 1
+
+
+def test_dftc_sim_command_writes_run_files(tmp_path):
+    out = tmp_path / 'run'
+    result = subprocess.run(
+        [sys.executable, '-m', 'dftc_ros.sim.cli', '--params-file',
+         os.path.join(CONFIG, 'paper_dt0p1.yaml'), '--t-final', '2', '--out', str(out)],
+        capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert 'Traceback' not in result.stderr
+    header = (out / 'run.csv').read_text().splitlines()[0].split(',')
+    assert header[:14] == ['t', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'xd', 'yd', 'zd',
+                           'fx', 'fy', 'fz', 'V']
+    assert len((out / 'run.csv').read_text().splitlines()) == 1 + 21
+    assert (out / 'errors_thrust.png').stat().st_size > 10_000
+    assert (out / 'bag' / 'metadata.yaml').exists()
