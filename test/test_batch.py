@@ -12,6 +12,7 @@ from dftc_ros.core.batch import (
     BatchInitial,
     ContinuousBatchGains,
     DiscreteBatchGains,
+    largest_square_within,
     simulate_batch,
     vehicle,
 )
@@ -126,17 +127,34 @@ def test_a_diverging_vehicle_stops_where_the_scalar_run_stops(scheme):
 
 @pytest.mark.parametrize('scheme', ['discrete', 'continuous'])
 def test_a_vehicle_on_its_setpoint_takes_the_singular_branch(scheme):
-    # b̃_0 = 0 exactly: the floor of (b̃ᵀPb̃)^{1-1/p} and the continuous law's σ = 0 branch.
-    gains, _, _ = random_batch(scheme, 3, seed=5)
-    initial = BatchInitial([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.3, -0.2, 1.1]],
-                           [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    # b̃_0 = 0 exactly: the floor of (b̃ᵀPb̃)^{1-1/p} and the continuous law's σ = 0 branch;
+    # b̃_0 = 1e-160 m: b̃ᵀPb̃ is subnormal, where 2·(½q) = q fails.
+    gains, _, _ = random_batch(scheme, 4, seed=5)
+    setpoint = (0.0, 0.0, 0.0)
+    initial = BatchInitial([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.3, -0.2, 0.1],
+                            [1e-160, 0.0, 0.0]],
+                           [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.0, 0.0],
+                            [0.0, 0.0, 0.0]])
     model = VehicleModel(2.0, 0.05, PAPER_GRAVITY)
-    batch = simulate_batch(gains, Hover((0.0, 0.0, 1.0)), initial, 3.0, model, record=True)
-    for i in range(3):
+    batch = simulate_batch(gains, Hover(setpoint), initial, 3.0, model, record=True)
+    for i in range(4):
         law, plant, state = vehicle(i, gains, initial, model)
-        run = simulate(law, plant, Hover((0.0, 0.0, 1.0)), state, 3.0)
+        run = simulate(law, plant, Hover(setpoint), state, 3.0)
         assert_vehicle_is_the_scalar_run(batch, i, run)
     assert batch.settling_time[0] == 0.0
+
+
+@pytest.mark.parametrize('tolerance', [0.0, 1e-300, 1e-6, 0.1, 1.0, 3.0, 1e150, 1e200])
+def test_the_squared_tolerance_is_exact(tolerance):
+    # ‖b̃‖ <= tol is tested as b̃ᵀb̃ <= limit; the two must agree on every square (>= 0 or NaN).
+    limit = largest_square_within(tolerance)
+    with np.errstate(over='ignore', invalid='ignore'):
+        assert np.sqrt(limit) <= tolerance < np.sqrt(np.nextafter(limit, np.inf))
+        rng = np.random.default_rng(0)
+        squares = np.abs(np.concatenate([
+            limit * (1.0 + rng.uniform(-1e-15, 1e-15, 2000)),
+            np.nextafter(limit, [-np.inf, np.inf]), [np.nan, limit, 0.0]]))
+        assert np.array_equal(squares <= limit, np.sqrt(squares) <= tolerance)
 
 
 def test_inputs_are_checked_and_errors_name_the_vehicle():

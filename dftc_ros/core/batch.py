@@ -350,7 +350,11 @@ def simulate_batch(gains, trajectory: Trajectory, initial: BatchInitial, t_final
 
 
 class _Loop:
-    """A batch run in progress: b, v as one array of N per component, and the metrics."""
+    """A batch run in progress: b, v as one array of N per component, and the metrics.
+
+    A vehicle that stops (diverges) keeps being stepped with the others, which is cheaper
+    than taking it out; from then on its values are ignored (``alive`` is False).
+    """
 
     def __init__(self, gains, trajectory, initial, model, mass, limit, disturbance, steps,
                  tolerance, record):
@@ -359,6 +363,7 @@ class _Loop:
         self.gravity = model.gravity
         self.mass, self.limit, self.clip = mass, limit, bool((limit > 0.0).any())
         self.disturbance, self.tolerance = disturbance, tolerance
+        self.inside = largest_square_within(tolerance)
         need = 3 if gains.scheme == 'discrete' else 1
         # b^d (and v_d, a_d) at t_j = j·Δt from the scalar trajectory: the very floats the
         # scalar path's preview holds.
@@ -370,8 +375,8 @@ class _Loop:
         self.samples = np.full(n, steps + 1, dtype=np.int64)
         self.dv_max = np.zeros(n)
         self.last_outside = np.full(n, -1, dtype=np.int64)
-        self.final_error = np.full(n, np.nan)
-        self.peak = np.full(n, -np.inf)
+        self.final_error_squared = np.full(n, np.nan)
+        self.peak_squared = np.full(n, -np.inf)
         self.previous = None
         self.record = record
         if record:
@@ -385,7 +390,7 @@ class _Loop:
 
     def run(self) -> None:
         for k in range(self.steps + 1):
-            f, e, lyap = self.law(self.b, self.v, self.reference, k)
+            f, e, lyap, position = self.law(self.b, self.v, self.reference, k)
             fx, fy, fz = f
             # A finite sum is the quick proof that every force is finite.
             if not math.isfinite(fx.sum() + fy.sum() + fz.sum()):
@@ -394,7 +399,7 @@ class _Loop:
             self._measure(k, f, e, lyap)
             if k == self.steps or not self.alive.any():
                 break
-            self._step(k, f)
+            self._step(k, f, position)
 
     def _stop(self, which, k) -> None:
         """Vehicles in ``which`` keep samples 0 ... k-1 only."""
@@ -405,26 +410,29 @@ class _Loop:
         alive, everyone = self.alive, self.alive.all()
         fx, fy, fz = f
         ex, ey, ez = e
-        error = np.sqrt(ex * ex + ey * ey + ez * ez)            # ‖b̃_k‖
-        thrust = np.sqrt(fx * fx + fy * fy + fz * fz)           # ‖F_k‖
-        # eq. (35): the largest positive, finite 𝒱_{k+1} - 𝒱_k
+        # ‖b̃_k‖² and ‖F_k‖²: sqrt is monotone, so the tolerance test on the square against
+        # largest_square_within() and the peak of the squares give exactly what the norms
+        # would; the square roots are taken once, at the end.
+        error = ex * ex + ey * ey + ez * ez
+        thrust = fx * fx + fy * fy + fz * fz
+        # eq. (35): the largest positive, finite 𝒱_{k+1} - 𝒱_k (dv_max starts at 0)
         if self.previous is not None:
             rise = lyap - self.previous
-            up = (rise > 0.0) & (rise < np.inf) & (rise > self.dv_max)
+            up = (rise > self.dv_max) & (rise < np.inf)
             if not everyone:
                 up &= alive
             self.dv_max[up] = rise[up]
         self.previous = lyap
-        outside = ~(error <= self.tolerance)
+        outside = ~(error <= self.inside)
         if not everyone:
             outside &= alive
         self.last_outside[outside] = k
         if everyone:
-            self.final_error = error
-            np.maximum(self.peak, thrust, out=self.peak)
+            self.final_error_squared = error
+            np.maximum(self.peak_squared, thrust, out=self.peak_squared)
         else:
-            np.copyto(self.final_error, error, where=alive)
-            np.copyto(self.peak, np.maximum(self.peak, thrust), where=alive)
+            np.copyto(self.final_error_squared, error, where=alive)
+            np.copyto(self.peak_squared, np.maximum(self.peak_squared, thrust), where=alive)
         if self.record:
             rows = np.flatnonzero(alive)
             s = self.series
@@ -434,26 +442,25 @@ class _Loop:
                     s[name][rows, k, c] = vector[c][rows]
             s['lyapunov'][rows, k] = lyap[rows]
 
-    def _step(self, k, f) -> None:
-        """The LGVI plant of eq. (4): b_{k+1} = b_k + Δt v_k, v_{k+1} = v_k + Δt (g + F/m)."""
-        dt, m, g = self.dt, self.mass, self.gravity
+    def _step(self, k, f, position) -> None:
+        """The LGVI plant of eq. (4): b_{k+1} = b_k + Δt v_k, v_{k+1} = v_k + Δt (g + F/m).
+
+        ``position`` is b_k + Δt v_k when the law has computed it already (the discrete law
+        needs b̃_{k+1}), else None.
+        """
+        dt, m, g, b, v = self.dt, self.mass, self.gravity, self.b, self.v
         d = self.disturbance.at(k * dt)
-        b = [self.b[c] + dt * self.v[c] for c in range(3)]
-        v = [self.v[c] + dt * (g[c] + (f[c] + d[c]) / m) for c in range(3)]
+        if position is None:
+            position = [b[c] + dt * v[c] for c in range(3)]
+        velocity = [v[c] + dt * (g[c] + (f[c] + d[c]) / m) for c in range(3)]
         # check_vector's rule, |x| <= 1e6 and finite; the extremes are the quick proof.
-        if not all(-STATE_LIMIT <= x.min() and x.max() <= STATE_LIMIT for x in b + v):
+        state = position + velocity
+        if not all(-STATE_LIMIT <= x.min() and x.max() <= STATE_LIMIT for x in state):
             outside = np.zeros(self.n, dtype=bool)
-            for x in b + v:
+            for x in state:
                 outside |= ~(np.abs(x) <= STATE_LIMIT)
-            outside &= self.alive
-            if outside.any():
-                self._stop(outside, k + 1)
-        if self.alive.all():
-            self.b, self.v = b, v
-        else:
-            for new, old in ((b, self.b), (v, self.v)):
-                for c in range(3):
-                    np.copyto(old[c], new[c], where=self.alive)
+            self._stop(outside & self.alive, k + 1)
+        self.b, self.v = position, velocity
 
     def result(self, scheme, t_final) -> BatchRun:
         dt = self.dt
@@ -461,17 +468,40 @@ class _Loop:
         # t_{last+1} = (last + 1)·Δt, as the scalar path's t_k = k·Δt (t_0 = 0 if never
         # outside, last = -1); NaN if still outside at the last sample, or no sample at all
         settle = np.where(last + 1 < self.samples, (last + 1) * dt, np.nan)
-        peak = np.where(self.samples > 0, self.peak, np.nan)
+        peak = np.where(self.samples > 0, np.sqrt(self.peak_squared), np.nan)
         run = BatchRun(scheme, dt, t_final, self.steps, self.tolerance, self.dv_max, settle,
-                       self.final_error, peak, self.samples < self.steps + 1, self.samples)
+                       np.sqrt(self.final_error_squared), peak, self.samples < self.steps + 1,
+                       self.samples)
         if self.record:
             for name, values in self.series.items():
                 setattr(run, name, values)
         return run
 
 
+def largest_square_within(tolerance: float) -> float:
+    """The largest float x with sqrt(x) <= ``tolerance``.
+
+    Because the correctly rounded sqrt is monotone, ``sqrt(q) <= tolerance`` holds exactly
+    when ``q <= largest_square_within(tolerance)``, NaN included (both false).
+    """
+    x = tolerance * tolerance
+    while x > 0.0 and math.sqrt(x) > tolerance:
+        x = math.nextafter(x, -math.inf)
+    while math.sqrt(math.nextafter(x, math.inf)) <= tolerance:
+        x = math.nextafter(x, math.inf)
+    return x
+
+
 class _DiscreteStep:
-    """F_k of eq. (26) for every vehicle: ``DiscreteFTSLaw.force_tuple`` on arrays."""
+    """F_k of eq. (26) for every vehicle: ``DiscreteFTSLaw.force_tuple`` on arrays.
+
+    b̃_{k+1} and (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p} of step k are b̃_k and (b̃_kᵀPb̃_k)^{1-1/p} of
+    step k+1, since the plant's b_{k+1} = b_k + Δt v_k is the one the law used (eq. 4); they
+    are carried over instead of computed twice, which saves one power in three. The floats
+    are those the scalar law computes afresh: b̃_k is the same subtraction, and
+    (2·(½q))^{1-1/p} = q^{1-1/p} whenever 2·(½q) = q, which is checked (it fails only for
+    q below 2^-1021, subnormal errors).
+    """
 
     def __init__(self, gains: DiscreteBatchGains, model, mass, limit, clip):
         dt, g = model.dt, model.gravity
@@ -481,25 +511,31 @@ class _DiscreteStep:
         self.beta, self.two_beta, self.kappa = gains.beta, 2.0 * gains.beta, gains.kappa
         self.r = 1.0 - 1.0 / gains.p
         self.limit, self.clip = limit, clip
+        self.carry = None
 
     def __call__(self, b, v, reference, k):
         dt, r, beta, kappa = self.dt, self.r, self.beta, self.kappa
         pa, pe, pi = self.P
         bx, by, bz = b
         vx, vy, vz = v
-        d0x, d0y, d0z = reference[k][0]
         d1x, d1y, d1z = reference[k + 1][0]
         d2x, d2y, d2z = reference[k + 2][0]
-        # eq. (3): b̃_k = b_k - b^d_k
-        e0x, e0y, e0z = bx - d0x, by - d0y, bz - d0z
-        # eq. (4): b̃_{k+1} = b_k + Δt v_k - b^d_{k+1}
-        e1x, e1y, e1z = bx + dt * vx - d1x, by + dt * vy - d1y, bz + dt * vz - d1z
+        if self.carry is not None and self.carry[0] is b:
+            _, (e0x, e0y, e0z), s0 = self.carry
+        else:
+            d0x, d0y, d0z = reference[k][0]
+            # eq. (3): b̃_k = b_k - b^d_k
+            e0x, e0y, e0z = bx - d0x, by - d0y, bz - d0z
+            # V_k of eq. (5), diagonal P (the scalar law's zero products add exact zeros)
+            v0 = 0.5 * (e0x * (pa * e0x) + e0y * (pe * e0y) + e0z * (pi * e0z))
+            s0 = np.maximum(np.float_power(2.0 * v0, r), DENOMINATOR_FLOOR)  # (b̃_kᵀPb̃_k)^{1-1/p}
+        # eq. (4): b_{k+1} = b_k + Δt v_k, b̃_{k+1} = b_{k+1} - b^d_{k+1}
+        position = [bx + dt * vx, by + dt * vy, bz + dt * vz]
+        e1x, e1y, e1z = position[0] - d1x, position[1] - d1y, position[2] - d1z
+        q1 = e1x * (pa * e1x) + e1y * (pe * e1y) + e1z * (pi * e1z)
+        s1 = np.float_power(q1, r)                                   # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
         # Lemma 3.2: ṽ_k Δt = b̃_{k+1} - b̃_k
         wx, wy, wz = e1x - e0x, e1y - e0y, e1z - e0z
-        # V_k of eq. (5) with a diagonal P (the scalar law's zero products add exact zeros)
-        v0 = 0.5 * (e0x * (pa * e0x) + e0y * (pe * e0y) + e0z * (pi * e0z))
-        s0 = np.maximum(np.float_power(2.0 * v0, r), DENOMINATOR_FLOOR)  # (b̃_kᵀPb̃_k)^{1-1/p}
-        s1 = np.float_power(e1x * (pa * e1x) + e1y * (pe * e1y) + e1z * (pi * e1z), r)
         # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}
         c0 = beta / s0
         lx, ly, lz = wx + c0 * (e1x + e0x), wy + c0 * (e1y + e0y), wz + c0 * (e1z + e0z)
@@ -516,7 +552,10 @@ class _DiscreteStep:
         f = (kk * (nx - vx) - mgx, kk * (ny - vy) - mgy, kk * (nz - vz) - mgz)
         if self.clip:
             f = _saturate(f, self.limit)
-        return f, (e0x, e0y, e0z), 0.5 * ll                          # 𝒱_k, eq. (25)
+        exact = bool((2.0 * (0.5 * q1) == q1).all())
+        self.carry = ((position, (e1x, e1y, e1z), np.maximum(s1, DENOMINATOR_FLOOR))
+                      if exact else None)
+        return f, (e0x, e0y, e0z), 0.5 * ll, position                # 𝒱_k, eq. (25)
 
 
 class _ContinuousStep:
@@ -558,7 +597,7 @@ class _ContinuousStep:
              m * (-k_s * sz - dz + adz - gz))
         if self.clip:
             f = _saturate(f, self.limit)
-        return f, (ex, ey, ez), 0.5 * ss
+        return f, (ex, ey, ez), 0.5 * ss, None
 
 
 def _saturate(f, limit):
