@@ -1,1 +1,7 @@
 """The ``dftc_sim`` program: runs scenarios offline (core only) or over ROS 2 topics."""
+
+from dftc_ros.core.errors import DftcError
+
+
+class RunFailed(DftcError):
+    """A run that did not complete (a node died, a time-out, an incomplete bag): exit code 1."""

@@ -19,16 +19,14 @@ import time
 from pathlib import Path
 
 from dftc_ros.config import write_params
-from dftc_ros.core.errors import DftcError
 from dftc_ros.core.simulate import Run, steps_for
+from dftc_ros.sim import RunFailed
 
 NODES = ('lgvi_plant', 'fts_controller', 'trajectory_publisher')
 RUN_POLL = 0.05        # s between supervision checks
 STOP_GRACE = (4.0, 2.0)  # s to wait after SIGINT, then after SIGTERM, before SIGKILL
 
 
-class RunFailed(DftcError):
-    """The ROS run did not complete: a node died, timed out, or the bag is incomplete."""
 
 
 def node_command(name: str) -> list[str]:

@@ -17,8 +17,8 @@ import numpy as np
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from dftc_ros.core.errors import DftcError
 from dftc_ros.core.simulate import Run
+from dftc_ros.sim import RunFailed
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -83,12 +83,13 @@ class BagRecorder:
 
 
 def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -> Run:
-    """Rebuild a :class:`Run` from the odom, force_setpoint, reference and certificate
-    messages of a bag: run.csv then shows what crossed the wire.
+    """Rebuild a :class:`Run` from the messages of a bag, so run.csv shows the wire.
+
+    It reads odom, force_setpoint, reference and certificate.
 
     Raises
     ------
-    DftcError
+    RunFailed
         If a sample k = 0 ... N is missing for any of those topics.
     """
     from dftc_ros.core.simulate import steps_for
@@ -125,7 +126,7 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
                for k in range(n + 1) if k not in table]
     if missing:
         label, k = missing[0]
-        raise DftcError(f'the bag {path} lacks {label} for sample k = {k} '
+        raise RunFailed(f'the bag {path} lacks {label} for sample k = {k} '
                         f'({len(missing)} samples missing in all)')
     ks = range(n + 1)
     position = np.array([odom[k][0] for k in ks])

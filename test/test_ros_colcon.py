@@ -1,0 +1,72 @@
+"""``colcon build`` installs the package the ROS way, and ``ros2 run``'s executable works."""
+
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+from conftest import REPO, wait_until
+
+pytestmark = pytest.mark.ros
+
+EXECUTABLES = ('trajectory_publisher', 'fts_controller', 'lgvi_plant', 'dftc_sim')
+
+
+@pytest.fixture(scope='module')
+def install(tmp_path_factory):
+    root = tmp_path_factory.mktemp('colcon')
+    colcon = os.path.join(os.path.dirname(sys.executable), 'colcon')
+    result = subprocess.run(
+        [colcon, 'build', '--base-paths', REPO, '--build-base', str(root / 'build'),
+         '--install-base', str(root / 'install')],
+        cwd=root, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return root / 'install'
+
+
+def sourced(install, command):
+    """Run ``command`` in bash after ``source install/setup.bash``, as a ROS user would."""
+    return ['bash', '-c', f'source {install}/setup.bash && {command}']
+
+
+def test_colcon_installs_executables_and_configs(install):
+    lib = install / 'dftc_ros' / 'lib' / 'dftc_ros'
+    for name in EXECUTABLES:
+        assert os.access(lib / name, os.X_OK), name
+    config = install / 'dftc_ros' / 'share' / 'dftc_ros' / 'config'
+    assert {p.name for p in config.glob('*.yaml')} >= {
+        'paper_dt0p01.yaml', 'paper_dt0p05.yaml', 'paper_dt0p1.yaml', 'enu_helix.yaml'}
+    marker = install / 'dftc_ros' / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    assert (marker / 'dftc_ros').exists()
+    assert (install / 'dftc_ros' / 'share' / 'dftc_ros' / 'package.xml').exists()
+
+
+def test_sourced_workspace_imports_the_installed_copy(install):
+    # cwd outside the source tree: ``python -c`` puts the cwd first on sys.path
+    result = subprocess.run(
+        sourced(install, 'python -c "import dftc_ros; print(dftc_ros.__file__)"'),
+        capture_output=True, text=True, timeout=60, cwd=install)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip().startswith(str(install)), result.stdout
+
+
+def test_installed_controller_runs_like_ros2_run(install, probe, tmp_path):
+    share = install / 'dftc_ros' / 'share' / 'dftc_ros' / 'config' / 'paper_dt0p01.yaml'
+    exe = install / 'dftc_ros' / 'lib' / 'dftc_ros' / 'fts_controller'
+    log = open(tmp_path / 'controller.log', 'wb')
+    process = subprocess.Popen(sourced(install, f'exec {exe} --ros-args --params-file {share}'),
+                               stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                               cwd=install)
+    try:
+        wait_until(lambda: 'fts_controller' in probe.node.get_node_names(), 20,
+                   'the installed fts_controller to appear in the graph')
+        os.killpg(process.pid, signal.SIGINT)
+        assert process.wait(10) == 0
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+        log.close()
+    text = (tmp_path / 'controller.log').read_text()
+    assert 'discrete FTS law' in text
+    assert 'Traceback' not in text
