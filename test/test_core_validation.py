@@ -1,0 +1,358 @@
+"""Bad input to the core raises a ``ValueError`` subclass that names the value and the rule.
+
+Also: the parameter YAML files, the singular points of the laws, and thrust clipping.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dftc_ros.config import load_params
+from dftc_ros.core.continuous import ContinuousGains, SampledContinuousFTSLaw
+from dftc_ros.core.discrete import DiscreteFTSLaw, DiscreteGains
+from dftc_ros.core.errors import DftcError, InvalidParameterError, InvalidStateError, PreviewError
+from dftc_ros.core.factory import law_from
+from dftc_ros.core.model import State, VehicleModel
+from dftc_ros.core.plant import LGVIPlant
+from dftc_ros.core.simulate import simulate
+from dftc_ros.core.trajectory import Circle, Helix, Hover, Preview, ReferencePoint, grid_index
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+NAN, INF = math.nan, math.inf
+ENU, PAPER = (0.0, 0.0, -9.81), (0.0, 0.0, 9.81)
+
+
+def test_every_core_error_is_a_value_error():
+    for kind in (InvalidParameterError, InvalidStateError, PreviewError):
+        assert issubclass(kind, DftcError)
+        assert issubclass(kind, ValueError)
+
+
+# gains ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('gain', [DiscreteGains, ContinuousGains])
+@pytest.mark.parametrize('value, message', [
+    ((1.0, -2.0, 1.0), r'gain P(_r)? must be positive definite, got \[1.0, 0.0, 0.0, 0.0, -2.0'),
+    ((1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0), r'positive definite.*minors 1, -3, -3'),
+    ((0.0,), r'positive definite, got \[0.0'),
+    ((1.0, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), r'must be symmetric, got \[1.0, 0.5, 0.0'),
+    ((1.0, 2.0), r'needs 1, 3 or 9 values \(scalar, diagonal, 3x3\), got 2'),
+    ((1.0,) * 4, r'got 4'),
+    ((1.0, NAN, 1.0), r'must be finite, got \[1.0, nan, 1.0\]'),
+    ((1.0, INF, 1.0), r'must be finite, got \[1.0, inf, 1.0\]'),
+    ('four', r"must be numbers, got 'four'"),
+])
+def test_bad_gain_matrix_is_refused(gain, value, message):
+    name = 'P' if gain is DiscreteGains else 'P_r'
+    with pytest.raises(InvalidParameterError, match=message) as caught:
+        gain(value)
+    assert f'gain {name} ' in str(caught.value)
+
+
+def test_full_spd_matrix_is_accepted():
+    matrix = (4.0, 1.0, 0.0, 1.0, 3.0, 0.5, 0.0, 0.5, 2.0)
+    assert DiscreteGains(matrix).P == matrix
+    assert DiscreteGains([[4.0, 1.0, 0.0], [1.0, 3.0, 0.5], [0.0, 0.5, 2.0]]).P == matrix
+    assert DiscreteGains((1.0, 2.0, 3.0)).P == (1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 3.0)
+
+
+@pytest.mark.parametrize('build, message', [
+    (lambda: DiscreteGains(beta=0.0), r"parameter 'beta' = 0 is outside \(0, 1e\+06\]"),
+    (lambda: DiscreteGains(beta=-0.5), r"parameter 'beta' = -0.5 is outside \(0"),
+    (lambda: DiscreteGains(beta=NAN), r"parameter 'beta' must be finite, got nan"),
+    (lambda: DiscreteGains(beta=True), r"parameter 'beta' must be a number, got True"),
+    (lambda: DiscreteGains(kappa=0.0), r"parameter 'kappa' = 0 is outside \(0"),
+    (lambda: DiscreteGains(kappa=-1e-3), r"parameter 'kappa' = -0.001 is outside"),
+    (lambda: ContinuousGains(kappa_t=0.0), r"parameter 'kappa_t' = 0 is outside \(0"),
+    (lambda: ContinuousGains(kappa_t=-2.0), r"parameter 'kappa_t' = -2 is outside"),
+    (lambda: DiscreteGains(p=1.0), r"parameter 'p' = 1 is outside \(1, 2\)"),
+    (lambda: DiscreteGains(p=2.0), r"parameter 'p' = 2 is outside \(1, 2\)"),
+    (lambda: DiscreteGains(p=0.5), r"parameter 'p' = 0.5 is outside \(1, 2\)"),
+    (lambda: DiscreteGains(p=2.5), r"parameter 'p' = 2.5 is outside \(1, 2\)"),
+    (lambda: ContinuousGains(p=1.0), r"parameter 'p' = 1 is outside \(1, 2\)"),
+    (lambda: ContinuousGains(p=INF), r"parameter 'p' must be finite, got inf"),
+])
+def test_bad_scalar_gain_is_refused(build, message):
+    with pytest.raises(InvalidParameterError, match=message):
+        build()
+
+
+def test_exponent_just_inside_the_open_interval_is_accepted():
+    assert DiscreteGains(p=math.nextafter(1.0, 2.0)).p > 1.0
+    assert ContinuousGains(p=math.nextafter(2.0, 1.0)).p < 2.0
+
+
+# model ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('build, message', [
+    (lambda: VehicleModel(dt=0.0), r"parameter 'dt' = 0 is outside \(0, 10\]"),
+    (lambda: VehicleModel(dt=-0.01), r"parameter 'dt' = -0.01 is outside \(0, 10\]"),
+    (lambda: VehicleModel(dt=NAN), r"parameter 'dt' must be finite, got nan"),
+    (lambda: VehicleModel(mass=0.0), r"parameter 'mass' = 0 is outside \(0, 10000\]"),
+    (lambda: VehicleModel(mass=-4.0), r"parameter 'mass' = -4 is outside \(0"),
+    (lambda: VehicleModel(gravity=(0.0, 0.0, INF)), r"parameter 'gravity'\[2\] must be finite"),
+    (lambda: VehicleModel(gravity=(0.0, 9.81)), r"parameter 'gravity' has 2 elements; it "
+                                                r'needs 3'),
+    (lambda: DiscreteFTSLaw(VehicleModel(), DiscreteGains(), max_thrust=-1.0),
+     r"parameter 'max_thrust' = -1 is outside \[0"),
+])
+def test_bad_model_is_refused(build, message):
+    with pytest.raises(InvalidParameterError, match=message):
+        build()
+
+
+# states and references --------------------------------------------------------------------
+
+@pytest.mark.parametrize('position, velocity, message', [
+    ((NAN, 0.0, 0.0), (0.0, 0.0, 0.0), r'position is not finite: \(nan, 0.0, 0.0\)'),
+    ((0.0, -INF, 0.0), (0.0, 0.0, 0.0), r'position is not finite: \(0.0, -inf, 0.0\)'),
+    ((0.0, 0.0, 0.0), (0.0, INF, 0.0), r'velocity is not finite: \(0.0, inf, 0.0\)'),
+    ((0.0, 0.0, 0.0), (0.0, 0.0, NAN), r'velocity is not finite'),
+    ((0.0, 0.0), (0.0, 0.0, 0.0), r'position must be 3 numbers, got \(0.0, 0.0\)'),
+    ((2e6, 0.0, 0.0), (0.0, 0.0, 0.0), r'position = \(2e\+06, 0, 0\) exceeds the limit 1e\+06'),
+])
+def test_bad_state_is_refused(position, velocity, message):
+    with pytest.raises(InvalidStateError, match=message):
+        State(position, velocity)
+
+
+@pytest.mark.parametrize('build, message', [
+    (lambda: Hover((NAN, 0.0, 0.0)), r'hover position is not finite: \(nan'),
+    (lambda: Hover((0.0, INF, 0.0)), r'hover position is not finite: \(0.0, inf'),
+    (lambda: Helix(centre=(0.0, INF, 0.0)), r"parameter 'centre'\[1\] must be finite, got inf"),
+    (lambda: Helix(radius_x=NAN), r"parameter 'radius_x' must be finite, got nan"),
+    (lambda: Helix(climb_rate=-INF), r"parameter 'climb_rate' must be finite, got -inf"),
+    (lambda: Helix(omega=INF), r"parameter 'omega' must be finite, got inf"),
+    (lambda: Circle(radius=NAN), r"parameter 'radius' must be finite, got nan"),
+])
+def test_non_finite_reference_is_refused(build, message):
+    with pytest.raises(DftcError, match=message):
+        build()
+
+
+@pytest.mark.parametrize('law', [
+    DiscreteFTSLaw(VehicleModel(4.0, 0.01, PAPER), DiscreteGains()),
+    SampledContinuousFTSLaw(VehicleModel(4.0, 0.01, PAPER), ContinuousGains())])
+@pytest.mark.parametrize('bad', [NAN, INF, -INF])
+@pytest.mark.parametrize('index', [0, 1, 2])
+def test_non_finite_point_in_a_hand_built_preview_raises_not_returns(law, bad, index):
+    # A Preview built by hand is not checked point by point (the ROS conversions and the
+    # trajectories check theirs); the law still refuses to return a non-finite force.
+    zero = (0.0, 0.0, 0.0)
+    points = [ReferencePoint(zero, zero, zero)] * 3
+    if law.preview_points == 1:       # continuous: b_d, v_d or a_d at t_k is bad
+        fields = [zero] * 3
+        fields[index] = (bad, 0.0, 0.0)
+        points[0] = ReferencePoint(*fields)
+    else:                             # discrete: b^d at t_k, t_{k+1} or t_{k+2} is bad
+        points[index] = ReferencePoint((bad, 0.0, 0.0), zero, zero)
+    with pytest.raises(InvalidStateError, match=r'law gave a non-finite force \('):
+        law.force(State((1.0, 0.0, 0.0), zero), Preview(tuple(points), 0.01))
+
+
+def test_preview_shorter_than_the_law_needs_is_refused():
+    state = State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    discrete = DiscreteFTSLaw(VehicleModel(), DiscreteGains())
+    with pytest.raises(PreviewError, match=r'preview has 2 points; this law needs 3'):
+        discrete.force(state, Helix().preview(0, 0.01, 2))
+    continuous = SampledContinuousFTSLaw(VehicleModel(), ContinuousGains())
+    with pytest.raises(PreviewError, match=r'preview has 0 points; this law needs 1'):
+        continuous.force(state, Preview((), 0.01))
+
+
+def test_preview_on_another_grid_is_refused():
+    law = DiscreteFTSLaw(VehicleModel(dt=0.01), DiscreteGains())
+    with pytest.raises(PreviewError, match=r'preview step 0.02 s differs from the model Δt '
+                                           r'0.01 s'):
+        law.force(State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), Helix().preview(0, 0.02, 3))
+
+
+@pytest.mark.parametrize('dt', [0.0, -0.01, NAN])
+def test_preview_step_must_be_positive(dt):
+    with pytest.raises(InvalidParameterError, match=r'preview dt must be positive, got'):
+        Helix().preview(0, dt, 3)
+
+
+def test_time_off_the_grid_is_refused():
+    assert grid_index(0.03, 0.01) == 3
+    with pytest.raises(PreviewError, match=r't = 0.015 s is not on the Δt = 0.01 s grid'):
+        grid_index(0.015, 0.01)
+
+
+# parameter files --------------------------------------------------------------------------
+
+def write(tmp_path, text: str) -> Path:
+    path = tmp_path / 'params.yaml'
+    path.write_text(text)
+    return path
+
+
+def paper_text() -> str:
+    return (CONFIG / 'paper_dt0p01.yaml').read_text()
+
+
+def test_bundled_files_load(tmp_path):
+    for path in sorted(CONFIG.glob('*.yaml')):
+        params = load_params(path)
+        assert set(params) == {'lgvi_plant', 'fts_controller', 'trajectory_publisher'}
+        law_from(params['fts_controller'])
+
+
+@pytest.mark.parametrize('old, new, message', [
+    ('    beta: 0.01\n', '    betta: 0.01\n', r"fts_controller: unknown parameter 'betta'"),
+    ('fts_controller:\n', 'fts_controler:\n', r"unknown node '(/\*\*/)?fts_controler'; "
+                                               r'expected one of lgvi_plant, fts_controller'),
+    ('    beta: 0.01\n', '    beta: -0.01\n', r"parameter 'beta' = -0.01 is outside \(0"),
+    ('    p: 1.2\n', '    p: 2.0\n', r"parameter 'p' = 2 is outside \(1, 2\)"),
+    ('    p: 1.2\n', '    p: fast\n', r"parameter 'p' must be a number, got 'fast'"),
+    ('    P: [4.0]\n', '    P: [4.0, 1.0]\n', r"parameter 'P' has 2 elements; it needs 1 or 3 "
+                                              r'or 9'),
+    ('    P: [4.0]\n', '    P: [1.0, -2.0, 1.0]\n', r'gain P must be positive definite'),
+    ('    mass: 4.0\n', '    mass: 0.0\n', r"parameter 'mass' = 0 is outside"),
+    ('    dt: 0.01\n', '    dt: -0.01\n', r"parameter 'dt' = -0.01 is outside"),
+    ('    scheme: discrete\n', '    scheme: fancy\n', r"parameter 'scheme' = 'fancy' is not "
+                                                      r"one of 'discrete', 'continuous'"),
+    ('    type: helix\n', '    type: spiral\n', r"parameter 'type' = 'spiral' is not one of"),
+    ('    gravity: [0.0, 0.0, 9.81]\n', '    gravity: [0.0, 0.0, .nan]\n',
+     r"parameter 'gravity'\[2\] must be finite, got nan"),
+])
+def test_bad_parameter_file_is_refused(tmp_path, old, new, message):
+    text = paper_text()
+    assert old in text
+    path = write(tmp_path, text.replace(old, new, 1))
+    with pytest.raises(InvalidParameterError, match=message):
+        params = load_params(path)
+        law_from(params['fts_controller'])    # P's SPD check happens when the law is built
+
+
+def test_parameter_file_errors_name_the_file(tmp_path):
+    path = write(tmp_path, paper_text().replace('    beta: 0.01\n', '    beta: 0.0\n'))
+    with pytest.raises(InvalidParameterError, match=str(path).replace('.', r'\.')):
+        load_params(path)
+
+
+@pytest.mark.parametrize('text, message', [
+    ('- just\n- a list\n', r'expected "node_name: ros__parameters: \.\.\."'),
+    ('fts_controller:\n  beta: 0.01\n', r"section 'fts_controller' has no ros__parameters"),
+    ('fts_controller: [unclosed\n', r'not valid YAML'),
+])
+def test_malformed_parameter_file_is_refused(tmp_path, text, message):
+    with pytest.raises(InvalidParameterError, match=message):
+        load_params(write(tmp_path, text))
+
+
+def test_missing_parameter_file_is_refused(tmp_path):
+    with pytest.raises(InvalidParameterError, match=r"'.*nowhere\.yaml' does not exist"):
+        load_params(tmp_path / 'nowhere.yaml')
+
+
+def test_wildcard_section_feeds_every_node_that_declares_the_name(tmp_path):
+    path = write(tmp_path, '/**:\n  ros__parameters:\n    dt: 0.05\n    mass: 2.0\n')
+    params = load_params(path)
+    assert params['lgvi_plant']['dt'] == params['fts_controller']['dt'] == 0.05
+    assert params['trajectory_publisher']['dt'] == 0.05
+    assert params['lgvi_plant']['mass'] == params['fts_controller']['mass'] == 2.0
+
+
+# singular points --------------------------------------------------------------------------
+
+@pytest.mark.parametrize('gravity', [ENU, PAPER])
+@pytest.mark.parametrize('dt', [0.01, 0.1])
+def test_hover_at_the_setpoint_at_rest_gives_the_hover_force(gravity, dt):
+    # b̃_k = 0, b̃_{k+1} = 0, l_k = 0: every denominator of eqs. (16), (27) vanishes.
+    model = VehicleModel(4.0, dt, gravity)
+    setpoint = (0.3, -1.2, 2.0)
+    state, preview = State(setpoint, (0.0, 0.0, 0.0)), Hover(setpoint).preview(0, dt, 3)
+    for law in (DiscreteFTSLaw(model, DiscreteGains()),
+                SampledContinuousFTSLaw(model, ContinuousGains())):
+        command = law.force(state, preview)
+        assert all(math.isfinite(f) for f in command.force)
+        np.testing.assert_allclose(command.force, model.hover_force, rtol=1e-15, atol=1e-12)
+        assert command.certificate.lyapunov == 0.0
+        assert command.certificate.lyapunov_next == 0.0
+    # ... and the vehicle stays there.
+    run = simulate(DiscreteFTSLaw(model, DiscreteGains()), LGVIPlant(model), Hover(setpoint),
+                   state, 20 * dt)
+    assert not run.diverged
+    assert np.abs(run.position_error).max() <= 1e-15
+
+
+def test_start_on_the_helix_gives_the_feed_forward_force():
+    # b_0 = b^d_0 and v_0 = (b^d_1 - b^d_0)/Δt: b̃_0 = b̃_1 = 0 and l_0 = 0; the force is the
+    # pure feed-forward m (b^d_2 - 2 b^d_1 + b^d_0)/Δt² - m g.
+    model, helix = VehicleModel(4.0, 0.05, PAPER), Helix()
+    d0, d1, d2 = (np.array(p.position) for p in helix.preview(0, 0.05, 3).points)
+    state = State(tuple(d0), tuple((d1 - d0) / 0.05))
+    command = DiscreteFTSLaw(model, DiscreteGains()).force(state, helix.preview(0, 0.05, 3))
+    feed_forward = 4.0 * ((d2 - 2 * d1 + d0) / 0.05 ** 2 - np.array(PAPER))
+    np.testing.assert_allclose(command.force, feed_forward, rtol=1e-12, atol=1e-9)
+    assert command.certificate.lyapunov == 0.0
+
+
+def singular_start(name: str, dt: float):
+    """(initial state, trajectory) of three ways to meet b̃_k = 0 with b̃_{k+1} ≠ 0."""
+    helix = Helix()
+    d0, d1 = (np.array(p.position) for p in helix.preview(0, dt, 2).points)
+    return {
+        # on the helix with its discrete velocity: b̃_k = 0 exactly until, at t = 0.5 s,
+        # rounding leaves b̃_k = 0 but b̃_{k+1} ~ 1e-17 m
+        'flying exactly on the helix': (State(tuple(d0), tuple((d1 - d0) / dt)), helix),
+        # initial_position = the helix start (0, 0.6, 0), at rest: b̃_0 = 0, b̃_1 = -Δt v^d_0
+        'at rest on the helix start': (State(tuple(d0), (0.0, 0.0, 0.0)), helix),
+        # passing through a hover setpoint at 1 m/s: b̃_0 = 0, b̃_1 = Δt v_0
+        'through the setpoint at 1 m/s': (State((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
+                                          Hover((0.0, 0.0, 0.0))),
+    }[name]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    'known bug: at b̃_k = 0 exactly with b̃_{k+1} ≠ 0 the discrete law floors '
+    '(b̃_kᵀPb̃_k)^{1-1/p} at DENOMINATOR_FLOOR = 1e-100 instead of taking the β-term of eq. (16) '
+    'as its limit 0, so l_k ~ 1e98 b̃_{k+1} and the force is 1e80-1e100 N; core/batch.py '
+    'mirrors the floor and test_batch.py pins the two together, so both need the fix'))
+@pytest.mark.parametrize('dt, t_final', [(0.01, 10.0), (0.05, 30.0)])
+@pytest.mark.parametrize('name', ['flying exactly on the helix', 'at rest on the helix start',
+                                  'through the setpoint at 1 m/s'])
+def test_zero_position_error_with_motion_gives_a_sane_force(name, dt, t_final):
+    model = VehicleModel(4.0, dt, PAPER)
+    state, trajectory = singular_start(name, dt)
+    run = simulate(DiscreteFTSLaw(model, DiscreteGains()), LGVIPlant(model), trajectory, state,
+                   t_final)
+    assert not run.diverged, run.reason
+    assert np.linalg.norm(run.force, axis=1).max() < 200.0
+    assert np.linalg.norm(run.position_error[-1]) <= 1e-9
+
+
+# thrust clipping --------------------------------------------------------------------------
+
+@pytest.mark.parametrize('scheme', ['discrete', 'continuous'])
+def test_max_thrust_clips_and_flags(scheme):
+    model = VehicleModel(4.0, 0.01, PAPER)
+    state, preview = State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), Helix().preview(0, 0.01, 3)
+    make = {'discrete': lambda limit: DiscreteFTSLaw(model, DiscreteGains(), limit),
+            'continuous': lambda limit: SampledContinuousFTSLaw(model, ContinuousGains(),
+                                                                limit)}[scheme]
+    free = make(0.0).force(state, preview)
+    assert not free.certificate.saturated
+    wanted = np.array(free.force)
+    limit = 0.5 * np.linalg.norm(wanted)
+    clipped = make(limit).force(state, preview)
+    assert clipped.certificate.saturated
+    np.testing.assert_allclose(np.linalg.norm(clipped.force), limit, rtol=1e-14)
+    np.testing.assert_allclose(clipped.force, wanted * 0.5, rtol=1e-14)   # same direction
+    loose = make(2.0 * np.linalg.norm(wanted)).force(state, preview)
+    assert not loose.certificate.saturated
+    assert loose.force == free.force
+
+
+def test_clipping_is_recorded_in_a_run():
+    model = VehicleModel(4.0, 0.01, PAPER)
+    run = simulate(DiscreteFTSLaw(model, DiscreteGains(), max_thrust=41.0), LGVIPlant(model),
+                   Helix(), State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), 5.0)
+    thrust = np.linalg.norm(run.force, axis=1)
+    assert run.saturated.any() and not run.saturated.all()
+    assert thrust.max() <= 41.0 * (1 + 1e-12)
+    np.testing.assert_allclose(thrust[run.saturated], 41.0, rtol=1e-12)
+    assert np.all(thrust[~run.saturated] <= 41.0)
