@@ -88,7 +88,9 @@ class FTSControllerNode(Node):
             self.report(DiagnosticStatus.ERROR, f'rejected odometry: {error}')
             return
         if k == self.last_k and self.last_force is not None:
-            self.force_pub.publish(self.wrench)  # a re-sent sample: repeat the same answer
+            # a re-sent sample: repeat the same answer, computed once
+            self.force_pub.publish(self.wrench)
+            self.certificate_pub.publish(self.certificate)
             return
         if self.preview_for(k) is None:
             self.pending[k] = msg
@@ -127,7 +129,8 @@ class FTSControllerNode(Node):
         lyapunov = command.certificate.lyapunov
         consecutive = self.last_k is not None and k == self.last_k + 1
         delta = lyapunov - self.last_lyapunov if consecutive else 0.0
-        self.certificate_pub.publish(conversions.certificate_message(command, ns, delta))
+        self.certificate = conversions.certificate_message(command, ns, delta)
+        self.certificate_pub.publish(self.certificate)
         self.last_k, self.last_lyapunov, self.last_force = k, lyapunov, command.force
         if command.certificate.saturated:
             self.report(DiagnosticStatus.WARN, 'force clipped at max_thrust: the FTS '

@@ -9,6 +9,10 @@ lockstep (default)
     without an answer it stops with an error instead of waiting for ever.
 realtime
     Step on a wall timer at 1/Δt, holding the last force (zero-order hold).
+
+With ``autostart: false`` the plant publishes sample 0 every 0.05 s and applies no force until
+its ``~/start`` service (std_srvs/Trigger) is called; ``dftc_sim`` uses this to start the run
+only when its recorder has seen every topic.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from dftc_ros.ros.parameters import check_changes, declare_table, undeclared_ove
 from dftc_ros.ros.runner import EXIT_FAILED, EXIT_OK, run_node
 
 RESEND_PERIOD = 0.25  # s, wall time
+HEARTBEAT_PERIOD = 0.05  # s, wall time: sample 0 while waiting for ~/start
 
 
 class LGVIPlantNode(Node):
@@ -72,6 +77,11 @@ class LGVIPlantNode(Node):
             + ('' if self.started else '; waiting for ~/start'))
         if self.started:
             self.publish_sample()
+        else:
+            # Until ~/start, publish sample 0 as a heartbeat: the loop answers it (the force is
+            # not applied), so whoever records the run can see every topic flow before it
+            # starts, and misses nothing.
+            self.heartbeat = self.create_timer(HEARTBEAT_PERIOD, self.publish_sample, clock=wall)
 
     def on_start(self, request, response):
         """~/start: begin the run (for ``autostart: false``)."""
@@ -79,6 +89,7 @@ class LGVIPlantNode(Node):
         response.message = 'started' if not self.started else 'already running'
         if not self.started:
             self.started = True
+            self.heartbeat.cancel()
             self.waiting_since = self.wall.now()
             self.publish_sample()
         return response

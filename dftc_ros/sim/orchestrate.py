@@ -182,6 +182,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     spinner.start()
     env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
     processes = []
+    loop_topics = [t.name for t in _topics(ns)[:5]]
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
 
     def terminate(signum, frame):
@@ -200,9 +201,11 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             processes.append(NodeProcess(name, args, out / 'logs' / f'{name}.log', env))
         start = node.create_client(Trigger, f'{ns}/lgvi_plant/start')
         deadline = time.monotonic() + timeout
-        # Start only when the recorder is matched with every publisher, so it misses nothing.
-        while not (recorder.all_matched() and start.service_is_ready()):
-            _check(processes, deadline, f'waiting for {", ".join(recorder.unmatched()) or "the plant"}')
+        # The plant publishes sample 0 until ~/start and the loop answers it: start only when
+        # the recorder has received it on every topic of the loop, so it misses nothing.
+        while not (recorder.heard(loop_topics) and start.service_is_ready()):
+            silent = ', '.join(recorder.silent(loop_topics)) or 'the ~/start service'
+            _check(processes, deadline, f'waiting for {silent}')
             time.sleep(RUN_POLL)
         future = start.call_async(Trigger.Request())
         while not state['done'].is_set():

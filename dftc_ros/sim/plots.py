@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
@@ -15,7 +16,7 @@ SCHEME_TITLES = {'discrete': 'discrete-time FTS', 'continuous': 'sampled continu
 def plot_run(columns: dict, title: str, path) -> None:
     """Position errors, velocity errors and thrust over time from run.csv columns."""
     t = columns['t']
-    fig, axes = plt.subplots(3, 1, figsize=(7.5, 8.0), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(7.5, 10.0), sharex=True)
     for axis, prefix, label in ((axes[0], 'e', 'position error b̃ (m)'),
                                 (axes[1], 'ev', 'velocity error ṽ (m/s)')):
         for comp, colour in zip('xyz', ('tab:blue', 'tab:orange', 'tab:green')):
@@ -23,10 +24,20 @@ def plot_run(columns: dict, title: str, path) -> None:
         axis.set_ylabel(label)
         axis.grid(True, alpha=0.3)
         axis.legend(loc='upper right', ncol=3)
-    axes[2].plot(t, columns['thrust'], color='tab:red')
-    axes[2].set_ylabel('thrust ‖F‖ (N)')
-    axes[2].set_xlabel('t (s)')
-    axes[2].grid(True, alpha=0.3)
+    norm = np.sqrt(columns['ex'] ** 2 + columns['ey'] ** 2 + columns['ez'] ** 2)
+    floor = 1e-300  # exact zeros drawn at the bottom of the log axis
+    axes[2].semilogy(t, np.maximum(norm, floor), color='tab:purple', label='‖b̃‖ (m)')
+    axes[2].semilogy(t, np.maximum(columns['V'], floor), color='tab:gray',
+                     label=r'$\mathcal{V}_k$')
+    positive = np.concatenate([norm[norm > 0], columns['V'][columns['V'] > 0]])
+    axes[2].set_ylim(bottom=max(1e-40, min(positive.min(initial=1.0), 1e-3) / 10))
+    axes[2].set_ylabel('log scale')
+    axes[2].grid(True, which='both', alpha=0.3)
+    axes[2].legend(loc='upper right', ncol=2)
+    axes[3].plot(t, columns['thrust'], color='tab:red')
+    axes[3].set_ylabel('thrust ‖F‖ (N)')
+    axes[3].set_xlabel('t (s)')
+    axes[3].grid(True, alpha=0.3)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -43,17 +54,17 @@ def plot_sweep(sweep: dict, path) -> None:
     top = max(tops) * 30 if tops else 1.0
     for scheme, rows in sweep.items():
         ok = [r for r in rows if not r['diverged']]
-        axis.semilogy([r['dt'] for r in ok], [max(r['dV_max'], floor) for r in ok],
+        axis.loglog([r['dt'] for r in ok], [max(r['dV_max'], floor) for r in ok],
                       marker=markers.get(scheme, 'o'), label=SCHEME_TITLES.get(scheme, scheme))
         bad = [r for r in rows if r['diverged']]
         if bad:
-            axis.semilogy([r['dt'] for r in bad], [top] * len(bad), 'x', color='red',
+            axis.loglog([r['dt'] for r in bad], [top] * len(bad), 'x', color='red',
                           markersize=9, label=f'{SCHEME_TITLES.get(scheme, scheme)}: diverged')
     axis.axhline(floor, color='grey', lw=0.8, ls=':')
     axis.text(0.005, floor * 3,
               r'no increase of $\mathcal{V}$ at all ($\Delta\mathcal{V}_{max}$ = 0) is drawn here',
               fontsize=8, color='grey')
-    axis.set_xlabel('Δt (s)')
+    axis.set_xlabel('Δt (s), log scale')
     axis.set_ylabel(r'$\Delta\mathcal{V}_{max} = \max(\mathcal{V}_{k+1} - \mathcal{V}_k > 0)$')
     axis.set_title('Largest increase of the Lyapunov value against the sampling period')
     axis.grid(True, which='both', alpha=0.3)

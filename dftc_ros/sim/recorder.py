@@ -68,12 +68,14 @@ class BagRecorder:
                 self.on_message(topic.name, data)
         return record
 
-    def all_matched(self) -> bool:
-        """True when every subscription has at least one matched publisher."""
-        return all(sub.get_publisher_count() > 0 for sub in self.subscriptions)
+    def heard(self, topics) -> bool:
+        """True when at least one message of each of ``topics`` has been recorded."""
+        return not self.silent(topics)
 
-    def unmatched(self) -> list[str]:
-        return [sub.topic_name for sub in self.subscriptions if sub.get_publisher_count() == 0]
+    def silent(self, topics) -> list[str]:
+        """Those of ``topics`` of which nothing has been recorded yet."""
+        with self.lock:
+            return [t for t in topics if self.counts.get(t, 0) == 0]
 
     def close(self):
         with self.lock:

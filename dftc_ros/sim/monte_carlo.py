@@ -1,0 +1,350 @@
+"""``dftc_monte_carlo``: settling-time and ΔV_max distributions over many random vehicles.
+
+Draws N vehicles around a parameter file's values (initial state, mass, gains), runs each of
+them with both laws at each Δt through the batch closed loop of ``dftc_ros.core.batch``
+(offline, core only), and writes the distributions of the settling time and of ΔV_max
+(eq. 35) as one figure, with their quantiles in JSON.
+
+Examples
+--------
+    dftc_monte_carlo --out results/monte_carlo                # 10 000 vehicles, Δt 0.01/0.05/0.1
+    dftc_monte_carlo --vehicles 1000 --dt 0.02 --scheme discrete --out results/mc_small
+    python -m dftc_ros.sim.monte_carlo --params-file config/enu_helix.yaml --csv --out results/e
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+
+from dftc_ros.config import load_params
+from dftc_ros.core.batch import (
+    BatchInitial,
+    BatchRun,
+    ContinuousBatchGains,
+    DiscreteBatchGains,
+    simulate_batch,
+)
+from dftc_ros.core.errors import DftcError, InvalidParameterError
+from dftc_ros.core.factory import trajectory_from
+from dftc_ros.core.model import VehicleModel, gain_matrix
+from dftc_ros.core.plant import Disturbance
+from dftc_ros.sim.cli import resolve_params_file
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+
+SCHEMES = ('discrete', 'continuous')
+COLOURS = {'discrete': 'tab:blue', 'continuous': 'tab:red'}
+TITLES = {'discrete': 'discrete-time FTS', 'continuous': 'sampled continuous FTS'}
+# A ΔV_max above this is a rise of 𝒱, not float noise (Table I: ~1e-38 vs 1e-6 ... 1e-2).
+RISE = 1e-12
+
+
+@dataclass(frozen=True)
+class Spread:
+    """How far the random vehicles lie from the parameter file's values.
+
+    Attributes
+    ----------
+    position : float
+        b_0 = file value + U(-s, s) per axis, m.
+    velocity : float
+        v_0 = file value + U(-s, s) per axis, m/s.
+    gain : float
+        Each of P (per diagonal entry), β, κ, P_r, κ_t is the file value times a log-uniform
+        factor in [1/(1+s), 1+s].
+    mass : float
+        m = file value · U(1-s, 1+s), kg.
+    p : tuple of 2 float
+        p = U(p_lo, p_hi), within (1, 2).
+    """
+
+    position: float = 1.0
+    velocity: float = 0.5
+    gain: float = 1.0
+    mass: float = 0.25
+    p: tuple[float, float] = (1.1, 1.5)
+
+    def __post_init__(self):
+        for name in ('position', 'velocity', 'gain'):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise InvalidParameterError(f'{name} spread must be a finite number >= 0')
+        if not 0.0 <= self.mass < 1.0:
+            raise InvalidParameterError(f'mass spread must be in [0, 1), got {self.mass!r}')
+        lo, hi = self.p
+        if not 1.0 < lo <= hi < 2.0:
+            raise InvalidParameterError(f'p range must satisfy 1 < lo <= hi < 2, got {self.p}')
+
+
+@dataclass
+class Draw:
+    """The random inputs of one Monte Carlo run, shared by every scheme and Δt."""
+
+    initial: BatchInitial
+    mass: np.ndarray
+    discrete: DiscreteBatchGains
+    continuous: ContinuousBatchGains
+
+
+def diagonal(name: str, matrix) -> np.ndarray:
+    """The diagonal of a 9-tuple gain, which the batch loop needs to be diagonal."""
+    m = np.asarray(matrix, dtype=float).reshape(3, 3)
+    if np.any(m != np.diag(np.diag(m))):
+        raise InvalidParameterError(f'{name} must be diagonal for the batch loop, got {m}')
+    return np.diag(m).copy()
+
+
+def draw(params: dict, n: int, spread: Spread, rng: np.random.Generator) -> Draw:
+    """N vehicles around the values of a parameter set (``load_params`` output)."""
+    plant, control = params['lgvi_plant'], params['fts_controller']
+
+    def factor(*shape):
+        top = math.log1p(spread.gain)
+        return np.exp(rng.uniform(-top, top, shape))
+
+    position = np.asarray(plant['initial_position']) + rng.uniform(
+        -spread.position, spread.position, (n, 3))
+    velocity = np.asarray(plant['initial_velocity']) + rng.uniform(
+        -spread.velocity, spread.velocity, (n, 3))
+    mass = plant['mass'] * rng.uniform(1.0 - spread.mass, 1.0 + spread.mass, n)
+    p = rng.uniform(*spread.p, n)
+    P = diagonal('P', gain_matrix('P', control['P'])) * factor(n, 3)
+    P_r = diagonal('P_r', gain_matrix('P_r', control['P_r'])) * factor(n, 3)
+    return Draw(BatchInitial(position, velocity), mass,
+                DiscreteBatchGains(P, control['beta'] * factor(n), control['kappa'] * factor(n),
+                                   p),
+                ContinuousBatchGains(P_r, control['kappa_t'] * factor(n), p))
+
+
+def quantiles(values: np.ndarray) -> dict:
+    """p5, p50, p95 and max of the finite values (None if there are none)."""
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return {'p5': None, 'p50': None, 'p95': None, 'max': None}
+    q = np.quantile(values, [0.05, 0.5, 0.95])
+    return {'p5': float(q[0]), 'p50': float(q[1]), 'p95': float(q[2]),
+            'max': float(values.max())}
+
+
+def summarise(run: BatchRun, seconds: float) -> dict:
+    """The figures of one (scheme, Δt) group."""
+    ok = ~run.diverged
+    settled = ok & np.isfinite(run.settling_time)
+    n = run.vehicles
+    return {
+        'scheme': run.scheme, 'dt': run.dt, 't_final': run.t_final, 'vehicles': n,
+        'diverged': int(run.diverged.sum()),
+        'settled_fraction': float(settled.sum() / n),
+        'settling_tolerance': run.settling_tolerance,
+        'settling_time': quantiles(run.settling_time[settled]),
+        'dV_max': quantiles(run.dv_max[ok]),
+        'dV_max_zero_fraction': float((run.dv_max[ok] == 0.0).sum() / n),
+        'dV_max_rise_fraction': float((run.dv_max[ok] > RISE).sum() / n),
+        'final_position_error': quantiles(run.final_position_error[ok]),
+        'max_thrust': quantiles(run.max_thrust[ok]),
+        'seconds': seconds,
+        'vehicle_steps_per_second': n * (run.steps + 1) / seconds,
+    }
+
+
+def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
+            tolerance: float) -> dict:
+    """Run every (scheme, Δt) group; return {(scheme, dt): (BatchRun, summary)}."""
+    plant, control = params['lgvi_plant'], params['fts_controller']
+    trajectory = trajectory_from(params['trajectory_publisher'])
+    disturbance = Disturbance(plant['disturbance_force'], plant['disturbance_amplitude'],
+                              plant['disturbance_frequency'])
+    results = {}
+    for scheme in schemes:
+        gains = draw_.discrete if scheme == 'discrete' else draw_.continuous
+        for dt in dts:
+            model = VehicleModel(plant['mass'], dt, plant['gravity'])
+            start = time.perf_counter()
+            run = simulate_batch(gains, trajectory, draw_.initial, t_final, model,
+                                 mass=draw_.mass, disturbance=disturbance,
+                                 max_thrust=control['max_thrust'],
+                                 settling_tolerance=tolerance)
+            results[(scheme, dt)] = (run, summarise(run, time.perf_counter() - start))
+    return results
+
+
+def percent(fraction: float) -> str:
+    """A share as a percentage with the digits that make a small one visible: 0.3 %, 12 %."""
+    if fraction == 0.0 or fraction >= 0.1:
+        return f'{fraction:.0%}'
+    return f'{fraction:.1%}' if fraction >= 0.001 else f'{fraction:.2%}'
+
+
+def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> None:
+    """Settling-time histograms (top row) and ΔV_max histograms (bottom row), one column per Δt.
+
+    Bars are in percent of the vehicles of a group; vehicles that never settle (or diverge)
+    are counted in the legends, and ΔV_max = 0 (𝒱 never rises at all) has its own bar.
+    """
+    schemes = sorted({scheme for scheme, _ in results}, key=SCHEMES.index)
+    fig, axes = plt.subplots(2, len(dts), figsize=(4.6 * len(dts) + 0.6, 8.4), squeeze=False)
+    rises = [r.dv_max[~r.diverged] for r, _ in results.values()]
+    positive = np.concatenate([v[v > 0.0] for v in rises] + [np.array([1e-30, 1.0])])
+    lo = math.floor(math.log10(positive.min())) - 1
+    hi = math.ceil(math.log10(positive.max())) + 1
+    edges = np.arange(lo, hi + 0.5, 1.0)
+    zero_at = lo - 1.5
+    for column, dt in enumerate(dts):
+        top, bottom = axes[0, column], axes[1, column]
+        latest = max([float(np.nanmax(r.settling_time, initial=0.0))
+                      for (_, d), (r, _) in results.items() if d == dt] + [0.0])
+        span = min(t_final, max(latest * 1.1, 10 * dt))
+        for scheme in schemes:
+            run, summary = results[(scheme, dt)]
+            ok = ~run.diverged
+            colour = COLOURS[scheme]
+            weight = 100.0 / run.vehicles
+            settled = run.settling_time[ok & np.isfinite(run.settling_time)]
+            label = f'{TITLES[scheme]}: {percent(summary["settled_fraction"])} settle'
+            if settled.size:
+                label += f', median {np.median(settled):.2f} s'
+            if summary['diverged']:
+                label += (f'\n    {summary["diverged"]} diverged '
+                          f'({percent(summary["diverged"] / run.vehicles)})')
+            top.hist(settled, bins=np.linspace(0.0, span, 41), histtype='stepfilled',
+                     alpha=0.35, color=colour, edgecolor=colour, linewidth=1.2,
+                     weights=np.full(settled.size, weight), label=label)
+            dv = run.dv_max[ok]
+            logs = np.log10(dv[dv > 0.0])
+            bottom.hist(logs, bins=edges, histtype='stepfilled', alpha=0.35, color=colour,
+                        edgecolor=colour, linewidth=1.2, weights=np.full(logs.size, weight),
+                        label=f'{TITLES[scheme]}: '
+                              f'{percent(summary["dV_max_rise_fraction"])} rise > {RISE:g}')
+            zeros = int((dv == 0.0).sum())
+            if zeros:
+                bottom.bar(zero_at, zeros * weight, width=0.8, color=colour, alpha=0.35,
+                           edgecolor=colour)
+        top.set_title(f'Δt = {dt:g} s')
+        top.set_xlabel(f'settling time to ‖b̃‖ ≤ {tolerance:g} m (s)')
+        top.set_xlim(0.0, span)
+        bottom.axvspan(zero_at - 0.5, math.log10(RISE), color='grey', alpha=0.1, lw=0)
+        bottom.text((lo + math.log10(RISE)) / 2, 0.55, f'float noise\n(< {RISE:g})',
+                    transform=bottom.get_xaxis_transform(), ha='center', va='center',
+                    fontsize=8, color='dimgrey')
+        step = 5 if hi - lo > 20 else 2
+        ticks = [zero_at] + [x for x in range(lo, hi + 1) if x % step == 0]
+        bottom.set_xticks(ticks, ['0'] + [f'1e{x}' for x in ticks[1:]])
+        bottom.set_xlim(zero_at - 0.8, hi)
+        bottom.set_xlabel(r'$\Delta\mathcal{V}_{max}$ of eq. (35)  (log scale; 0 = never rises)')
+        for axis in (top, bottom):
+            axis.grid(True, alpha=0.3)
+            axis.legend(loc='upper left', fontsize=8, framealpha=0.92)
+            axis.set_ylim(0.0, axis.get_ylim()[1] * 1.45)
+        if column == 0:
+            top.set_ylabel('vehicles (%)')
+            bottom.set_ylabel('vehicles (%)')
+    fig.suptitle(f'Monte Carlo over {n:,} random vehicles per law and Δt (initial state, mass, '
+                 f'gains drawn around the parameter file; t_f = {t_final:g} s)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_csv(results: dict, draw_: Draw, path) -> None:
+    """One row per vehicle and group: inputs and metrics."""
+    columns = ['scheme', 'dt', 'vehicle', 'x0', 'y0', 'z0', 'vx0', 'vy0', 'vz0', 'mass', 'p',
+               'P1', 'P2', 'P3', 'beta_or_kappa_t', 'kappa', 'dV_max', 'settling_time',
+               'final_position_error', 'max_thrust', 'diverged']
+    with open(path, 'w') as out:
+        out.write(','.join(columns) + '\n')
+        for (scheme, dt), (run, _) in results.items():
+            g = draw_.discrete if scheme == 'discrete' else draw_.continuous
+            diag = g.P if scheme == 'discrete' else g.P_r
+            first = g.beta if scheme == 'discrete' else g.kappa_t
+            second = g.kappa if scheme == 'discrete' else np.full(run.vehicles, np.nan)
+            table = np.column_stack([
+                np.arange(run.vehicles), draw_.initial.position, draw_.initial.velocity,
+                draw_.mass, g.p, diag, first, second, run.dv_max, run.settling_time,
+                run.final_position_error, run.max_thrust, run.diverged])
+            for row in table:
+                out.write(f'{scheme},{dt:g},' + ','.join(f'{x:.17g}' for x in row) + '\n')
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line of dftc_monte_carlo."""
+    ap = argparse.ArgumentParser(
+        prog='dftc_monte_carlo', description=__doc__.split('\n\n')[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog='\n'.join(__doc__.split('\n')[6:]))
+    ap.add_argument('--params-file', metavar='YAML', default='paper_dt0p01.yaml',
+                    help='the values the vehicles are drawn around (default: the bundled '
+                         'paper_dt0p01.yaml); P and P_r must be diagonal')
+    ap.add_argument('--vehicles', type=int, default=10000, metavar='N',
+                    help='vehicles per law and Δt (default 10000)')
+    ap.add_argument('--dt', type=float, nargs='+', default=[0.01, 0.05, 0.1], metavar='S',
+                    help='sampling periods, s (default 0.01 0.05 0.1)')
+    ap.add_argument('--t-final', type=float, default=30.0, metavar='S',
+                    help='length of every run, s (default 30)')
+    ap.add_argument('--scheme', choices=SCHEMES, nargs='+', default=list(SCHEMES),
+                    help='laws to run (default both)')
+    ap.add_argument('--settling-tolerance', type=float, default=1e-2, metavar='M',
+                    help='‖b̃‖ bound of the settling time, m (default 0.01)')
+    ap.add_argument('--position-spread', type=float, default=Spread.position, metavar='M')
+    ap.add_argument('--velocity-spread', type=float, default=Spread.velocity, metavar='M/S')
+    ap.add_argument('--gain-spread', type=float, default=Spread.gain, metavar='S',
+                    help='gains times a log-uniform factor in [1/(1+S), 1+S] (default 1)')
+    ap.add_argument('--mass-spread', type=float, default=Spread.mass, metavar='S')
+    ap.add_argument('--p-range', type=float, nargs=2, default=Spread.p, metavar=('LO', 'HI'))
+    ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--csv', action='store_true', help='also write vehicles.csv')
+    ap.add_argument('--out', default='results/monte_carlo', metavar='DIR')
+    ap.add_argument('--quiet', action='store_true')
+    return ap
+
+
+def main(argv=None) -> int:
+    """Entry point of ``dftc_monte_carlo``; returns the exit code."""
+    args = parser().parse_args(argv)
+    out = Path(args.out)
+    try:
+        if args.vehicles < 1:
+            raise InvalidParameterError(f'--vehicles must be >= 1, got {args.vehicles}')
+        if not args.t_final > 0.0:
+            raise InvalidParameterError(f'--t-final must be > 0 s, got {args.t_final}')
+        params = load_params(resolve_params_file(args.params_file))
+        spread = Spread(args.position_spread, args.velocity_spread, args.gain_spread,
+                        args.mass_spread, tuple(args.p_range))
+        vehicles = draw(params, args.vehicles, spread, np.random.default_rng(args.seed))
+        dts = sorted(set(args.dt))
+        results = run_all(params, vehicles, args.scheme, dts, args.t_final,
+                          args.settling_tolerance)
+    except DftcError as error:
+        print(f'dftc_monte_carlo: error: {error}', file=sys.stderr)
+        return 2
+    out.mkdir(parents=True, exist_ok=True)
+    summary = {'params_file': str(args.params_file), 'vehicles': args.vehicles,
+               'seed': args.seed, 't_final': args.t_final, 'spread': asdict(spread),
+               'groups': [s for _, s in results.values()]}
+    (out / 'monte_carlo.json').write_text(json.dumps(summary, indent=2) + '\n')
+    plot(results, dts, args.t_final, args.settling_tolerance, args.vehicles,
+         out / 'monte_carlo.png')
+    if args.csv:
+        write_csv(results, vehicles, out / 'vehicles.csv')
+    if not args.quiet:
+        for s in summary['groups']:
+            st = s['settling_time']['p50']
+            print(f'{s["scheme"]:>10} Δt={s["dt"]:<5g} settled {s["settled_fraction"]:6.1%}'
+                  f' (median {st if st is None else round(st, 3)} s), ΔV_max p50 '
+                  f'{s["dV_max"]["p50"]:.3g}, rise > {RISE:g}: {s["dV_max_rise_fraction"]:.1%},'
+                  f' diverged {s["diverged"]}, {s["vehicle_steps_per_second"] / 1e6:.1f} M '
+                  'vehicle-steps/s')
+        print(f'wrote {out / "monte_carlo.png"}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
