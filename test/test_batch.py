@@ -5,6 +5,8 @@ every sample of b_k, v_k, F_k, b̃_k and 𝒱_k to 1e-12 of that signal's larges
 same metrics (ΔV_max, settling time, final error, peak thrust, divergence).
 """
 
+import json
+
 import numpy as np
 import pytest
 
@@ -177,3 +179,33 @@ def test_inputs_are_checked_and_errors_name_the_vehicle():
     with pytest.raises(InvalidParameterError, match=r'mass\[0\] = -1'):
         simulate_batch(gains, Helix(), BatchInitial(np.zeros((3, 3)), np.zeros((3, 3))), 1.0,
                        VehicleModel(), mass=[-1.0, 1.0, 1.0])
+
+
+def test_monte_carlo_command_writes_the_figure_and_the_quantiles(tmp_path):
+    from dftc_ros.sim import monte_carlo
+    code = monte_carlo.main(['--vehicles', '40', '--dt', '0.05', '0.1', '--t-final', '4',
+                             '--csv', '--quiet', '--out', str(tmp_path)])
+    assert code == 0
+    assert (tmp_path / 'monte_carlo.png').stat().st_size > 10_000
+    summary = json.loads((tmp_path / 'monte_carlo.json').read_text())
+    groups = {(g['scheme'], g['dt']): g for g in summary['groups']}
+    assert set(groups) == {(s, dt) for s in ('discrete', 'continuous') for dt in (0.05, 0.1)}
+    for dt in (0.05, 0.1):
+        # Table I over random vehicles: the sampled continuous law's 𝒱 rises, the discrete's
+        # by float noise at most
+        assert groups[('continuous', dt)]['dV_max_rise_fraction'] > 0.5
+        assert groups[('discrete', dt)]['dV_max']['p50'] < 1e-12
+        assert groups[('discrete', dt)]['vehicles'] == 40
+    rows = (tmp_path / 'vehicles.csv').read_text().splitlines()
+    assert len(rows) == 1 + 4 * 40
+
+
+def test_monte_carlo_refuses_a_full_gain_matrix(tmp_path, capsys):
+    from dftc_ros.sim import monte_carlo
+    params = tmp_path / 'full.yaml'
+    params.write_text('fts_controller:\n  ros__parameters:\n'
+                      '    P: [4.0, 0.5, 0.0, 0.5, 4.0, 0.0, 0.0, 0.0, 4.0]\n')
+    code = monte_carlo.main(['--params-file', str(params), '--vehicles', '4',
+                             '--out', str(tmp_path / 'out')])
+    assert code == 2
+    assert 'P must be diagonal' in capsys.readouterr().err

@@ -47,6 +47,8 @@ COLOURS = {'discrete': 'tab:blue', 'continuous': 'tab:red'}
 TITLES = {'discrete': 'discrete-time FTS', 'continuous': 'sampled continuous FTS'}
 # A ΔV_max above this is a rise of 𝒱, not float noise (Table I: ~1e-38 vs 1e-6 ... 1e-2).
 RISE = 1e-12
+# ΔV_max above 10**OVERFLOW (a diverging vehicle's jump) share one bar at the right.
+OVERFLOW = 3
 
 
 @dataclass(frozen=True)
@@ -146,9 +148,10 @@ def summarise(run: BatchRun, seconds: float) -> dict:
         'settled_fraction': float(settled.sum() / n),
         'settling_tolerance': run.settling_tolerance,
         'settling_time': quantiles(run.settling_time[settled]),
-        'dV_max': quantiles(run.dv_max[ok]),
-        'dV_max_zero_fraction': float((run.dv_max[ok] == 0.0).sum() / n),
-        'dV_max_rise_fraction': float((run.dv_max[ok] > RISE).sum() / n),
+        # over every vehicle: a diverged one's ΔV_max covers the samples before it stopped
+        'dV_max': quantiles(run.dv_max),
+        'dV_max_zero_fraction': float((run.dv_max == 0.0).sum() / n),
+        'dV_max_rise_fraction': float((run.dv_max > RISE).sum() / n),
         'final_position_error': quantiles(run.final_position_error[ok]),
         'max_thrust': quantiles(run.max_thrust[ok]),
         'seconds': seconds,
@@ -188,16 +191,17 @@ def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> 
     """Settling-time histograms (top row) and ΔV_max histograms (bottom row), one column per Δt.
 
     Bars are in percent of the vehicles of a group; vehicles that never settle (or diverge)
-    are counted in the legends, and ΔV_max = 0 (𝒱 never rises at all) has its own bar.
+    are counted in the legends. ΔV_max = 0 (𝒱 never rises at all) has its own bar at the
+    left, ΔV_max > 1e3 (a diverged vehicle's jump before it stopped) one at the right.
     """
     schemes = sorted({scheme for scheme, _ in results}, key=SCHEMES.index)
     fig, axes = plt.subplots(2, len(dts), figsize=(4.6 * len(dts) + 0.6, 8.4), squeeze=False)
-    rises = [r.dv_max[~r.diverged] for r, _ in results.values()]
-    positive = np.concatenate([v[v > 0.0] for v in rises] + [np.array([1e-30, 1.0])])
+    positive = np.concatenate([r.dv_max[r.dv_max > 0.0] for r, _ in results.values()]
+                              + [np.array([1e-30, 1.0])])
     lo = math.floor(math.log10(positive.min())) - 1
-    hi = math.ceil(math.log10(positive.max())) + 1
+    hi = min(math.ceil(math.log10(positive.max())) + 1, OVERFLOW)
     edges = np.arange(lo, hi + 0.5, 1.0)
-    zero_at = lo - 1.5
+    zero_at, over_at = lo - 1.5, hi + 1.5
     for column, dt in enumerate(dts):
         top, bottom = axes[0, column], axes[1, column]
         latest = max([float(np.nanmax(r.settling_time, initial=0.0))
@@ -218,16 +222,19 @@ def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> 
             top.hist(settled, bins=np.linspace(0.0, span, 41), histtype='stepfilled',
                      alpha=0.35, color=colour, edgecolor=colour, linewidth=1.2,
                      weights=np.full(settled.size, weight), label=label)
-            dv = run.dv_max[ok]
+            dv = run.dv_max
             logs = np.log10(dv[dv > 0.0])
+            over = int((logs > hi).sum())
+            logs = logs[logs <= hi]
             bottom.hist(logs, bins=edges, histtype='stepfilled', alpha=0.35, color=colour,
                         edgecolor=colour, linewidth=1.2, weights=np.full(logs.size, weight),
                         label=f'{TITLES[scheme]}: '
                               f'{percent(summary["dV_max_rise_fraction"])} rise > {RISE:g}')
             zeros = int((dv == 0.0).sum())
-            if zeros:
-                bottom.bar(zero_at, zeros * weight, width=0.8, color=colour, alpha=0.35,
-                           edgecolor=colour)
+            for at, count in ((zero_at, zeros), (over_at, over)):
+                if count:
+                    bottom.bar(at, count * weight, width=0.8, color=colour, alpha=0.35,
+                               edgecolor=colour)
         top.set_title(f'Δt = {dt:g} s')
         top.set_xlabel(f'settling time to ‖b̃‖ ≤ {tolerance:g} m (s)')
         top.set_xlim(0.0, span)
@@ -236,9 +243,10 @@ def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> 
                     transform=bottom.get_xaxis_transform(), ha='center', va='center',
                     fontsize=8, color='dimgrey')
         step = 5 if hi - lo > 20 else 2
-        ticks = [zero_at] + [x for x in range(lo, hi + 1) if x % step == 0]
-        bottom.set_xticks(ticks, ['0'] + [f'1e{x}' for x in ticks[1:]])
-        bottom.set_xlim(zero_at - 0.8, hi)
+        ticks = [x for x in range(lo, hi + 1) if x % step == 0]
+        bottom.set_xticks([zero_at] + ticks + [over_at],
+                          ['0'] + [f'1e{x}' for x in ticks] + [f'>1e{hi}'])
+        bottom.set_xlim(zero_at - 0.8, over_at + 0.8)
         bottom.set_xlabel(r'$\Delta\mathcal{V}_{max}$ of eq. (35)  (log scale; 0 = never rises)')
         for axis in (top, bottom):
             axis.grid(True, alpha=0.3)
