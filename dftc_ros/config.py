@@ -28,22 +28,36 @@ def load_params(path) -> dict:
     """
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        text = path.read_text(encoding='utf-8')
     except FileNotFoundError:
         raise InvalidParameterError(f'parameters file {str(path)!r} does not exist') from None
+    except OSError as error:
+        raise InvalidParameterError(
+            f'parameters file {str(path)!r} cannot be read: {error.strerror}') from None
+    except UnicodeDecodeError as error:
+        raise InvalidParameterError(
+            f'parameters file {str(path)!r} is not UTF-8 text (byte {error.start})') from None
+    try:
+        document = yaml.safe_load(text)
     except yaml.YAMLError as error:
-        raise InvalidParameterError(f'{path}: not valid YAML: {error}') from None
+        raise InvalidParameterError(f'{path}: not valid YAML: {_yaml_problem(error)}') from None
     if not isinstance(document, dict):
         raise InvalidParameterError(f'{path}: expected "node_name: ros__parameters: ..."')
     sections = {}
     for key, body in document.items():
+        if not isinstance(key, str):
+            raise InvalidParameterError(f'{path}: node name {key!r} is not a string')
         name = key.strip('/').split('/')[-1]
         if name not in NODE_TABLES and key.strip('/') not in ('**',):
             raise InvalidParameterError(
                 f'{path}: unknown node {key!r}; expected one of {", ".join(NODES)}')
         if not isinstance(body, dict) or 'ros__parameters' not in body:
             raise InvalidParameterError(f'{path}: section {key!r} has no ros__parameters')
-        sections[name] = body['ros__parameters'] or {}
+        values = body['ros__parameters'] or {}
+        if not isinstance(values, dict):
+            raise InvalidParameterError(
+                f'{path}: ros__parameters of {key!r} must map names to values, got {values!r}')
+        sections[name] = values
     shared = sections.pop('**', {})
     result = {}
     for node in NODES:
@@ -54,6 +68,15 @@ def load_params(path) -> dict:
         except InvalidParameterError as error:
             raise InvalidParameterError(f'{path}: {error}') from None
     return result
+
+
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """PyYAML's several-line message as one line: the problem and where it is."""
+    problem = getattr(error, 'problem', None)
+    mark = getattr(error, 'problem_mark', None)
+    if problem and mark is not None:
+        return f'{problem} at line {mark.line + 1}, column {mark.column + 1}'
+    return ' '.join(str(error).split())
 
 
 def with_overrides(params: dict, overrides: dict) -> dict:
