@@ -235,12 +235,27 @@ def test_parameter_file_errors_name_the_file(tmp_path):
 
 @pytest.mark.parametrize('text, message', [
     ('- just\n- a list\n', r'expected "node_name: ros__parameters: \.\.\."'),
+    ('', r'expected "node_name: ros__parameters: \.\.\."'),
     ('fts_controller:\n  beta: 0.01\n', r"section 'fts_controller' has no ros__parameters"),
-    ('fts_controller: [unclosed\n', r'not valid YAML'),
+    ('fts_controller:\n  ros__parameters: [1, 2]\n',
+     r"ros__parameters of 'fts_controller' must map names to values, got \[1, 2\]"),
+    ('1:\n  ros__parameters:\n    beta: 0.01\n', r'node name 1 is not a string'),
+    ('fts_controller: [unclosed\n',
+     r"not valid YAML: expected ',' or '\]', but got '<stream end>' at line 2, column 1$"),
 ])
 def test_malformed_parameter_file_is_refused(tmp_path, text, message):
-    with pytest.raises(InvalidParameterError, match=message):
+    with pytest.raises(InvalidParameterError, match=message) as caught:
         load_params(write(tmp_path, text))
+    assert '\n' not in str(caught.value)
+
+
+def test_unreadable_parameter_file_is_refused(tmp_path):
+    with pytest.raises(InvalidParameterError, match=r'cannot be read: Is a directory'):
+        load_params(tmp_path)
+    path = tmp_path / 'latin1.yaml'
+    path.write_bytes(b'fts_controller:\n  ros__parameters:\n    beta: 0.01  # caf\xe9\n')
+    with pytest.raises(InvalidParameterError, match=r"'.*latin1\.yaml' is not UTF-8 text"):
+        load_params(path)
 
 
 def test_missing_parameter_file_is_refused(tmp_path):
