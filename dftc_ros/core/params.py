@@ -253,3 +253,19 @@ def check_settings(node: str, given: dict) -> Settings:
             continue
         values[name] = table[name].check(value)
     return Settings(node, values)
+
+
+def markdown_table(node: str) -> str:
+    """The parameters of ``node`` as a Markdown table (name, default, unit, range, meaning)."""
+    rows = ['| parameter | default | unit | allowed | read-only | meaning |',
+            '|---|---|---|---|---|---|']
+    for spec in NODE_TABLES[node].values():
+        default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
+        rows.append(f'| `{spec.name}` | `{default}` | {spec.unit or "-"} | {spec.range_text()} '
+                    f'| {"yes" if spec.read_only else "no"} | {spec.description} |')
+    return '\n'.join(rows)
+
+
+if __name__ == '__main__':  # python -m dftc_ros.core.params: the README's parameter tables
+    for _node in NODE_TABLES:
+        print(f'#### `{_node}`\n\n{markdown_table(_node)}\n')

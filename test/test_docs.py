@@ -1,0 +1,15 @@
+"""The README's parameter tables are the table the code reads, not a copy that drifts."""
+
+from pathlib import Path
+
+from dftc_ros.core.params import NODE_TABLES, markdown_table
+
+README = Path(__file__).resolve().parents[1] / 'README.md'
+
+
+def test_readme_parameter_tables_are_generated_from_the_code():
+    text = README.read_text()
+    block = text.split('<!-- params:begin -->')[1].split('<!-- params:end -->')[0]
+    for node in NODE_TABLES:
+        assert markdown_table(node) in block, f'README table of {node} is stale: ' \
+            'regenerate it with python -m dftc_ros.core.params'
