@@ -154,8 +154,11 @@ PLANT = _table(
     ParamSpec('disturbance_frequency', DOUBLE, 0.0, 'Hz',
               'frequency of the sinusoidal disturbance', 0.0, 1e3),
     ParamSpec('force_timeout', DOUBLE, 5.0, 's',
-              'wall time the lockstep plant waits for a force before it gives up', 0.0, 3600.0,
-              open_min=True),
+              'wall time without a force setpoint: lockstep gives up and stops; realtime '
+              'applies stale_force', 0.0, 3600.0, open_min=True),
+    ParamSpec('stale_force', STRING, 'zero', '', 'realtime: force applied once the last '
+              'setpoint is older than force_timeout (hold = keep it, zero = none)',
+              choices=('hold', 'zero')),
     ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of odom (REP-105)'),
     ParamSpec('body_frame', STRING, 'base_link', '', 'child_frame_id of odom (REP-105)'),
     ParamSpec('autostart', BOOL, True, '', 'lockstep: publish the first sample at once; if '
@@ -182,6 +185,14 @@ CONTROLLER = _table(
     ParamSpec('max_thrust', DOUBLE, 0.0, 'N', 'clip ‖F‖ to this value; 0 means no limit',
               0.0, _BIG),
     ParamSpec('world_frame', STRING, 'odom', '', 'frame the odometry pose must be given in'),
+    ParamSpec('odom_timeout', DOUBLE, 0.5, 's', 'wall time without valid odometry after which '
+              'the controller enters its failsafe', 0.0, 60.0, open_min=True),
+    ParamSpec('failsafe', STRING, 'hold', '', 'output while odometry is stale: hold = the '
+              'hover force -m g, zero = no force', choices=('hold', 'zero')),
+    ParamSpec('position_limit', DOUBLE, 1e4, 'm', 'odometry or reference positions beyond '
+              'this magnitude are rejected as absurd', 0.0, _BIG, open_min=True),
+    ParamSpec('speed_limit', DOUBLE, 1e3, 'm/s', 'odometry velocities beyond this magnitude '
+              'are rejected as absurd', 0.0, _BIG, open_min=True),
 )
 
 TRAJECTORY = _table(

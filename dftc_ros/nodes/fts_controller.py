@@ -1,9 +1,17 @@
 """fts_controller: odom + reference in, force_setpoint out, with its stability certificate.
 
-For each odometry sample (stamp t_k) it publishes one geometry_msgs/WrenchStamped stamped
-t_k in the world frame, the certificate (std_msgs/Float64MultiArray labelled by
-``conversions.CERTIFICATE_FIELDS``) and, at most once a second or when the level changes,
-/diagnostics. All maths is in ``dftc_ros.core``.
+For each valid odometry sample (stamp t_k) it publishes one geometry_msgs/WrenchStamped
+stamped t_k in the world frame, the certificate (std_msgs/Float64MultiArray labelled by
+``conversions.CERTIFICATE_FIELDS``) and /diagnostics (on every change of level or message,
+else once a second). All maths is in ``dftc_ros.core``; this node screens inputs, keeps the
+preview, and reports.
+
+Faults (docs/reliability.md): an invalid odometry or reference (non-finite, absurd, wrong
+frame, off the Δt grid, a stamp that goes backwards or repeats with another state, a preview
+too short) is rejected: no force is computed from it, ERROR goes to /diagnostics, and the
+actuator keeps the last command. Odometry older than ``odom_timeout`` (wall) switches to the
+``failsafe`` output, published every Δt, until valid odometry returns. A lost sample is
+noticed: 𝒱_k - 𝒱_{k-1} is only formed from consecutive samples.
 """
 
 from __future__ import annotations
@@ -14,6 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -26,10 +35,11 @@ from dftc_ros.ros import conversions, qos
 from dftc_ros.ros.parameters import check_changes, declare_table, undeclared_overrides
 from dftc_ros.ros.runner import run_node
 
-#: 𝒱 may rise by this much (relative to 𝒱_k, plus an absolute floor) from rounding alone.
+#: 𝒱 may rise by this much relative to 𝒱_k from rounding alone (Table I: ≤ 1e-26 absolute).
 FLOAT_NOISE = 1e-9
 DIAGNOSTICS_PERIOD = 1.0  # s, wall
 MAX_PENDING = 50
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
 
 class FTSControllerNode(Node):
@@ -44,13 +54,18 @@ class FTSControllerNode(Node):
         self.law = law_from(self.settings)
         self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
         self.references = {}          # k -> ReferencePoint, from the reference topic
-        self.pending = {}             # k -> Odometry waiting for its preview
-        self.last_k = None
+        self.pending = {}             # k -> State waiting for its preview
+        self.last_k = None            # last answered sample
+        self.last_state = None
         self.last_lyapunov = None
-        self.last_force = None
         self.wrench = WrenchStamped()
-        self.status = (DiagnosticStatus.OK, 'waiting for odometry')
+        self.certificate = None
+        self.gaps = 0
+        self.rejected = 0
+        self.status = (OK, 'waiting for odometry')
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.last_valid_odom = None   # wall time of the last valid odometry
+        self.in_failsafe = False
         self.last_diagnostics = None
         self.force_pub = self.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
         self.certificate_pub = self.create_publisher(Float64MultiArray, 'certificate',
@@ -59,8 +74,14 @@ class FTSControllerNode(Node):
                                                      qos.DIAGNOSTICS)
         self.reference_sub = self.create_subscription(
             MultiDOFJointTrajectory, 'reference', self.on_reference, qos.CONTROL)
-        self.odom_sub = self.create_subscription(Odometry, 'odom', self.on_odometry,
-                                                 qos.CONTROL)
+        # No QoS deadline is requested: publishers that offer none (most odometry sources)
+        # would not match. A lost publisher is seen through liveliness, stale data by the
+        # odom_timeout watchdog below.
+        self.odom_sub = self.create_subscription(
+            Odometry, 'odom', self.on_odometry, qos.CONTROL,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
+        self.watchdog = self.create_timer(self.settings['dt'], self.on_watchdog,
+                                          clock=self.wall)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.get_logger().info(f"{self.settings['scheme']} FTS law, dt = {self.settings['dt']} s")
 
@@ -68,9 +89,17 @@ class FTSControllerNode(Node):
     def on_reference(self, msg: MultiDOFJointTrajectory):
         """Store the preview points by grid index; serve odometry that waited for them."""
         try:
-            points = conversions.trajectory_to_preview(msg, self.dt_ns)
+            if msg.header.frame_id != self.settings['world_frame']:
+                raise DftcError(f"frame_id {msg.header.frame_id!r} is not the world frame "
+                                f"{self.settings['world_frame']!r}")
+            if len(msg.points) < self.law.preview_points:
+                raise DftcError(f'{len(msg.points)} points; the {self.settings["scheme"]} law '
+                                f'needs {self.law.preview_points} (t_k ... t_k+'
+                                f'{self.law.preview_points - 1})')
+            points = conversions.trajectory_to_preview(msg, self.dt_ns,
+                                                       self.settings['position_limit'])
         except DftcError as error:
-            self.report(DiagnosticStatus.ERROR, f'rejected reference: {error}')
+            self.reject(f'rejected reference: {error}')
             return
         self.references.update(points)
         if self.last_k is not None:  # forget what lies behind the loop
@@ -81,23 +110,39 @@ class FTSControllerNode(Node):
                 self.answer(k, self.pending.pop(k))
 
     def on_odometry(self, msg: Odometry):
-        """Answer odom_k with F_k, or keep it until the preview for k arrives."""
+        """Screen odom_k; answer it with F_k, or keep it until the preview for k arrives."""
         try:
             k = conversions.stamp_index(conversions.from_time(msg.header.stamp), self.dt_ns)
+            if msg.header.frame_id != self.settings['world_frame']:
+                raise DftcError(f"frame_id {msg.header.frame_id!r} is not the world frame "
+                                f"{self.settings['world_frame']!r}")
+            state = conversions.odometry_to_state(msg, self.settings['position_limit'],
+                                                  self.settings['speed_limit'])
         except DftcError as error:
-            self.report(DiagnosticStatus.ERROR, f'rejected odometry: {error}')
+            self.reject(f'rejected odometry: {error}')
             return
-        if k == self.last_k and self.last_force is not None:
-            # a re-sent sample: repeat the same answer, computed once
-            self.force_pub.publish(self.wrench)
-            self.certificate_pub.publish(self.certificate)
+        if self.last_k is not None and k <= self.last_k:
+            if k == self.last_k and state == self.last_state and self.certificate is not None:
+                # a re-sent sample (the lockstep plant does this): repeat the same answer
+                self.last_valid_odom = self.wall.now()
+                self.force_pub.publish(self.wrench)
+                self.certificate_pub.publish(self.certificate)
+                return
+            what = 'repeats with another state' if k == self.last_k else 'went backwards'
+            self.reject(f'rejected odometry: stamp {k * self.dt_ns * 1e-9:.6f} s {what} '
+                        f'(last {self.last_k * self.dt_ns * 1e-9:.6f} s)')
             return
+        self.last_valid_odom = self.wall.now()
         if self.preview_for(k) is None:
-            self.pending[k] = msg
+            self.pending[k] = state
             while len(self.pending) > MAX_PENDING:
                 del self.pending[min(self.pending)]
             return
-        self.answer(k, msg)
+        self.answer(k, state)
+
+    def on_liveliness(self, event):
+        if event.alive_count == 0 and self.last_valid_odom is not None:
+            self.report(ERROR, 'odometry publisher lost (liveliness)')
 
     def preview_for(self, k: int):
         points = []
@@ -109,37 +154,57 @@ class FTSControllerNode(Node):
         return Preview(tuple(points), self.settings['dt'])
 
     # -- the law ----------------------------------------------------------------------------
-    def answer(self, k: int, msg: Odometry):
-        """Compute and publish F_k, the certificate and (throttled) diagnostics."""
-        if msg.header.frame_id != self.settings['world_frame']:
-            self.report(DiagnosticStatus.ERROR,
-                        f"odometry frame_id {msg.header.frame_id!r} is not the world frame "
-                        f"{self.settings['world_frame']!r}")
-            return
+    def answer(self, k: int, state):
+        """Compute and publish F_k and the certificate; report."""
         try:
-            state = conversions.odometry_to_state(msg)
             command = self.law.force(state, self.preview_for(k))
         except DftcError as error:
-            self.report(DiagnosticStatus.ERROR, f'no force for t_k = {k * self.dt_ns * 1e-9}: '
-                                                f'{error}')
+            self.reject(f'no force for t_k = {k * self.dt_ns * 1e-9:.6f} s: {error}')
             return
         ns = k * self.dt_ns
         self.force_pub.publish(conversions.force_to_wrench(
             command.force, ns, self.settings['world_frame'], self.wrench))
         lyapunov = command.certificate.lyapunov
         consecutive = self.last_k is not None and k == self.last_k + 1
-        delta = lyapunov - self.last_lyapunov if consecutive else 0.0
+        gap = self.last_k is not None and k > self.last_k + 1
+        self.gaps += gap
+        delta = lyapunov - self.last_lyapunov if consecutive and self.last_lyapunov is not None \
+            else 0.0
         self.certificate = conversions.certificate_message(command, ns, delta)
         self.certificate_pub.publish(self.certificate)
-        self.last_k, self.last_lyapunov, self.last_force = k, lyapunov, command.force
+        recovered = self.status[0] == ERROR or self.in_failsafe
+        self.last_k, self.last_state, self.last_lyapunov = k, state, lyapunov
+        self.in_failsafe = False
+        values = {'t': ns * 1e-9, 'V': lyapunov, 'gaps': self.gaps, 'rejected': self.rejected}
         if command.certificate.saturated:
-            self.report(DiagnosticStatus.WARN, 'force clipped at max_thrust: the FTS '
-                                               'certificate does not hold while clipped')
-        elif delta > FLOAT_NOISE * max(lyapunov, 1e-12):
-            self.report(DiagnosticStatus.WARN, f'Lyapunov value increased by {delta:.3e} '
-                                               f'at t = {ns * 1e-9:.6f} s')
+            self.report(WARN, 'force clipped at max_thrust: the FTS certificate does not '
+                              'hold while clipped, so a rise of V is expected', values)
+        elif gap and not recovered:
+            self.report(WARN, f'sample gap before t = {ns * 1e-9:.6f} s: the law restarts '
+                              'from this sample', values)
+        elif delta > FLOAT_NOISE * max(lyapunov, 1e-300):
+            self.report(WARN, f'Lyapunov value increased by {delta:.3e} at t = '
+                              f'{ns * 1e-9:.6f} s', values)
         else:
-            self.report(DiagnosticStatus.OK, 'tracking', {'V': lyapunov, 'k': k})
+            self.report(OK, 'recovered: tracking' if recovered else 'tracking', values)
+
+    def on_watchdog(self):
+        """Stale odometry: publish the failsafe output every Δt until odometry returns."""
+        if self.last_valid_odom is None:
+            return
+        age = (self.wall.now() - self.last_valid_odom).nanoseconds * 1e-9
+        if age <= self.settings['odom_timeout']:
+            return
+        self.in_failsafe = True
+        self.last_lyapunov = None  # the recursion restarts from the next valid sample
+        force = (self.law.model.hover_force if self.settings['failsafe'] == 'hold'
+                 else (0.0, 0.0, 0.0))
+        stamp = conversions.from_time(self.get_clock().now().to_msg())
+        self.force_pub.publish(conversions.force_to_wrench(
+            force, stamp, self.settings['world_frame'], WrenchStamped()))
+        self.report(ERROR, f'stale odometry: none valid for {age:.2f} s '
+                           f"(odom_timeout {self.settings['odom_timeout']} s); failsafe "
+                           f"{self.settings['failsafe']}")
 
     # -- parameters and diagnostics ---------------------------------------------------------
     def on_set_parameters(self, params):
@@ -147,19 +212,23 @@ class FTSControllerNode(Node):
         if values is not None:
             self.settings = values
             self.law = law_from(values)
-            self.get_logger().info('gains changed: ' + ', '.join(
+            self.get_logger().info('parameters changed: ' + ', '.join(
                 f'{p.name} = {p.value}' for p in params))
         return result
 
+    def reject(self, reason: str):
+        self.rejected += 1
+        self.report(ERROR, reason, {'rejected': self.rejected})
+
     def report(self, level, message: str, values: dict | None = None):
-        """Publish /diagnostics when the level changes, or once a DIAGNOSTICS_PERIOD."""
+        """Publish /diagnostics on a change of level or message, or once a period."""
         now = self.wall.now()
-        changed = level != self.status[0]
+        changed = (level, message) != self.status
         due = (self.last_diagnostics is None
                or (now - self.last_diagnostics).nanoseconds * 1e-9 >= DIAGNOSTICS_PERIOD)
-        self.status = (level, message)
-        if level == DiagnosticStatus.ERROR:
+        if level == ERROR and (level, message) != self.status:
             self.get_logger().error(message, throttle_duration_sec=1.0)
+        self.status = (level, message)
         if not (changed or due):
             return
         self.last_diagnostics = now

@@ -64,6 +64,8 @@ class LGVIPlantNode(Node):
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.wall = wall
         self.waiting_since = wall.now()
+        self.last_force_time = wall.now()
+        self.stale = False
         if self.settings['mode'] == 'lockstep':
             self.timer = self.create_timer(RESEND_PERIOD, self.on_resend, clock=wall)
         else:
@@ -136,6 +138,10 @@ class LGVIPlantNode(Node):
             return
         if self.settings['mode'] == 'realtime':
             self.force = force
+            self.last_force_time = self.wall.now()
+            if self.stale:
+                self.stale = False
+                self.get_logger().info('force setpoints are back')
             return
         if k != self.k or self.last_step == -1 or not self.started:
             return  # a duplicate, late or early answer: not the one the plant waits for
@@ -155,10 +161,21 @@ class LGVIPlantNode(Node):
         self.publish_sample()
 
     def on_realtime_tick(self):
-        """Realtime: step with the last force held (zero-order hold)."""
+        """Realtime: step with the last force held (zero-order hold), or stale_force."""
         if self.last_step == -1 or not self.started:
             return
-        self.advance(self.force)
+        age = (self.wall.now() - self.last_force_time).nanoseconds * 1e-9
+        force = self.force
+        if age > self.settings['force_timeout']:
+            if not self.stale:
+                self.stale = True
+                self.get_logger().warn(
+                    f'no force setpoint for {age:.2f} s (force_timeout '
+                    f"{self.settings['force_timeout']} s): applying stale_force = "
+                    f"{self.settings['stale_force']}")
+            if self.settings['stale_force'] == 'zero':
+                force = (0.0, 0.0, 0.0)
+        self.advance(force)
 
     def on_set_parameters(self, params):
         result, values = check_changes(PLANT, self.settings, params, plant_from)

@@ -80,11 +80,19 @@ def unit_quaternion(orientation) -> tuple[float, float, float, float]:
     return q
 
 
-def odometry_to_state(msg: Odometry) -> State:
-    """World-frame State from nav_msgs/Odometry; the body-frame twist is rotated to the world."""
-    position = check_vector('odometry position', _xyz(msg.pose.pose.position))
+def odometry_to_state(msg: Odometry, position_limit: float = 1e6,
+                      speed_limit: float = 1e6) -> State:
+    """World-frame State from nav_msgs/Odometry; the body-frame twist is rotated to the world.
+
+    Raises
+    ------
+    InvalidStateError
+        On a non-finite or absurd (beyond the limits, m and m/s) value, or a quaternion that
+        is not of unit norm.
+    """
+    position = check_vector('odometry position', _xyz(msg.pose.pose.position), position_limit)
     q = unit_quaternion(msg.pose.pose.orientation)
-    body = check_vector('odometry twist', _xyz(msg.twist.twist.linear))
+    body = check_vector('odometry twist', _xyz(msg.twist.twist.linear), speed_limit)
     return State(position, rotate(q, body))
 
 
@@ -148,7 +156,8 @@ def preview_to_trajectory(points, start_ns: int, dt_ns: int, frame: str,
     return msg
 
 
-def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int) -> dict[int, ReferencePoint]:
+def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
+                          position_limit: float = 1e6) -> dict[int, ReferencePoint]:
     """{k: ReferencePoint} of a reference message; every point must sit on the Δt grid.
 
     Raises
@@ -166,7 +175,7 @@ def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int) -> dict[int,
         offset = point.time_from_start.sec * 1_000_000_000 + point.time_from_start.nanosec
         k = stamp_index(start + offset, dt_ns)
         position = check_vector(f'reference point {i} position',
-                                _xyz(point.transforms[0].translation))
+                                _xyz(point.transforms[0].translation), position_limit)
         velocity = (check_vector(f'reference point {i} velocity',
                                  _xyz(point.velocities[0].linear))
                     if point.velocities else (0.0, 0.0, 0.0))
