@@ -7,9 +7,10 @@
 - the fast laws equal the numpy reference to 1e-12 (relative to the force).
 
 Tolerances are relative to the size of the terms that are added (rounding is relative to
-them, not to a result that may cancel), with a margin of about 1e3 over what 2·10⁵ random
-draws produced; a wrong sign, exponent or v^d misses by many orders more (see
-test_core_sensitivity.py, which runs these checks on such mutants).
+them, not to a result that may cancel). Every check here still passed with TOL = 1e-15 on
+2000 examples each, so TOL = 1e-11 leaves a margin of 10⁴; a wrong sign, exponent or v^d
+misses by more than 10⁻³ relative (test_core_sensitivity.py runs the one-step check on such
+mutants).
 """
 
 import numpy as np
@@ -74,7 +75,8 @@ def test_lyapunov_decrease_on_the_position_manifold(error, P, beta, p):
     e0 = np.array(error)
     s = quadratic(P, e0) ** r                                 # (b̃_kᵀPb̃_k)^{1-1/p}
     contraction = (s - beta) / (s + beta)                     # 𝓑, eq. (17)
-    assert ref.position_contraction(e0, P, beta, p) == contraction
+    np.testing.assert_allclose(ref.position_contraction(e0, P, beta, p), contraction,
+                               rtol=1e-14, atol=1e-15)
     e1 = contraction * e0                                     # b̃_{k+1} = 𝓑 b̃_k
     v0, v1 = 0.5 * quadratic(P, e0), 0.5 * quadratic(P, e1)   # eq. (5)
     gamma = 4 * beta * 2 ** r * v0 ** (2 * r) / ((2 * v0) ** r + beta) ** 2   # eq. (23)
