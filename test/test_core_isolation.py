@@ -48,6 +48,8 @@ def test_core_module_imports_no_rclpy(module):
     assert found['third_party'] == [], f'{module} imported {found["third_party"]}'
 
 
-def test_probe_sees_a_third_party_import():
-    # The probe itself can fail: yaml is not stdlib, so dftc_ros.config is reported.
-    assert 'yaml' in probe('dftc_ros.config')['third_party']
+def test_probe_would_see_rclpy():
+    # The probe itself can fail: importing rclpy (installed with the ROS wheels) is reported.
+    found = probe('rclpy')
+    assert 'rclpy' in found['rclpy']
+    assert 'rclpy' in found['third_party']
