@@ -28,9 +28,14 @@ unit_vector = st.tuples(finite, finite, finite)
 
 @st.composite
 def spd_matrices(draw):
-    """A random SPD 3×3 gain, row-major 9-tuple: A Aᵀ + c I."""
-    a = np.array(draw(st.lists(finite, min_size=9, max_size=9))).reshape(3, 3)
+    """A random SPD 3×3 gain, row-major 9-tuple: A Aᵀ + c I, or a positive diagonal.
+
+    The laws take a shorter path for a diagonal gain (the paper's P = 4 I, P_r = 5 I).
+    """
     shift = draw(st.floats(0.05, 5.0))
+    if draw(st.booleans()):
+        return tuple(float(x) for x in np.diag([shift + x * x for x in draw(unit_vector)]).ravel())
+    a = np.array(draw(st.lists(finite, min_size=9, max_size=9))).reshape(3, 3)
     return tuple(float(x) for x in (a @ a.T + shift * np.eye(3)).ravel())
 
 
@@ -89,10 +94,10 @@ def test_continuous_force_equals_the_numpy_form(case):
     model, P, _, kappa, p, b, v, bd, vd, ad = case
     gains = ContinuousGains(P, kappa, p)
     law = SampledContinuousFTSLaw(model, gains)
-    if not regular(np.subtract(b, bd)):
+    result = law.force_tuple(b, v, bd, vd, ad)
+    if not regular(np.subtract(b, bd), result[3]):    # b̃ = 0 or s = 0: the numpy form is nan
         return
     ref = reference.continuous_force(model, gains, b, v, bd, vd, ad)
-    result = law.force_tuple(b, v, bd, vd, ad)
     assert_same_force(result[0], ref)
     assert law.force_from(b, v, bd, vd, ad).force == result[0]
 

@@ -526,7 +526,7 @@ class _DiscreteStep:
             d0x, d0y, d0z = reference[k][0]
             # eq. (3): b̃_k = b_k - b^d_k
             e0x, e0y, e0z = bx - d0x, by - d0y, bz - d0z
-            # V_k of eq. (5), diagonal P (the scalar law's zero products add exact zeros)
+            # V_k of eq. (5) with a diagonal P, as in the scalar law's diagonal branch
             v0 = 0.5 * (e0x * (pa * e0x) + e0y * (pe * e0y) + e0z * (pi * e0z))
             s0 = np.maximum(np.float_power(2.0 * v0, r), DENOMINATOR_FLOOR)  # (b̃_kᵀPb̃_k)^{1-1/p}
         # eq. (4): b_{k+1} = b_k + Δt v_k, b̃_{k+1} = b_{k+1} - b^d_{k+1}

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from math import isfinite, sqrt
 
 from dftc_ros.core.certificate import ForceCommand
-from dftc_ros.core.discrete import DENOMINATOR_FLOOR, StepConstants, command
+from dftc_ros.core.discrete import DENOMINATOR_FLOOR, StepConstants, command, is_diagonal
 from dftc_ros.core.errors import InvalidStateError
 from dftc_ros.core.model import Matrix, State, VehicleModel, gain_matrix
 from dftc_ros.core.params import CONTROLLER
@@ -50,7 +50,8 @@ class SampledContinuousFTSLaw(StepConstants):
         m, dt, g = self._model.mass, self._model.dt, self._model.gravity
         gains = self._gains
         r = 1.0 - 1.0 / gains.p
-        return (m, dt, *g, *gains.P_r, gains.kappa_t, r, 2.0 * r, self._max_thrust)
+        return (m, dt, *g, *gains.P_r, gains.kappa_t, r, 2.0 * r, self._max_thrust,
+                is_diagonal(gains.P_r))
 
     def force(self, state: State, preview: Preview) -> ForceCommand:
         """Compute F_k from (b_k, v_k) and b_d, v_d, a_d at t_k."""
@@ -86,7 +87,7 @@ class SampledContinuousFTSLaw(StepConstants):
             If the force is not finite.
         """
         (m, dt, gx, gy, gz, a, bb, c, d, e, f, gg, h, i,
-         kappa_t, r, two_r, max_thrust) = self._constants
+         kappa_t, r, two_r, max_thrust, diagonal) = self._constants
         bx, by, bz = b
         vx, vy, vz = v
         bdx, bdy, bdz = bd
@@ -94,8 +95,14 @@ class SampledContinuousFTSLaw(StepConstants):
         adx, ady, adz = ad
         ex, ey, ez = bx - bdx, by - bdy, bz - bdz                       # b̃
         wx, wy, wz = vx - vdx, vy - vdy, vz - vdz                       # ṽ
-        px, py, pz = a * ex + bb * ey + c * ez, d * ex + e * ey + f * ez, gg * ex + h * ey + i * ez
-        qx, qy, qz = a * wx + bb * wy + c * wz, d * wx + e * wy + f * wz, gg * wx + h * wy + i * wz
+        if diagonal:    # the products with P_r's zeros, dropped, would add exact zeros
+            px, py, pz = a * ex, e * ey, i * ez                          # P_r b̃
+            qx, qy, qz = a * wx, e * wy, i * wz                          # P_r ṽ
+        else:
+            px, py, pz = (a * ex + bb * ey + c * ez, d * ex + e * ey + f * ez,
+                          gg * ex + h * ey + i * ez)
+            qx, qy, qz = (a * wx + bb * wy + c * wz, d * wx + e * wy + f * wz,
+                          gg * wx + h * wy + i * wz)
         w = ex * px + ey * py + ez * pz                                  # b̃ᵀP_r b̃
         if w > 0.0:
             # (b̃ᵀP_r b̃)^{-(1-1/p)}

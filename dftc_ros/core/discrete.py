@@ -7,9 +7,10 @@ why the law takes positions at t_k, t_{k+1}, t_{k+2} and no analytic velocity.
 
 The arithmetic is on plain floats: for 3-vectors CPython floats are several times faster
 than small numpy arrays (docs/benchmarks.md); ``dftc_ros.core.reference`` holds the same
-equations in numpy as the cross-check. :meth:`DiscreteFTSLaw.force_tuple` is the hot path (the
-step constants precomputed, the quadratic forms and the saturation inlined, plain tuples out);
-:meth:`DiscreteFTSLaw.force_from` wraps its result in a :class:`ForceCommand`.
+equations in numpy as the cross-check. :meth:`DiscreteFTSLaw.force_tuple` is the hot path
+(step constants precomputed; quadratic forms and saturation inlined, shorter for a diagonal
+P; plain tuples out); :meth:`DiscreteFTSLaw.force_from` wraps its result in a
+:class:`ForceCommand`.
 """
 
 from __future__ import annotations
@@ -52,6 +53,11 @@ def quadratic_form(P: Matrix, x: float, y: float, z: float) -> float:
     """xᵀ P x for a row-major 3×3 matrix P."""
     a, b, c, d, e, f, g, h, i = P
     return x * (a * x + b * y + c * z) + y * (d * x + e * y + f * z) + z * (g * x + h * y + i * z)
+
+
+def is_diagonal(P: Matrix) -> bool:
+    """True when the off-diagonal entries of a row-major 3×3 matrix are all zero."""
+    return not any(P[i] for i in (1, 2, 3, 5, 6, 7))
 
 
 def saturate(fx: float, fy: float, fz: float, max_thrust: float):
@@ -163,7 +169,7 @@ class DiscreteFTSLaw(StepConstants):
         gains = self._gains
         return (dt, m / dt, 1.0 / dt, m * g[0], m * g[1], m * g[2], *gains.P,
                 gains.beta, 2.0 * gains.beta, gains.kappa, 1.0 - 1.0 / gains.p,
-                self._max_thrust)
+                self._max_thrust, is_diagonal(gains.P))
 
     def force(self, state: State, preview: Preview) -> ForceCommand:
         """Compute F_k from (b_k, v_k) and b^d at t_k, t_{k+1}, t_{k+2}.
@@ -210,7 +216,7 @@ class DiscreteFTSLaw(StepConstants):
             If the force is not finite.
         """
         (dt, k, inv_dt, mgx, mgy, mgz, pa, pb, pc, pd, pe, pf, pg, ph, pi,
-         beta, two_beta, kappa, r, max_thrust) = self._constants
+         beta, two_beta, kappa, r, max_thrust, diagonal) = self._constants
         bx, by, bz = b
         vx, vy, vz = v
         d0x, d0y, d0z = d0
@@ -222,15 +228,19 @@ class DiscreteFTSLaw(StepConstants):
         e1x, e1y, e1z = bx + dt * vx - d1x, by + dt * vy - d1y, bz + dt * vz - d1z
         # Lemma 3.2: ṽ_k Δt = b̃_{k+1} - b̃_k
         wx, wy, wz = e1x - e0x, e1y - e0y, e1z - e0z
-        v0 = 0.5 * (e0x * (pa * e0x + pb * e0y + pc * e0z)      # V_k, eq. (5)
-                    + e0y * (pd * e0x + pe * e0y + pf * e0z)
-                    + e0z * (pg * e0x + ph * e0y + pi * e0z))
+        if diagonal:    # the products with P's zeros, dropped, would add exact zeros
+            q0 = e0x * (pa * e0x) + e0y * (pe * e0y) + e0z * (pi * e0z)
+            q1 = e1x * (pa * e1x) + e1y * (pe * e1y) + e1z * (pi * e1z)
+        else:
+            q0 = (e0x * (pa * e0x + pb * e0y + pc * e0z) + e0y * (pd * e0x + pe * e0y + pf * e0z)
+                  + e0z * (pg * e0x + ph * e0y + pi * e0z))
+            q1 = (e1x * (pa * e1x + pb * e1y + pc * e1z) + e1y * (pd * e1x + pe * e1y + pf * e1z)
+                  + e1z * (pg * e1x + ph * e1y + pi * e1z))
+        v0 = 0.5 * q0                                            # V_k, eq. (5)
         s0 = (2.0 * v0) ** r                                     # (b̃_kᵀPb̃_k)^{1-1/p}
         if s0 < DENOMINATOR_FLOOR:
             s0 = DENOMINATOR_FLOOR
-        s1 = (e1x * (pa * e1x + pb * e1y + pc * e1z)             # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
-              + e1y * (pd * e1x + pe * e1y + pf * e1z)
-              + e1z * (pg * e1x + ph * e1y + pi * e1z)) ** r
+        s1 = q1 ** r                                             # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
         # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}
         c0 = beta / s0
         lx, ly, lz = wx + c0 * (e1x + e0x), wy + c0 * (e1y + e0y), wz + c0 * (e1z + e0z)
