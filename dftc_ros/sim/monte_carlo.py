@@ -7,9 +7,9 @@ them with both laws at each Δt through the batch closed loop of ``dftc_ros.core
 
 Examples
 --------
-    dftc_monte_carlo --out results/monte_carlo                # 10 000 vehicles, Δt 0.01/0.05/0.1
-    dftc_monte_carlo --vehicles 1000 --dt 0.02 --scheme discrete --out results/mc_small
-    python -m dftc_ros.sim.monte_carlo --params-file config/enu_helix.yaml --csv --out results/e
+    python -m dftc_ros.sim.monte_carlo --out results/monte_carlo   # 10 000 vehicles, 3 Δt
+    python -m dftc_ros.sim.monte_carlo --vehicles 1000 --dt 0.02 --scheme discrete
+    python -m dftc_ros.sim.monte_carlo --params-file config/enu_helix.yaml --csv --out res/e
 """
 
 from __future__ import annotations
@@ -301,16 +301,21 @@ def parser() -> argparse.ArgumentParser:
                     help='laws to run (default both)')
     ap.add_argument('--settling-tolerance', type=float, default=1e-2, metavar='M',
                     help='‖b̃‖ bound of the settling time, m (default 0.01)')
-    ap.add_argument('--position-spread', type=float, default=Spread.position, metavar='M')
-    ap.add_argument('--velocity-spread', type=float, default=Spread.velocity, metavar='M/S')
+    ap.add_argument('--position-spread', type=float, default=Spread.position, metavar='M',
+                    help='b_0 = file value + U(-M, M) per axis, m (default 1)')
+    ap.add_argument('--velocity-spread', type=float, default=Spread.velocity, metavar='M/S',
+                    help='v_0 = file value + U(-M/S, M/S) per axis, m/s (default 0.5)')
     ap.add_argument('--gain-spread', type=float, default=Spread.gain, metavar='S',
                     help='gains times a log-uniform factor in [1/(1+S), 1+S] (default 1)')
-    ap.add_argument('--mass-spread', type=float, default=Spread.mass, metavar='S')
-    ap.add_argument('--p-range', type=float, nargs=2, default=Spread.p, metavar=('LO', 'HI'))
-    ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--mass-spread', type=float, default=Spread.mass, metavar='S',
+                    help='m = file value · U(1-S, 1+S) (default 0.25)')
+    ap.add_argument('--p-range', type=float, nargs=2, default=Spread.p, metavar=('LO', 'HI'),
+                    help='p = U(LO, HI), 1 < LO <= HI < 2 (default 1.1 1.5)')
+    ap.add_argument('--seed', type=int, default=0, help='of the random draw (default 0)')
     ap.add_argument('--csv', action='store_true', help='also write vehicles.csv')
-    ap.add_argument('--out', default='results/monte_carlo', metavar='DIR')
-    ap.add_argument('--quiet', action='store_true')
+    ap.add_argument('--out', default='results/monte_carlo', metavar='DIR',
+                    help='output folder (default results/monte_carlo)')
+    ap.add_argument('--quiet', action='store_true', help='print nothing but errors')
     return ap
 
 
