@@ -1,5 +1,5 @@
 # The paper's helix flown in REP-103 ENU (z up, gravity -9.81 along z): it climbs.
-# Peak thrust is higher than in the paper (about 61 N instead of 46 N) because the vehicle
+# Peak thrust is higher than in the paper (54.8 N instead of 45.9 N) because the vehicle
 # now works against gravity while it climbs.
 /**/lgvi_plant:
   ros__parameters:

@@ -54,8 +54,28 @@ def node_pids(sim):
     return pids
 
 
+def stale_segments():
+    """Fast DDS shared-memory lock files that nobody holds (left by a killed process)."""
+    import fcntl
+    stale = set()
+    for lock in Path('/dev/shm').glob('fastrtps_*_el'):
+        try:
+            fd = os.open(lock, os.O_RDWR)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            stale.add(lock.name)
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
+    return stale
+
+
 @pytest.mark.parametrize('victim', ['fts_controller', 'lgvi_plant', 'trajectory_publisher'])
-def test_killed_node_ends_dftc_sim_naming_it(tmp_path, victim):
+def test_killed_node_ends_dftc_sim_naming_it(tmp_path, victim, fault_matrix):
+    stale_before = stale_segments()
     sim = start_sim(tmp_path)
     try:
         pids = wait_until(lambda: len(node_pids(sim)) == 3 and node_pids(sim), 30,
@@ -79,16 +99,24 @@ def test_killed_node_ends_dftc_sim_naming_it(tmp_path, victim):
     assert elapsed < 10, f'dftc_sim took {elapsed:.2f} s to exit'
     for name, pid in pids.items():
         assert not alive(pid), f'{name} (pid {pid}) left behind'
+    left = stale_segments() - stale_before
+    assert not left, f'shared-memory segments left behind: {sorted(left)}'
+    fault_matrix.add('process', f'kill -9 {victim} during dftc_sim', elapsed,
+                     f'dftc_sim exit 1 naming {victim} and its last log lines; no process '
+                     'and no shared-memory segment left')
 
 
-def test_sigint_to_dftc_sim_stops_everything_and_keeps_the_bag(tmp_path):
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_to_dftc_sim_stops_everything_and_keeps_the_bag(tmp_path, sig, fault_matrix):
     sim = start_sim(tmp_path)
     try:
         pids = wait_until(lambda: len(node_pids(sim)) == 3 and node_pids(sim), 30,
                           'the three node processes')
         time.sleep(2.0)
-        sim.send_signal(signal.SIGINT)
+        sent = time.monotonic()
+        sim.send_signal(sig)
         _, err = sim.communicate(timeout=30)
+        elapsed = time.monotonic() - sent
     finally:
         if sim.poll() is None:
             sim.kill()
@@ -99,3 +127,69 @@ def test_sigint_to_dftc_sim_stops_everything_and_keeps_the_bag(tmp_path):
     from rosbags.rosbag2 import Reader
     with Reader(tmp_path / 'out' / 'bag') as reader:
         assert reader.message_count > 0
+    fault_matrix.add('process', f'{signal.Signals(sig).name} to dftc_sim mid-run', elapsed,
+                     'exit 130, every node stopped, bag closed and readable')
+
+
+def test_lockstep_plant_without_controller_times_out(launch, fault_matrix):
+    plant = launch('lgvi_plant', '--params-file', os.path.join(CONFIG, 'paper_dt0p01.yaml'),
+                   '-p', 'force_timeout:=1.0')
+    started = time.monotonic()
+    assert plant.proc.wait(30) == 1
+    elapsed = time.monotonic() - started
+    log = plant.log_path.read_text()
+    assert 'no force_setpoint for t = 0.000000 s (step 0) within force_timeout = 1.0 s' in log
+    assert 'Traceback' not in log
+    fault_matrix.add('timing', 'lockstep plant gets no force (controller absent)', elapsed,
+                     'plant logs the missing step and exits 1 after force_timeout; no hang')
+
+
+def test_lockstep_plant_ignores_wrong_duplicate_and_late_forces(launch, probe, fault_matrix):
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+
+    from dftc_ros.ros import conversions as cv
+    from dftc_ros.ros import qos
+    launch('lgvi_plant', '--params-file', os.path.join(CONFIG, 'paper_dt0p01.yaml'),
+           '-p', 'force_timeout:=30.0')
+    odom_sub, odoms = probe.collect(Odometry, '/odom')
+    force_pub = probe.node.create_publisher(WrenchStamped, '/force_setpoint', qos.CONTROL)
+    probe.matched(odom_sub)
+    wait_until(lambda: force_pub.get_subscription_count() > 0, 20, 'the plant to match')
+
+    def latest():
+        return max(cv.from_time(m.header.stamp) for m in list(odoms))
+
+    def send(k, force=(0.0, 0.0, -39.24)):
+        force_pub.publish(cv.force_to_wrench(force, k * 10_000_000, 'odom_ned'))
+
+    wait_until(lambda: odoms, 10, 'odometry')
+    sent = time.monotonic()
+    send(5)                                    # a force for a future step
+    send(-1 + 1_000_000)                       # far out of order
+    time.sleep(0.6)                            # two re-sends of odom_0 pass meanwhile
+    assert latest() == 0
+    send(0)                                    # the awaited one
+    wait_until(lambda: latest() == 10_000_000, 10, 'the step to k = 1')
+    send(0)                                    # a duplicate of it
+    time.sleep(0.6)
+    assert latest() == 10_000_000
+    fault_matrix.add('timing', 'forces for the wrong step, out of order and duplicated',
+                     time.monotonic() - sent, 'ignored by stamp; the plant steps once per '
+                     'force that answers its current sample')
+
+
+def test_realtime_plant_applies_stale_force_policy(launch, probe, fault_matrix):
+    from nav_msgs.msg import Odometry
+    plant = launch('lgvi_plant', '--params-file', os.path.join(CONFIG, 'paper_dt0p01.yaml'),
+                   '-p', 'mode:=realtime', '-p', 'force_timeout:=0.3', '-p', 't_final:=0.0')
+    odom_sub, odoms = probe.collect(Odometry, '/odom')
+    probe.matched(odom_sub)
+    started = time.monotonic()
+    wait_until(lambda: 'applying stale_force = zero' in plant.log_path.read_text(), 10,
+               'the stale force warning')
+    elapsed = time.monotonic() - started
+    wait_until(lambda: len(odoms) > 20, 10, 'realtime odometry')
+    fault_matrix.add('timing', 'realtime plant: force setpoints stop (force_timeout 0.3 s)',
+                     elapsed, 'plant warns once and applies stale_force (zero); keeps '
+                     'stepping at 1/Δt')

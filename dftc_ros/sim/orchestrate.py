@@ -218,6 +218,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     finally:
         for process in processes:
             process.stop()
+        if any((p.proc.returncode or 0) < 0 for p in processes):
+            remove_stale_shared_memory()  # a killed node leaves its segments behind
         executor.shutdown(timeout_sec=1.0)
         spinner.join(5.0)
         recorder.close()
@@ -227,6 +229,39 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
     return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller']['scheme'])
+
+
+def remove_stale_shared_memory(directory='/dev/shm') -> list[str]:
+    """Delete Fast DDS shared-memory segments whose owner is gone; return their names.
+
+    Fast DDS keeps each segment ``fastrtps_*`` with a lock file ``fastrtps_*_el`` that its
+    owning process holds locked while it lives. A process killed with SIGKILL leaves both
+    behind. A lock file that can be locked now has no owner, so it and its segment are
+    garbage; a segment still in use cannot be locked and is left alone.
+    """
+    import fcntl
+    removed = []
+    for lock in Path(directory).glob('fastrtps_*_el'):
+        try:
+            fd = os.open(lock, os.O_RDWR)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue  # held: its owner is alive
+        try:
+            segment = lock.with_name(lock.name[:-3])
+            for path in (segment, lock):
+                try:
+                    path.unlink()
+                    removed.append(path.name)
+                except FileNotFoundError:
+                    pass
+        finally:
+            os.close(fd)
+    return removed
 
 
 def _check(processes, deadline, doing):

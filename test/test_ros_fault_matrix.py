@@ -1,0 +1,281 @@
+"""The fault matrix: bad inputs injected into a real fts_controller process.
+
+The test plays plant and trajectory publisher itself, so each fault is injected exactly: a
+valid run-up, the faulty message, then valid samples again. For every fault it asserts that
+no force is computed from the bad message, that /diagnostics reports ERROR with the reason,
+that valid input afterwards is answered again (recovery), and it records the time to
+detection in docs/reliability.md.
+"""
+
+import math
+import os
+import time
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from conftest import CONFIG, wait_until
+from dftc_ros.config import load_params
+from dftc_ros.core.factory import law_from, plant_from, trajectory_from
+from dftc_ros.core.simulate import simulate
+from dftc_ros.ros import conversions as cv
+from dftc_ros.ros import qos
+
+pytestmark = pytest.mark.ros
+
+PAPER = os.path.join(CONFIG, 'paper_dt0p01.yaml')
+DT = 0.01
+DT_NS = cv.dt_nanoseconds(DT)
+MAX_THRUST = 100.0
+FRAME = 'odom_ned'
+
+
+class Bench:
+    """The probe as plant and trajectory publisher around one controller process."""
+
+    def __init__(self, probe):
+        self.probe = probe
+        params = load_params(PAPER)
+        plant, initial = plant_from(params['lgvi_plant'])
+        self.trajectory = trajectory_from(params['trajectory_publisher'])
+        self.run = simulate(law_from(params['fts_controller']), plant, self.trajectory,
+                            initial, 30.0)
+        node = probe.node
+        self.odom_pub = node.create_publisher(Odometry, 'odom', qos.CONTROL)
+        self.ref_pub = node.create_publisher(MultiDOFJointTrajectory, 'reference', qos.CONTROL)
+        self.force_sub, self.forces = probe.collect(WrenchStamped, 'force_setpoint')
+        self.diag_sub, self.diags = probe.collect(DiagnosticArray, '/diagnostics')
+        self.diag_times = []
+        self.k = 0
+
+    def ready(self):
+        wait_until(lambda: self.odom_pub.get_subscription_count() > 0
+                   and self.ref_pub.get_subscription_count() > 0, 20, 'the controller to match')
+        self.probe.matched(self.force_sub, self.diag_sub)
+
+    def reference(self, k, n=5, frame=FRAME):
+        return cv.preview_to_trajectory(self.trajectory.preview(k, DT, n).points, k * DT_NS,
+                                        DT_NS, frame)
+
+    def odometry(self, k, stamp_ns=None):
+        state = self.run_state(k)
+        return cv.state_to_odometry(state, k * DT_NS if stamp_ns is None else stamp_ns,
+                                    FRAME, 'base_link_frd')
+
+    def run_state(self, k):
+        from dftc_ros.core.model import State
+        return State(tuple(self.run.position[k]), tuple(self.run.velocity[k]))
+
+    def forces_at(self, stamp_ns):
+        return [f for f in list(self.forces) if cv.from_time(f.header.stamp) == stamp_ns]
+
+    def step(self, timeout=10.0):
+        """One valid sample: its reference window, then its odometry; wait for the force."""
+        k = self.k
+        self.ref_pub.publish(self.reference(k))
+        self.odom_pub.publish(self.odometry(k))
+        wait_until(lambda: self.forces_at(k * DT_NS), timeout, f'the force for k = {k}')
+        self.k += 1
+        return k
+
+    def statuses(self):
+        return [s for array in list(self.diags) for s in array.status]
+
+    def wait_status(self, level, text, since, timeout=10.0):
+        def found():
+            for status in self.statuses()[since:]:
+                if status.level == level and text in status.message:
+                    return status
+            return None
+        return wait_until(found, timeout, f'diagnostics {level!r} containing {text!r}')
+
+
+@pytest.fixture(scope='module')
+def controller(tmp_path_factory):
+    from dftc_ros.sim.orchestrate import NodeProcess
+    log = tmp_path_factory.mktemp('matrix') / 'fts_controller.log'
+    process = NodeProcess('fts_controller', [
+        '--ros-args', '--params-file', PAPER, '-p', f'max_thrust:={MAX_THRUST}',
+        '-p', 'odom_timeout:=0.5'], log, dict(os.environ, PYTHONUNBUFFERED='1'))
+    yield process
+    process.stop()
+    assert process.proc.poll() is not None, 'fts_controller left behind'
+    assert 'Traceback' not in log.read_text()
+
+
+@pytest.fixture(scope='module')
+def bench(controller):
+    from conftest import RosProbe
+    probe = RosProbe()
+    b = Bench(probe)
+    b.ready()
+    for _ in range(5):
+        b.step()
+    yield b
+    forces = [cv.wrench_to_force(f) for f in list(b.forces)]  # conversions reject NaN/Inf
+    assert all(math.sqrt(sum(c * c for c in f)) <= MAX_THRUST * (1 + 1e-12) for f in forces)
+    probe.close()
+
+
+def bad_odometry(mutate):
+    def inject(bench):
+        k = bench.k
+        msg = bench.odometry(k)
+        stamp = mutate(msg, bench) or k * DT_NS
+        bench.ref_pub.publish(bench.reference(k))
+        bench.odom_pub.publish(msg)
+        bench.k += 1
+        return stamp
+    return inject
+
+
+def set_attr(path, value):
+    def mutate(msg, bench):
+        *parents, leaf = path.split('.')
+        obj = msg
+        for name in parents:
+            obj = getattr(obj, name)
+        setattr(obj, leaf, value)
+    return mutate
+
+
+def backwards(msg, bench):
+    stamp = (bench.k - 3) * DT_NS
+    msg.header.stamp = cv.to_time(stamp)
+    return stamp
+
+
+def repeat_other_state(msg, bench):
+    stamp = (bench.k - 1) * DT_NS
+    msg.header.stamp = cv.to_time(stamp)
+    msg.pose.pose.position.x += 0.5
+    return stamp
+
+
+def off_grid(msg, bench):
+    stamp = bench.k * DT_NS + 3_000_000
+    msg.header.stamp = cv.to_time(stamp)
+    return stamp
+
+
+def bad_reference(mutate, n=5):
+    def inject(bench):
+        k = bench.k
+        msg = bench.reference(k, n)
+        mutate(msg)
+        bench.ref_pub.publish(msg)
+        return None  # a bad reference yields no force of its own to look for
+    return inject
+
+
+def point_attr(index, path, value):
+    def mutate(msg):
+        obj = msg.points[index]
+        *parents, leaf = path.split('.')
+        for name in parents:
+            obj = obj[int(name)] if name.isdigit() else getattr(obj, name)
+        setattr(obj, leaf, value)
+    return mutate
+
+
+def shift_point_time(msg):
+    msg.points[1].time_from_start.nanosec += 3_000_000
+
+
+def set_frame(msg):
+    msg.header.frame_id = 'map'
+
+
+INPUT_FAULTS = [
+    ('odometry position NaN', bad_odometry(set_attr('pose.pose.position.y', math.nan)),
+     'odometry position is not finite'),
+    ('odometry velocity +Inf', bad_odometry(set_attr('twist.twist.linear.z', math.inf)),
+     'odometry twist is not finite'),
+    ('odometry position absurd (2e4 m)',
+     bad_odometry(set_attr('pose.pose.position.x', 2e4)), 'exceeds the limit 10000'),
+    ('odometry speed absurd (2e3 m/s)',
+     bad_odometry(set_attr('twist.twist.linear.x', 2e3)), 'exceeds the limit 1000'),
+    ('odometry in the wrong frame_id', bad_odometry(set_attr('header.frame_id', 'map'))
+     , "frame_id 'map' is not the world frame"),
+    ('odometry without frame_id', bad_odometry(set_attr('header.frame_id', '')),
+     "frame_id '' is not the world frame"),
+    ('odometry quaternion all zero', bad_odometry(set_attr('pose.pose.orientation.w', 0.0)),
+     'not a unit quaternion'),
+    ('odometry quaternion NaN',
+     bad_odometry(set_attr('pose.pose.orientation.x', math.nan)), 'not a unit quaternion'),
+    ('odometry stamp goes backwards', bad_odometry(backwards), 'went backwards'),
+    ('odometry stamp repeats with another state', bad_odometry(repeat_other_state),
+     'repeats with another state'),
+    ('odometry stamp off the Δt grid', bad_odometry(off_grid), 'not on the Δt'),
+    ('reference position NaN',
+     bad_reference(point_attr(2, 'transforms.0.translation.x', math.nan)),
+     'reference point 2 position is not finite'),
+    ('reference velocity -Inf',
+     bad_reference(point_attr(1, 'velocities.0.linear.y', -math.inf)),
+     'reference point 1 velocity is not finite'),
+    ('reference position absurd (1e9 m)',
+     bad_reference(point_attr(0, 'transforms.0.translation.z', 1e9)), 'exceeds the limit'),
+    ('reference point off the Δt grid', bad_reference(shift_point_time), 'not on the Δt'),
+    ('reference in the wrong frame_id', bad_reference(set_frame),
+     "frame_id 'map' is not the world frame"),
+    ('reference preview too short (2 points)', bad_reference(lambda m: None, n=2),
+     '2 points; the discrete law needs 3'),
+    ('reference with no points', bad_reference(lambda m: None, n=0), '0 points'),
+]
+
+
+@pytest.mark.parametrize('fault, inject, reason', INPUT_FAULTS, ids=[f[0] for f in INPUT_FAULTS])
+def test_bad_input_never_reaches_the_actuator(bench, fault_matrix, fault, inject, reason):
+    bench.step()
+    seen = len(bench.statuses())
+    before = {cv.from_time(f.header.stamp) for f in list(bench.forces)}
+    sent = time.monotonic()
+    stamp = inject(bench)
+    bench.wait_status(DiagnosticStatus.ERROR, reason, seen)
+    detected = time.monotonic() - sent
+    seen = len(bench.statuses())
+    recovered = [bench.step() for _ in range(2)]  # valid input is answered again ...
+    bench.wait_status(DiagnosticStatus.OK, 'tracking', seen)  # ... and reported OK
+    if stamp is not None:  # no force was computed from the bad odometry
+        expected = 1 if stamp in before else 0
+        assert len(bench.forces_at(stamp)) == expected, fault
+    fault_matrix.add('input', fault, detected,
+                     f'rejected, ERROR "{reason}"; no force from it; recovered at '
+                     f'k = {recovered[0]}')
+
+
+def test_lost_sample_is_noticed_and_not_bridged(bench, fault_matrix):
+    bench.step()
+    seen = len(bench.statuses())
+    bench.k += 1  # sample k is lost on the way
+    sent = time.monotonic()
+    k = bench.step()
+    status = bench.wait_status(DiagnosticStatus.WARN, 'sample gap', seen)
+    detected = time.monotonic() - sent
+    assert f'{k * DT:.6f}' in status.message
+    fault_matrix.add('timing', 'one odometry sample lost (k and k+2 arrive)', detected,
+                     'WARN "sample gap"; 𝒱_{k+2} - 𝒱_k is not taken as one step')
+
+
+def test_stale_odometry_enters_the_failsafe_and_recovers(bench, fault_matrix):
+    bench.step()
+    seen = len(bench.statuses())
+    count = len(bench.forces)
+    stopped = time.monotonic()
+    status = bench.wait_status(DiagnosticStatus.ERROR, 'stale odometry', seen, timeout=5.0)
+    detected = time.monotonic() - stopped
+    age = float(status.message.split('none valid for ')[1].split(' s')[0])
+    wait_until(lambda: len(bench.forces) > count + 3, 5.0, 'failsafe forces')
+    failsafe = [cv.wrench_to_force(f) for f in list(bench.forces)[count:]]
+    hover = (0.0, 0.0, -4.0 * 9.81)  # hold = -m g, paper gravity +9.81 e3
+    assert all(f == pytest.approx(hover) for f in failsafe)
+    assert age >= 0.5  # not before odom_timeout (the message rounds to 10 ms)
+    seen = len(bench.statuses())
+    bench.step()
+    bench.wait_status(DiagnosticStatus.OK, 'recovered', seen)
+    fault_matrix.add('timing', 'odometry stops (stale, odom_timeout 0.5 s)', detected,
+                     'ERROR "stale odometry"; failsafe hold = -m g every Δt; recovered on the '
+                     'next valid sample')
