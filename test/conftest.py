@@ -18,6 +18,9 @@ import pytest
 os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randrange(10, 100))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+# Fast DDS over UDP loopback only: with its shared-memory transport a peer killed by SIGKILL
+# can hand the others samples that rclpy cannot take (docs/reliability.md).
+os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIG = os.path.join(REPO, 'config')
@@ -98,6 +101,8 @@ def launch(tmp_path):
         process.stop()
     alive = [p.name for p in started if p.proc.poll() is None]
     assert not alive, f'processes left behind: {alive}'
+    crashed = [p.log_path.name for p in started if 'Traceback' in p.log_path.read_text()]
+    assert not crashed, f'a node printed a traceback: {crashed}'
 
 
 class FaultMatrix:

@@ -99,7 +99,7 @@ def controller(tmp_path_factory):
     log = tmp_path_factory.mktemp('matrix') / 'fts_controller.log'
     process = NodeProcess('fts_controller', [
         '--ros-args', '--params-file', PAPER, '-p', f'max_thrust:={MAX_THRUST}',
-        '-p', 'odom_timeout:=0.5'], log, dict(os.environ, PYTHONUNBUFFERED='1'))
+        '-p', 'odom_timeout:=0.5', '-p', 'use_sim_time:=false'], log, dict(os.environ, PYTHONUNBUFFERED='1'))
     yield process
     process.stop()
     assert process.proc.poll() is not None, 'fts_controller left behind'

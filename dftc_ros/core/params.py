@@ -185,8 +185,9 @@ CONTROLLER = _table(
     ParamSpec('max_thrust', DOUBLE, 0.0, 'N', 'clip ‖F‖ to this value; 0 means no limit',
               0.0, _BIG),
     ParamSpec('world_frame', STRING, 'odom', '', 'frame the odometry pose must be given in'),
-    ParamSpec('odom_timeout', DOUBLE, 0.5, 's', 'wall time without valid odometry after which '
-              'the controller enters its failsafe', 0.0, 60.0, open_min=True),
+    ParamSpec('odom_timeout', DOUBLE, 0.5, 's', 'time (node clock: sim time with use_sim_time) '
+              'without valid odometry after which the controller enters its failsafe',
+              0.0, 60.0, open_min=True),
     ParamSpec('failsafe', STRING, 'hold', '', 'output while odometry is stale: hold = the '
               'hover force -m g, zero = no force', choices=('hold', 'zero')),
     ParamSpec('position_limit', DOUBLE, 1e4, 'm', 'odometry or reference positions beyond '

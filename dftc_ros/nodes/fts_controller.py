@@ -9,8 +9,8 @@ preview, and reports.
 Faults (docs/reliability.md): an invalid odometry or reference (non-finite, absurd, wrong
 frame, off the Δt grid, a stamp that goes backwards or repeats with another state, a preview
 too short) is rejected: no force is computed from it, ERROR goes to /diagnostics, and the
-actuator keeps the last command. Odometry older than ``odom_timeout`` (wall) switches to the
-``failsafe`` output, published every Δt, until valid odometry returns. A lost sample is
+actuator keeps the last command. Odometry older than ``odom_timeout`` (node clock: sim time under
+``use_sim_time``) switches to the ``failsafe`` output, published every Δt, until valid odometry returns. A lost sample is
 noticed: 𝒱_k - 𝒱_{k-1} is only formed from consecutive samples.
 """
 
@@ -64,7 +64,7 @@ class FTSControllerNode(Node):
         self.rejected = 0
         self.status = (OK, 'waiting for odometry')
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.last_valid_odom = None   # wall time of the last valid odometry
+        self.last_valid_odom = None   # node-clock time of the last valid odometry
         self.in_failsafe = False
         self.last_diagnostics = None
         self.force_pub = self.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
@@ -124,7 +124,7 @@ class FTSControllerNode(Node):
         if self.last_k is not None and k <= self.last_k:
             if k == self.last_k and state == self.last_state and self.certificate is not None:
                 # a re-sent sample (the lockstep plant does this): repeat the same answer
-                self.last_valid_odom = self.wall.now()
+                self.last_valid_odom = self.get_clock().now()
                 self.force_pub.publish(self.wrench)
                 self.certificate_pub.publish(self.certificate)
                 return
@@ -132,7 +132,7 @@ class FTSControllerNode(Node):
             self.reject(f'rejected odometry: stamp {k * self.dt_ns * 1e-9:.6f} s {what} '
                         f'(last {self.last_k * self.dt_ns * 1e-9:.6f} s)')
             return
-        self.last_valid_odom = self.wall.now()
+        self.last_valid_odom = self.get_clock().now()
         if self.preview_for(k) is None:
             self.pending[k] = state
             while len(self.pending) > MAX_PENDING:
@@ -189,17 +189,23 @@ class FTSControllerNode(Node):
             self.report(OK, 'recovered: tracking' if recovered else 'tracking', values)
 
     def on_watchdog(self):
-        """Stale odometry: publish the failsafe output every Δt until odometry returns."""
+        """Stale odometry: publish the failsafe output every Δt until odometry returns.
+
+        Age is measured on the node's clock: with ``use_sim_time`` a paused simulation (a
+        lockstep plant waiting for its force) is not stale, and a failsafe force can never
+        be taken for the answer to the sample the plant waits for.
+        """
         if self.last_valid_odom is None:
             return
-        age = (self.wall.now() - self.last_valid_odom).nanoseconds * 1e-9
+        now = self.get_clock().now()
+        age = (now - self.last_valid_odom).nanoseconds * 1e-9
         if age <= self.settings['odom_timeout']:
             return
         self.in_failsafe = True
         self.last_lyapunov = None  # the recursion restarts from the next valid sample
         force = (self.law.model.hover_force if self.settings['failsafe'] == 'hold'
                  else (0.0, 0.0, 0.0))
-        stamp = conversions.from_time(self.get_clock().now().to_msg())
+        stamp = now.nanoseconds
         self.force_pub.publish(conversions.force_to_wrench(
             force, stamp, self.settings['world_frame'], WrenchStamped()))
         self.report(ERROR, f'stale odometry: none valid for {age:.2f} s '

@@ -66,6 +66,7 @@ class LGVIPlantNode(Node):
         self.waiting_since = wall.now()
         self.last_force_time = wall.now()
         self.stale = False
+        self.controllers = 0
         if self.settings['mode'] == 'lockstep':
             self.timer = self.create_timer(RESEND_PERIOD, self.on_resend, clock=wall)
         else:
@@ -151,6 +152,10 @@ class LGVIPlantNode(Node):
         """Lockstep: re-send odom_k while waiting; give up after force_timeout."""
         if self.last_step == -1 or not self.started:
             return
+        controllers = self.force_sub.get_publisher_count()
+        if controllers != self.controllers:  # a controller came (or went): count from now
+            self.controllers = controllers
+            self.waiting_since = self.wall.now()
         waited = (self.wall.now() - self.waiting_since).nanoseconds * 1e-9
         if waited > self.settings['force_timeout']:
             self.get_logger().error(

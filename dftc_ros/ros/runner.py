@@ -12,6 +12,7 @@ from rclpy.task import Future
 from dftc_ros.core.errors import DftcError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
+MAX_DROPPED = 1000  # messages rclpy failed to take before the node gives up
 
 
 def run_node(node_class, name: str, args=None) -> int:
@@ -28,8 +29,22 @@ def run_node(node_class, name: str, args=None) -> int:
         finished = getattr(node, 'finished', None) or Future()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin_until_future_complete(finished)
-        code = finished.result() if finished.done() else EXIT_OK
+        dropped = 0
+        while not finished.done():
+            try:
+                executor.spin_until_future_complete(finished)
+            except RuntimeError as error:
+                # rclpy failed to convert a received message to Python inside the executor
+                # (seen here under heavy load, 15 node processes on 2 cores). One bad sample
+                # is an invalid input, not a reason to lose the node: drop it, say so, spin on.
+                dropped += 1
+                node.get_logger().error(f'dropped a message rclpy could not take ({dropped} '
+                                        f'so far): {error}')
+                if dropped >= MAX_DROPPED:
+                    code = EXIT_FAILED
+                    break
+        else:
+            code = finished.result()
     except (DftcError, ParameterException) as error:
         print(f'{name}: error: {error}', file=sys.stderr, flush=True)
         code = EXIT_BAD_PARAMETERS

@@ -23,6 +23,10 @@ from dftc_ros.core.simulate import Run, steps_for
 from dftc_ros.sim import RunFailed
 
 NODES = ('lgvi_plant', 'fts_controller', 'trajectory_publisher')
+#: Fast DDS transport of a run: UDP loopback. With the shared-memory transport a node killed
+#: by SIGKILL was seen to hand its peers samples rclpy could not take ("Unable to convert
+#: call argument '0' to Python object"), and to leave segments in /dev/shm behind.
+TRANSPORT = 'UDPv4'
 RUN_POLL = 0.05        # s between supervision checks
 STOP_GRACE = (4.0, 2.0)  # s to wait after SIGINT, then after SIGTERM, before SIGKILL
 
@@ -171,6 +175,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             if stamp >= last_ns:
                 state['done'].set()
 
+    os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', TRANSPORT)  # the recorder's too
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('dftc_sim_recorder', context=context)
@@ -181,6 +186,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', TRANSPORT)
     processes = []
     loop_topics = [t.name for t in _topics(ns)[:5]]
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
