@@ -40,5 +40,5 @@
     omega: 3.141592653589793
     climb_rate: 0.4
     centre: [0.0, 0.0, 0.0]
-    preview_points: 5
+    preview_points: 50
     world_frame: odom_ned

@@ -52,7 +52,7 @@ def test_bag_is_a_rosbag2_mcap_with_every_topic(tmp_path):
         counts = {c.topic: c.msgcount for c in reader.connections}
         types = {c.topic: c.msgtype for c in reader.connections}
     for topic in ('/odom', '/force_setpoint', '/reference', '/certificate', '/clock'):
-        assert counts[topic] >= 31, (topic, counts[topic])
+        assert counts[topic] >= (1 if topic == '/reference' else 31), (topic, counts[topic])
     assert types['/odom'] == 'nav_msgs/msg/Odometry'
     assert types['/force_setpoint'] == 'geometry_msgs/msg/WrenchStamped'
     assert types['/reference'] == 'trajectory_msgs/msg/MultiDOFJointTrajectory'

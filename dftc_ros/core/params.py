@@ -212,9 +212,9 @@ TRAJECTORY = _table(
     ParamSpec('centre', DOUBLE_ARRAY, (0.0, 0.0, 0.0), 'm',
               'offset of helix and circle; the hover setpoint', lengths=(3,),
               element_min=-_BIG, element_max=_BIG),
-    ParamSpec('preview_points', INTEGER, 5, '1',
-              'points per reference message (t_k ... t_{k+n-1}); the discrete law needs 3',
-              3, 1000),
+    ParamSpec('preview_points', INTEGER, 50, '1',
+              'points per reference message (t_k ... t_{k+n-1}); a new one goes out when half '
+              'is used; the discrete law needs 3 ahead', 6, 1000),
     ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of the reference'),
 )
 

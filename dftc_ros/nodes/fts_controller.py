@@ -35,8 +35,10 @@ from dftc_ros.ros import conversions, qos
 from dftc_ros.ros.parameters import check_changes, declare_table, undeclared_overrides
 from dftc_ros.ros.runner import run_node
 
-#: 𝒱 may rise by this much relative to 𝒱_k from rounding alone (Table I: ≤ 1e-26 absolute).
+#: 𝒱 may rise by this much from rounding alone: relative to 𝒱_k, or absolute (Table I's
+#: discrete runs rise by at most 4e-26; issue 2's target for "machine precision" is 1e-20).
 FLOAT_NOISE = 1e-9
+FLOAT_NOISE_ABSOLUTE = 1e-20
 DIAGNOSTICS_PERIOD = 1.0  # s, wall
 MAX_PENDING = 50
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -182,7 +184,7 @@ class FTSControllerNode(Node):
         elif gap and not recovered:
             self.report(WARN, f'sample gap before t = {ns * 1e-9:.6f} s: the law restarts '
                               'from this sample', values)
-        elif delta > FLOAT_NOISE * max(lyapunov, 1e-300):
+        elif delta > max(FLOAT_NOISE * lyapunov, FLOAT_NOISE_ABSOLUTE):
             self.report(WARN, f'Lyapunov value increased by {delta:.3e} at t = '
                               f'{ns * 1e-9:.6f} s', values)
         else:

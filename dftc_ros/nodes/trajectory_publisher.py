@@ -1,10 +1,14 @@
 """trajectory_publisher: the desired trajectory with its preview, on the simulation clock.
 
-On every /clock tick t_k it publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory)
-whose points are b_d, v_d, a_d at t_k, t_{k+1}, ..., t_{k+n-1} (n = ``preview_points``), so
-the controller always holds the t_{k+1}, t_{k+2} points it needs before odom_k arrives.
-Without a /clock (``use_sim_time`` false) it publishes on a wall timer at 1/Δt, with t = 0 at
-start-up. Changing a trajectory parameter at run time switches the trajectory at once.
+It publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory) whose points are b_d,
+v_d, a_d at t_k, t_{k+1}, ..., t_{k+n-1} (n = ``preview_points``), driven by the /clock:
+a new window starts at the current t_k whenever less than half of the last one lies ahead,
+so the controller always holds the t_{k+1}, t_{k+2} points it needs before odom_k arrives,
+and the topic carries one message per n/2 steps instead of one per step. A /clock tick
+that repeats (a lockstep plant re-sending a sample because nobody answered) re-publishes
+the window, so a lost first window cannot stall the loop. Without a /clock
+(``use_sim_time`` false) a wall timer at 1/Δt drives it, with t = 0 at start-up. Changing a
+trajectory parameter at run time switches the trajectory at once.
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ class TrajectoryPublisherNode(Node):
         self.trajectory = trajectory_from(self.settings)
         self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
         self.last_k = None
+        self.window = None            # (first k, one past the last k) of the last window
         self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference', qos.CONTROL)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         if self.get_parameter('use_sim_time').value:
@@ -56,18 +61,26 @@ class TrajectoryPublisherNode(Node):
         except DftcError as error:
             self.get_logger().warn(f'ignored /clock: {error}', throttle_duration_sec=1.0)
             return
-        self.publish_from(k)
+        self.tick(k)
 
     def on_timer(self):
         elapsed = (self.wall.now() - self.start).nanoseconds
-        self.publish_from(elapsed // self.dt_ns)
+        self.tick(elapsed // self.dt_ns)
+
+    def tick(self, k: int):
+        """Publish a window from k if k repeats or the last window is half used up."""
+        n = self.settings['preview_points']
+        if (self.window is None or k == self.last_k or k < self.window[0]
+                or self.window[1] - k < max(3, n // 2)):
+            self.publish_from(k)
+        self.last_k = k
 
     def publish_from(self, k: int):
         """Publish the window t_k ... t_{k+n-1}."""
         preview = self.trajectory.preview(k, self.settings['dt'], self.settings['preview_points'])
         self.pub.publish(conversions.preview_to_trajectory(
             preview.points, k * self.dt_ns, self.dt_ns, self.settings['world_frame']))
-        self.last_k = k
+        self.window = (k, k + self.settings['preview_points'])
 
     def on_set_parameters(self, params):
         result, values = check_changes(TRAJECTORY, self.settings, params, trajectory_from)

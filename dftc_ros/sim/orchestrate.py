@@ -9,6 +9,7 @@ whatever happens, every child is stopped (SIGINT, then SIGTERM, then SIGKILL).
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -63,6 +64,14 @@ class NodeProcess:
         except OSError:
             return ''
         return '\n'.join('    ' + line for line in text[-lines:])
+
+    def cpu_seconds(self) -> float | None:
+        """User + system CPU time the process has used so far (Linux /proc), s."""
+        try:
+            fields = Path(f'/proc/{self.proc.pid}/stat').read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            return None
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
     def stop(self):
         """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
@@ -214,6 +223,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             _check(processes, deadline, f'waiting for {silent}')
             time.sleep(RUN_POLL)
         future = start.call_async(Trigger.Request())
+        started = time.monotonic()
+        cpu_at_start = {p.name: p.cpu_seconds() or 0.0 for p in processes}
         while not state['done'].is_set():
             _check(processes, deadline, f'running (sim time {state["k"] * dt:.2f} s)')
             progress.update(state['k'], dt)
@@ -221,6 +232,11 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         progress.update(steps, dt)
         progress.done()
         del future
+        wall = time.monotonic() - started
+        timing = {'steps': steps, 'wall_time_s': wall, 'steps_per_second': steps / wall,
+                  'cpu_seconds': {p.name: (p.cpu_seconds() or 0.0) - cpu_at_start[p.name]
+                                  for p in processes}}
+        (out / 'timing.json').write_text(json.dumps(timing, indent=2) + '\n')
     finally:
         for process in processes:
             process.stop()
