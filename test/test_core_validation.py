@@ -322,11 +322,6 @@ def singular_start(name: str, dt: float):
     }[name]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'known bug: at b̃_k = 0 exactly with b̃_{k+1} ≠ 0 the discrete law floors '
-    '(b̃_kᵀPb̃_k)^{1-1/p} at DENOMINATOR_FLOOR = 1e-100 instead of taking the β-term of eq. (16) '
-    'as its limit 0, so l_k ~ 1e98 b̃_{k+1} and the force is 1e80-1e100 N; core/batch.py '
-    'mirrors the floor and test_batch.py pins the two together, so both need the fix'))
 @pytest.mark.parametrize('dt, t_final', [(0.01, 10.0), (0.05, 30.0)])
 @pytest.mark.parametrize('name', ['flying exactly on the helix', 'at rest on the helix start',
                                   'through the setpoint at 1 m/s'])

@@ -528,7 +528,7 @@ class _DiscreteStep:
             e0x, e0y, e0z = bx - d0x, by - d0y, bz - d0z
             # V_k of eq. (5) with a diagonal P, as in the scalar law's diagonal branch
             v0 = 0.5 * (e0x * (pa * e0x) + e0y * (pe * e0y) + e0z * (pi * e0z))
-            s0 = np.maximum(np.float_power(2.0 * v0, r), DENOMINATOR_FLOOR)  # (b̃_kᵀPb̃_k)^{1-1/p}
+            s0 = np.float_power(2.0 * v0, r)                         # (b̃_kᵀPb̃_k)^{1-1/p}
         # eq. (4): b_{k+1} = b_k + Δt v_k, b̃_{k+1} = b_{k+1} - b^d_{k+1}
         position = [bx + dt * vx, by + dt * vy, bz + dt * vz]
         e1x, e1y, e1z = position[0] - d1x, position[1] - d1y, position[2] - d1z
@@ -536,8 +536,9 @@ class _DiscreteStep:
         s1 = np.float_power(q1, r)                                   # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
         # Lemma 3.2: ṽ_k Δt = b̃_{k+1} - b̃_k
         wx, wy, wz = e1x - e0x, e1y - e0y, e1z - e0z
-        # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}
-        c0 = beta / s0
+        # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}; the β-term is 0
+        # at b̃_k = 0 exactly, as in DiscreteFTSLaw.force_tuple
+        c0 = np.where(s0 > 0.0, beta / np.maximum(s0, DENOMINATOR_FLOOR), 0.0)
         lx, ly, lz = wx + c0 * (e1x + e0x), wy + c0 * (e1y + e0y), wz + c0 * (e1z + e0z)
         ll = lx * lx + ly * ly + lz * lz
         sl = np.float_power(ll, r)                                   # (l_kᵀl_k)^{1-1/p}
@@ -553,8 +554,7 @@ class _DiscreteStep:
         if self.clip:
             f = _saturate(f, self.limit)
         exact = bool((2.0 * (0.5 * q1) == q1).all())
-        self.carry = ((position, (e1x, e1y, e1z), np.maximum(s1, DENOMINATOR_FLOOR))
-                      if exact else None)
+        self.carry = (position, (e1x, e1y, e1z), s1) if exact else None
         return f, (e0x, e0y, e0z), 0.5 * ll, position                # 𝒱_k, eq. (25)
 
 

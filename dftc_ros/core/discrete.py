@@ -238,11 +238,11 @@ class DiscreteFTSLaw(StepConstants):
                   + e1z * (pg * e1x + ph * e1y + pi * e1z))
         v0 = 0.5 * q0                                            # V_k, eq. (5)
         s0 = (2.0 * v0) ** r                                     # (b̃_kᵀPb̃_k)^{1-1/p}
-        if s0 < DENOMINATOR_FLOOR:
-            s0 = DENOMINATOR_FLOOR
         s1 = q1 ** r                                             # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
-        # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}
-        c0 = beta / s0
+        # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}. At b̃_k = 0 the
+        # β-term is taken as 0, its value on the l = 0 manifold (docs/model.md, "Singular
+        # points"); l_{k+1} = 𝓛 l_k holds for any l_k, so the certificate is unaffected.
+        c0 = beta / (s0 if s0 > DENOMINATOR_FLOOR else DENOMINATOR_FLOOR) if s0 > 0.0 else 0.0
         lx, ly, lz = wx + c0 * (e1x + e0x), wy + c0 * (e1y + e0y), wz + c0 * (e1z + e0z)
         ll = lx * lx + ly * ly + lz * lz
         sl = ll ** r                                             # (l_kᵀl_k)^{1-1/p}
