@@ -123,7 +123,7 @@ def fault_matrix():
 
 def pytest_sessionfinish(session, exitstatus):
     # only a run of the whole matrix rewrites the document, never a subset
-    if len(FaultMatrix.rows) < 20 or os.environ.get("DFTC_NO_MATRIX"):
+    if len(FaultMatrix.rows) < 20 or os.environ.get('DFTC_NO_MATRIX'):
         return
     import platform
     import sys

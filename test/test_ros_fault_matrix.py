@@ -12,12 +12,12 @@ import os
 import time
 
 import pytest
+from conftest import CONFIG, wait_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from conftest import CONFIG, wait_until
 from dftc_ros.config import load_params
 from dftc_ros.core.factory import law_from, plant_from, trajectory_from
 from dftc_ros.core.simulate import simulate
@@ -99,7 +99,8 @@ def controller(tmp_path_factory):
     log = tmp_path_factory.mktemp('matrix') / 'fts_controller.log'
     process = NodeProcess('fts_controller', [
         '--ros-args', '--params-file', PAPER, '-p', f'max_thrust:={MAX_THRUST}',
-        '-p', 'odom_timeout:=0.5', '-p', 'use_sim_time:=false'], log, dict(os.environ, PYTHONUNBUFFERED='1'))
+        '-p', 'odom_timeout:=0.5', '-p', 'use_sim_time:=false'],
+        log, dict(os.environ, PYTHONUNBUFFERED='1'))
     yield process
     process.stop()
     assert process.proc.poll() is not None, 'fts_controller left behind'
@@ -242,9 +243,13 @@ def test_bad_input_never_reaches_the_actuator(bench, fault_matrix, fault, inject
     if stamp is not None:  # no force was computed from the bad odometry
         expected = 1 if stamp in before else 0
         assert len(bench.forces_at(stamp)) == expected, fault
-    fault_matrix.add('input', fault, detected,
-                     f'rejected, ERROR "{reason}"; no force from it; recovered at '
-                     f'k = {recovered[0]}')
+    if stamp is None:
+        outcome = (f'dropped, ERROR "{reason}"; the preview already held serves the next '
+                   f'samples, OK again at k = {recovered[0]}')
+    else:
+        outcome = (f'rejected, ERROR "{reason}"; no force from it; answered again at '
+                   f'k = {recovered[0]}')
+    fault_matrix.add('input', fault, detected, outcome)
 
 
 def test_lost_sample_is_noticed_and_not_bridged(bench, fault_matrix):

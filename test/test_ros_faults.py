@@ -140,7 +140,8 @@ def test_lockstep_plant_without_controller_times_out(launch, fault_matrix):
     log = plant.log_path.read_text()
     assert 'no force_setpoint for t = 0.000000 s (step 0) within force_timeout = 1.0 s' in log
     assert 'Traceback' not in log
-    fault_matrix.add('timing', 'lockstep plant gets no force (controller absent)', elapsed,
+    fault_matrix.add('timing', 'lockstep plant gets no force (controller absent; from the '
+                     'launch, force_timeout 1 s)', elapsed,
                      'plant logs the missing step and exits 1 after force_timeout; no hang')
 
 
@@ -174,9 +175,10 @@ def test_lockstep_plant_ignores_wrong_duplicate_and_late_forces(launch, probe, f
     send(0)                                    # a duplicate of it
     time.sleep(0.6)
     assert latest() == 10_000_000
+    del sent
     fault_matrix.add('timing', 'forces for the wrong step, out of order and duplicated',
-                     time.monotonic() - sent, 'ignored by stamp; the plant steps once per '
-                     'force that answers its current sample')
+                     None, 'ignored by stamp; the plant steps once per force that answers '
+                     'its current sample')
 
 
 def test_realtime_plant_applies_stale_force_policy(launch, probe, fault_matrix):

@@ -157,7 +157,7 @@ def test_five_vehicles_one_controller_killed_the_others_fly_on(launch, probe, fa
     rate = ['-p', 'dt:=0.02']
     for ns in vehicles:
         nodes[ns] = start_loop(launch, ENU, *rate, ns=ns, controller=rate,
-                               plant=[*rate, '-p', 'mode:=realtime', '-p', 'force_timeout:=0.5'])
+                               plant=[*rate, '-p', 'mode:=realtime', '-p', 'force_timeout:=1.0'])
     subs = {ns: probe.collect(Odometry, f'/{ns}/odom') for ns in vehicles}
     probe.matched(*(sub for sub, _ in subs.values()))
 
@@ -171,8 +171,8 @@ def test_five_vehicles_one_controller_killed_the_others_fly_on(launch, probe, fa
     os.killpg(victim.proc.pid, signal.SIGKILL)
     killed = time.monotonic()
     plant = nodes['uav3']['lgvi_plant']
-    wait_until(lambda: 'applying stale_force' in plant.log_path.read_text(), 20,
-               "uav3's plant to notice")
+    wait_until(lambda: 'applying stale_force' in plant.log_path.read_text()[logged['uav3']:],
+               20, "uav3's plant to notice")
     detected = time.monotonic() - killed
     before = {ns: steps(ns) for ns in vehicles}
     others = [ns for ns in vehicles if ns != 'uav3']
@@ -194,5 +194,5 @@ def test_five_vehicles_one_controller_killed_the_others_fly_on(launch, probe, fa
         assert 'stale_force' not in since_kill, (ns, since_kill)
     fault_matrix.add('process', 'kill -9 one controller of five namespaced realtime vehicles',
                      detected, "that vehicle's plant applies stale_force after force_timeout "
-                     '(0.5 s) and says so; the other four fly on, never without a force '
+                     '(1 s) and says so; the other four fly on, never without a force '
                      f'(worst tracking error then {worst:.2g} m: realtime jitter)')

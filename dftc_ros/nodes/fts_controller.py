@@ -9,9 +9,10 @@ preview, and reports.
 Faults (docs/reliability.md): an invalid odometry or reference (non-finite, absurd, wrong
 frame, off the Δt grid, a stamp that goes backwards or repeats with another state, a preview
 too short) is rejected: no force is computed from it, ERROR goes to /diagnostics, and the
-actuator keeps the last command. Odometry older than ``odom_timeout`` (node clock: sim time under
-``use_sim_time``) switches to the ``failsafe`` output, published every Δt, until valid odometry returns. A lost sample is
-noticed: 𝒱_k - 𝒱_{k-1} is only formed from consecutive samples.
+actuator keeps the last command. Odometry older than ``odom_timeout`` (node clock: sim time
+under ``use_sim_time``) switches to the ``failsafe`` output, published every Δt, until valid
+odometry returns. A lost sample is noticed: 𝒱_k - 𝒱_{k-1} is only formed from consecutive
+samples.
 """
 
 from __future__ import annotations

@@ -188,8 +188,9 @@ def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
 
 def certificate_message(command: ForceCommand, ns: int,
                         delta_lyapunov: float) -> Float64MultiArray:
-    """std_msgs/Float64MultiArray of the certificate at t_k = ``ns``, labelled by
-    ``CERTIFICATE_FIELDS`` (``dV`` = 𝒱_k - 𝒱_{k-1}, 0 when k-1 was not answered).
+    """std_msgs/Float64MultiArray of the certificate at t_k = ``ns`` (``CERTIFICATE_FIELDS``).
+
+    ``dV`` is 𝒱_k - 𝒱_{k-1}, 0 when sample k-1 was not answered.
     """
     c = command.certificate
     data = [ns * 1e-9, *c.position_error, *c.velocity_error, *c.surface, c.position_lyapunov,

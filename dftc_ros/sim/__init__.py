@@ -3,5 +3,5 @@
 from dftc_ros.core.errors import DftcError
 
 
-class RunFailed(DftcError):
+class RunFailedError(DftcError):
     """A run that did not complete (a node died, a time-out, an incomplete bag): exit code 1."""

@@ -21,7 +21,7 @@ from dftc_ros.config import load_params, with_overrides
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.factory import law_from, plant_from, trajectory_from
 from dftc_ros.core.simulate import Run, simulate
-from dftc_ros.sim import RunFailed, plots
+from dftc_ros.sim import RunFailedError, plots
 from dftc_ros.sim.outputs import read_run_csv, write_run, write_table1
 
 PAPER_CASES = (('paper_dt0p01.yaml', 0.01, 5.0), ('paper_dt0p05.yaml', 0.05, 10.0),
@@ -185,7 +185,7 @@ def main(argv=None) -> int:
             _say(args, json.dumps(summary, indent=2))
             if summary.get('diverged'):
                 return 1
-    except RunFailed as error:
+    except RunFailedError as error:
         print(f'dftc_sim: error: {error}', file=sys.stderr)
         return 1
     except (DftcError, UsageError) as error:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from dftc_ros.config import write_params
 from dftc_ros.core.simulate import Run, steps_for
-from dftc_ros.sim import RunFailed
+from dftc_ros.sim import RunFailedError
 
 NODES = ('lgvi_plant', 'fts_controller', 'trajectory_publisher')
 #: Fast DDS transport of a run: UDP loopback. With the shared-memory transport a node killed
@@ -147,7 +147,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
 
     Raises
     ------
-    RunFailed
+    RunFailedError
         If a node exits early, the run exceeds ``timeout`` s, or the bag lacks a sample.
     """
     import rclpy
@@ -167,7 +167,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     plant = params['lgvi_plant']
     dt, t_final = plant['dt'], plant['t_final']
     if t_final <= 0:
-        raise RunFailed('a dftc_sim run needs t_final > 0')
+        raise RunFailedError('a dftc_sim run needs t_final > 0')
     steps = steps_for(t_final, dt)
     last_ns = steps * dt_nanoseconds(dt)
     params_file = out / 'params.yaml'
@@ -290,7 +290,7 @@ def _check(processes, deadline, doing):
     for process in processes:
         code = process.exited()
         if code is not None:
-            raise RunFailed(f'node {process.name} exited with code {code} while {doing}; '
+            raise RunFailedError(f'node {process.name} exited with code {code} while {doing}; '
                             f'its last log lines:\n{process.tail()}')
     if time.monotonic() > deadline:
-        raise RunFailed(f'timed out while {doing}')
+        raise RunFailedError(f'timed out while {doing}')

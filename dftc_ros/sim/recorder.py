@@ -18,7 +18,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from dftc_ros.core.simulate import Run
-from dftc_ros.sim import RunFailed
+from dftc_ros.sim import RunFailedError
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -91,7 +91,7 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
 
     Raises
     ------
-    RunFailed
+    RunFailedError
         If a sample k = 0 ... N is missing for any of those topics.
     """
     from dftc_ros.core.simulate import steps_for
@@ -128,7 +128,7 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
                for k in range(n + 1) if k not in table]
     if missing:
         label, k = missing[0]
-        raise RunFailed(f'the bag {path} lacks {label} for sample k = {k} '
+        raise RunFailedError(f'the bag {path} lacks {label} for sample k = {k} '
                         f'({len(missing)} samples missing in all)')
     ks = range(n + 1)
     position = np.array([odom[k][0] for k in ks])
