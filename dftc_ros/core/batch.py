@@ -538,7 +538,10 @@ class _DiscreteStep:
         wx, wy, wz = e1x - e0x, e1y - e0y, e1z - e0z
         # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}; the β-term is 0
         # at b̃_k = 0 exactly, as in DiscreteFTSLaw.force_tuple
-        c0 = np.where(s0 > 0.0, beta / np.maximum(s0, DENOMINATOR_FLOOR), 0.0)
+        c0 = beta / np.maximum(s0, DENOMINATOR_FLOOR)
+        on_reference = ~(s0 > 0.0)
+        if on_reference.any():
+            c0[on_reference] = 0.0
         lx, ly, lz = wx + c0 * (e1x + e0x), wy + c0 * (e1y + e0y), wz + c0 * (e1z + e0z)
         ll = lx * lx + ly * ly + lz * lz
         sl = np.float_power(ll, r)                                   # (l_kᵀl_k)^{1-1/p}
