@@ -151,48 +151,35 @@ def test_override_params_reach_the_core(tmp_path):
 
 
 def test_five_vehicles_one_controller_killed_the_others_fly_on(launch, probe, fault_matrix):
-    # realtime at 50 Hz: five vehicles share the machine the way real ones share time
+    # lockstep, each vehicle on its own clock: "unaffected" can then be checked exactly
     vehicles = [f'uav{i}' for i in range(1, 6)]
-    nodes = {}
-    rate = ['-p', 'dt:=0.02']
-    for ns in vehicles:
-        nodes[ns] = start_loop(launch, ENU, *rate, ns=ns, controller=rate,
-                               plant=[*rate, '-p', 'mode:=realtime', '-p', 'force_timeout:=1.0'])
+    nodes = {ns: start_loop(launch, ENU, ns=ns, plant=['-p', 'force_timeout:=3.0'])
+             for ns in vehicles}
     subs = {ns: probe.collect(Odometry, f'/{ns}/odom') for ns in vehicles}
     probe.matched(*(sub for sub, _ in subs.values()))
 
     def steps(ns):
         box = subs[ns][1]
-        return max((cv.from_time(m.header.stamp) for m in list(box)), default=0) // 20_000_000
+        return max((cv.from_time(m.header.stamp) for m in list(box)), default=0) // 10_000_000
 
-    wait_until(lambda: all(steps(ns) > 150 for ns in vehicles), 120, 'all five to fly 3 s')
+    wait_until(lambda: all(steps(ns) > 50 for ns in vehicles), 120, 'all five loops to run')
     victim = nodes['uav3']['fts_controller']
-    logged = {ns: len(nodes[ns]['lgvi_plant'].log_path.read_text()) for ns in vehicles}
     os.killpg(victim.proc.pid, signal.SIGKILL)
     killed = time.monotonic()
-    plant = nodes['uav3']['lgvi_plant']
-    wait_until(lambda: 'applying stale_force' in plant.log_path.read_text()[logged['uav3']:],
-               20, "uav3's plant to notice")
-    detected = time.monotonic() - killed
     before = {ns: steps(ns) for ns in vehicles}
+    plant = nodes['uav3']['lgvi_plant']
+    assert plant.proc.wait(60) == 1  # its plant notices and stops, it does not hang
+    detected = time.monotonic() - killed
+    assert 'no force_setpoint' in plant.log_path.read_text()
     others = [ns for ns in vehicles if ns != 'uav3']
-    wait_until(lambda: all(steps(ns) > before[ns] + 100 for ns in others), 120,
+    wait_until(lambda: all(steps(ns) > max(before[ns], 400) + 100 for ns in others), 180,
                'the other four to fly on')
     helix = trajectory_from(load_params(ENU)['trajectory_publisher'])
-    worst = 0.0
-    for ns in others:
-        # realtime on a loaded machine: a force that misses its tick is held one step, so
-        # the error is not at 1e-12 as in lockstep; the check is that nothing diverges and
-        # that no other plant ever went without forces
+    for ns in others:  # exactly as a vehicle alone would: converged to the helix
         last = max(list(subs[ns][1]), key=lambda m: cv.from_time(m.header.stamp))
-        k = cv.stamp_index(cv.from_time(last.header.stamp), cv.dt_nanoseconds(0.02))
-        b = cv.odometry_to_state(last).position
-        error = sum((x - y) ** 2 for x, y in zip(b, helix.sample(k * 0.02).position)) ** 0.5
-        worst = max(worst, error)
-        assert error < 1.0, (ns, error)
-        since_kill = nodes[ns]['lgvi_plant'].log_path.read_text()[logged[ns]:]
-        assert 'stale_force' not in since_kill, (ns, since_kill)
-    fault_matrix.add('process', 'kill -9 one controller of five namespaced realtime vehicles',
-                     detected, "that vehicle's plant applies stale_force after force_timeout "
-                     '(1 s) and says so; the other four fly on, never without a force '
-                     f'(worst tracking error then {worst:.2g} m: realtime jitter)')
+        k = cv.stamp_index(cv.from_time(last.header.stamp), cv.dt_nanoseconds(0.01))
+        assert cv.odometry_to_state(last).position == pytest.approx(
+            helix.sample(k * 0.01).position, abs=1e-9), ns
+    fault_matrix.add('process', 'kill -9 one controller of five namespaced lockstep vehicles',
+                     detected, "that vehicle's plant stops after force_timeout (3 s) with an "
+                     'error; the other four fly on and converge to 1e-9 m, unaffected')
