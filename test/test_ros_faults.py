@@ -55,22 +55,9 @@ def node_pids(sim):
 
 
 def stale_segments():
-    """Fast DDS shared-memory lock files that nobody holds (left by a killed process)."""
-    import fcntl
-    stale = set()
-    for lock in Path('/dev/shm').glob('fastrtps_*_el'):
-        try:
-            fd = os.open(lock, os.O_RDWR)
-        except OSError:
-            continue
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            stale.add(lock.name)
-        except OSError:
-            pass
-        finally:
-            os.close(fd)
-    return stale
+    """Names of Fast DDS shared-memory lock files that nobody holds (a killed process's)."""
+    from dftc_ros.sim.orchestrate import stale_shared_memory
+    return {lock.name for lock in stale_shared_memory()}
 
 
 @pytest.mark.parametrize('victim', ['fts_controller', 'lgvi_plant', 'trajectory_publisher'])

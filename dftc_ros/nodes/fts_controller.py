@@ -28,12 +28,12 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from dftc_ros.core.errors import DftcError, InvalidParameterError
+from dftc_ros.core.errors import DftcError
 from dftc_ros.core.factory import law_from
 from dftc_ros.core.params import CONTROLLER
 from dftc_ros.core.trajectory import Preview
 from dftc_ros.ros import conversions, qos
-from dftc_ros.ros.parameters import check_changes, declare_table, undeclared_overrides
+from dftc_ros.ros.parameters import check_changes, declare_node_parameters
 from dftc_ros.ros.runner import run_node
 
 #: 𝒱 may rise by this much from rounding alone: relative to 𝒱_k, or absolute (Table I's
@@ -50,10 +50,7 @@ class FTSControllerNode(Node):
 
     def __init__(self):
         super().__init__('fts_controller')
-        unknown = undeclared_overrides(self, CONTROLLER)
-        if unknown:
-            raise InvalidParameterError(f'unknown parameter {unknown[0]!r} for fts_controller')
-        self.settings = declare_table(self, CONTROLLER)
+        self.settings = declare_node_parameters(self, CONTROLLER)
         self.law = law_from(self.settings)
         self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
         self.references = {}          # k -> ReferencePoint, from the reference topic

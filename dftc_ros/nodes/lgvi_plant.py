@@ -27,12 +27,12 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 
-from dftc_ros.core.errors import DftcError, InvalidParameterError
+from dftc_ros.core.errors import DftcError
 from dftc_ros.core.factory import plant_from
 from dftc_ros.core.params import PLANT
 from dftc_ros.core.simulate import steps_for
 from dftc_ros.ros import conversions, qos
-from dftc_ros.ros.parameters import check_changes, declare_table, undeclared_overrides
+from dftc_ros.ros.parameters import check_changes, declare_node_parameters
 from dftc_ros.ros.runner import EXIT_FAILED, EXIT_OK, run_node
 
 RESEND_PERIOD = 0.25  # s, wall time
@@ -44,10 +44,7 @@ class LGVIPlantNode(Node):
 
     def __init__(self):
         super().__init__('lgvi_plant')
-        unknown = undeclared_overrides(self, PLANT)
-        if unknown:
-            raise InvalidParameterError(f'unknown parameter {unknown[0]!r} for lgvi_plant')
-        self.settings = declare_table(self, PLANT)
+        self.settings = declare_node_parameters(self, PLANT)
         self.plant, self.state = plant_from(self.settings)
         self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
         t_final = self.settings['t_final']

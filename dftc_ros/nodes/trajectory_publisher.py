@@ -20,11 +20,11 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from dftc_ros.core.errors import DftcError, InvalidParameterError
+from dftc_ros.core.errors import DftcError
 from dftc_ros.core.factory import trajectory_from
 from dftc_ros.core.params import TRAJECTORY
 from dftc_ros.ros import conversions, qos
-from dftc_ros.ros.parameters import check_changes, declare_table, undeclared_overrides
+from dftc_ros.ros.parameters import check_changes, declare_node_parameters
 from dftc_ros.ros.runner import run_node
 
 
@@ -33,11 +33,7 @@ class TrajectoryPublisherNode(Node):
 
     def __init__(self):
         super().__init__('trajectory_publisher')
-        unknown = undeclared_overrides(self, TRAJECTORY)
-        if unknown:
-            raise InvalidParameterError(
-                f'unknown parameter {unknown[0]!r} for trajectory_publisher')
-        self.settings = declare_table(self, TRAJECTORY)
+        self.settings = declare_node_parameters(self, TRAJECTORY)
         self.trajectory = trajectory_from(self.settings)
         self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
         self.last_k = None

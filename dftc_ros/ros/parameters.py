@@ -63,6 +63,20 @@ def declare_table(node, table: dict[str, ParamSpec]) -> dict:
     return values
 
 
+def declare_node_parameters(node, table: dict[str, ParamSpec]) -> dict:
+    """Refuse start-up values the table does not know, then :func:`declare_table`.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming the first unknown key (from a YAML or ``-p``) or invalid value.
+    """
+    unknown = undeclared_overrides(node, table)
+    if unknown:
+        raise InvalidParameterError(f'unknown parameter {unknown[0]!r} for {node.get_name()}')
+    return declare_table(node, table)
+
+
 def undeclared_overrides(node, table: dict[str, ParamSpec]) -> list[str]:
     """Names given to the node at start-up (YAML, ``-p``) that its table does not know."""
     known = set(table) | {'use_sim_time', 'start_type_description_service'}

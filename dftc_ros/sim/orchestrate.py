@@ -253,16 +253,15 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller']['scheme'])
 
 
-def remove_stale_shared_memory(directory='/dev/shm') -> list[str]:
-    """Delete Fast DDS shared-memory segments whose owner is gone; return their names.
+def stale_shared_memory(directory='/dev/shm') -> list[Path]:
+    """Fast DDS shared-memory lock files that no live process holds.
 
     Fast DDS keeps each segment ``fastrtps_*`` with a lock file ``fastrtps_*_el`` that its
-    owning process holds locked while it lives. A process killed with SIGKILL leaves both
-    behind. A lock file that can be locked now has no owner, so it and its segment are
-    garbage; a segment still in use cannot be locked and is left alone.
+    owning process holds locked (flock) while it lives. A process killed with SIGKILL leaves
+    both behind: a lock file that can be locked now has no owner.
     """
     import fcntl
-    removed = []
+    stale = []
     for lock in Path(directory).glob('fastrtps_*_el'):
         try:
             fd = os.open(lock, os.O_RDWR)
@@ -270,19 +269,25 @@ def remove_stale_shared_memory(directory='/dev/shm') -> list[str]:
             continue
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            stale.append(lock)
         except OSError:
-            os.close(fd)
-            continue  # held: its owner is alive
-        try:
-            segment = lock.with_name(lock.name[:-3])
-            for path in (segment, lock):
-                try:
-                    path.unlink()
-                    removed.append(path.name)
-                except FileNotFoundError:
-                    pass
+            pass  # held: its owner is alive
         finally:
             os.close(fd)
+    return stale
+
+
+def remove_stale_shared_memory(directory='/dev/shm') -> list[str]:
+    """Delete the segments and lock files of :func:`stale_shared_memory`; return their names."""
+    removed = []
+    for lock in stale_shared_memory(directory):
+        for path in (lock.with_name(lock.name[:-3]), lock):
+            try:
+                path.unlink()
+                removed.append(path.name)
+            except FileNotFoundError:
+                pass
     return removed
 
 
