@@ -28,6 +28,7 @@ setup(
             'fts_controller = dftc_ros.nodes.fts_controller:main',
             'lgvi_plant = dftc_ros.nodes.lgvi_plant:main',
             'dftc_sim = dftc_ros.sim.cli:main',
+            'dftc_monte_carlo = dftc_ros.sim.monte_carlo:main',
         ],
     },
 )

@@ -17,7 +17,9 @@ samples.
 
 from __future__ import annotations
 
+import collections
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
@@ -42,6 +44,7 @@ FLOAT_NOISE = 1e-9
 FLOAT_NOISE_ABSOLUTE = 1e-20
 DIAGNOSTICS_PERIOD = 1.0  # s, wall
 MAX_PENDING = 50
+LATENCY_WINDOW = 1000  # samples over which /diagnostics reports the latency quantiles
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
 
@@ -62,6 +65,7 @@ class FTSControllerNode(Node):
         self.certificate = None
         self.gaps = 0
         self.rejected = 0
+        self.latencies = collections.deque(maxlen=LATENCY_WINDOW)  # ns, odom in -> force out
         self.status = (OK, 'waiting for odometry')
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_valid_odom = None   # node-clock time of the last valid odometry
@@ -107,10 +111,11 @@ class FTSControllerNode(Node):
                 del self.references[k]
         for k in sorted(self.pending):
             if self.preview_for(k) is not None:
-                self.answer(k, self.pending.pop(k))
+                self.answer(k, *self.pending.pop(k))
 
     def on_odometry(self, msg: Odometry):
         """Screen odom_k; answer it with F_k, or keep it until the preview for k arrives."""
+        arrived = time.perf_counter_ns()
         try:
             k = conversions.stamp_index(conversions.from_time(msg.header.stamp), self.dt_ns)
             if msg.header.frame_id != self.settings['world_frame']:
@@ -134,11 +139,11 @@ class FTSControllerNode(Node):
             return
         self.last_valid_odom = self.get_clock().now()
         if self.preview_for(k) is None:
-            self.pending[k] = state
+            self.pending[k] = (state, arrived)
             while len(self.pending) > MAX_PENDING:
                 del self.pending[min(self.pending)]
             return
-        self.answer(k, state)
+        self.answer(k, state, arrived)
 
     def on_liveliness(self, event):
         if event.alive_count == 0 and self.last_valid_odom is not None:
@@ -154,8 +159,13 @@ class FTSControllerNode(Node):
         return Preview(tuple(points), self.settings['dt'])
 
     # -- the law ----------------------------------------------------------------------------
-    def answer(self, k: int, state):
-        """Compute and publish F_k and the certificate; report."""
+    def answer(self, k: int, state, arrived: int):
+        """Compute and publish F_k and the certificate; report.
+
+        ``arrived`` is the ``perf_counter_ns`` at which odom_k entered the node: the time to
+        the force's publication is reported as ``latency_p50_us``/``latency_p99_us`` on
+        /diagnostics.
+        """
         try:
             command = self.law.force(state, self.preview_for(k))
         except DftcError as error:
@@ -164,6 +174,7 @@ class FTSControllerNode(Node):
         ns = k * self.dt_ns
         self.force_pub.publish(conversions.force_to_wrench(
             command.force, ns, self.settings['world_frame'], self.wrench))
+        self.latencies.append(time.perf_counter_ns() - arrived)
         lyapunov = command.certificate.lyapunov
         consecutive = self.last_k is not None and k == self.last_k + 1
         gap = self.last_k is not None and k > self.last_k + 1
@@ -240,7 +251,12 @@ class FTSControllerNode(Node):
         self.last_diagnostics = now
         status = DiagnosticStatus(level=level, name=f'{self.get_fully_qualified_name()}: FTS law',
                                   message=message, hardware_id=self.get_namespace())
-        status.values = [KeyValue(key=k, value=repr(v)) for k, v in (values or {}).items()]
+        values = dict(values or {})
+        if self.latencies:
+            ordered = sorted(self.latencies)
+            values['latency_p50_us'] = round(ordered[len(ordered) // 2] * 1e-3, 1)
+            values['latency_p99_us'] = round(ordered[int(0.99 * (len(ordered) - 1))] * 1e-3, 1)
+        status.values = [KeyValue(key=k, value=repr(v)) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(array)

@@ -30,9 +30,12 @@ def run_node(node_class, name: str, args=None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         dropped = 0
+        # spin_once in a loop, not spin_until_future_complete: Jazzy's rclpy adds a done-
+        # callback to the future on every iteration of the latter, which leaks about 250
+        # bytes a callback (30-44 MiB in a 10-minute soak at 100 Hz).
         while not finished.done():
             try:
-                executor.spin_until_future_complete(finished)
+                executor.spin_once(timeout_sec=0.5)
             except RuntimeError as error:
                 # rclpy failed to convert a received message to Python inside the executor
                 # (seen here under heavy load, 15 node processes on 2 cores). One bad sample
