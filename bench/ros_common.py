@@ -1,0 +1,152 @@
+"""What the ROS benchmarks share: an isolated DDS environment, child processes, CPU time.
+
+Every rclpy part of a ROS benchmark runs in a child process started here with its own
+environment: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a ``ROS_DOMAIN_ID`` drawn at random
+in 10 ... 99 for each measurement, and ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` (the transport of
+``dftc_sim`` runs) unless the Fast DDS defaults are asked for. The benchmark process itself
+never initialises rclpy, so one measurement cannot inherit another's domain or transport.
+Other sessions on the machine draw random domains too, so two runs can meet on one domain:
+where the benchmark starts the nodes itself it also puts them in a namespace of their own
+(:func:`unique_namespace`), so no topic of another run reaches them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import secrets
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parent
+ROOT = BENCH.parent
+VENV = Path(sys.prefix)
+#: Transport of dftc_sim runs (dftc_ros.sim.orchestrate.TRANSPORT); None = Fast DDS defaults.
+UDP = 'UDPv4'
+CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
+STOP_GRACE = (4.0, 2.0)  # s after SIGINT, then after SIGTERM, before SIGKILL
+
+
+def isolated_env(transport: str | None = UDP) -> dict:
+    """os.environ on a fresh random domain, localhost discovery, the given Fast DDS transport.
+
+    ``transport`` None removes ``FASTDDS_BUILTIN_TRANSPORTS``: Fast DDS then uses its
+    defaults (shared memory and UDPv4 between processes of one host).
+    """
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=str(random.SystemRandom().randrange(10, 100)),
+               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0', MPLBACKEND='Agg')
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    if transport is None:
+        env.pop('FASTDDS_BUILTIN_TRANSPORTS', None)
+    else:
+        env['FASTDDS_BUILTIN_TRANSPORTS'] = transport
+    # setup.cfg puts the node executables where `ros2 run` looks: <prefix>/lib/dftc_ros
+    path = [str(VENV / 'lib' / 'dftc_ros'), str(VENV / 'bin'), env.get('PATH', '')]
+    env['PATH'] = os.pathsep.join(path)
+    return env
+
+
+def unique_namespace() -> str:
+    """A ROS namespace no other run uses, e.g. ``/bench_3fa9c2d1``."""
+    return f'/bench_{secrets.token_hex(4)}'
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time (s) of process ``pid`` so far, from /proc/<pid>/stat."""
+    stat = Path(f'/proc/{pid}/stat').read_text()
+    fields = stat[stat.rindex(')') + 2:].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime
+
+
+def machine_ticks() -> tuple[float, float]:
+    """(busy, total) CPU seconds of the whole machine so far, summed over cores (/proc/stat)."""
+    with open('/proc/stat') as stat:
+        fields = [int(x) for x in stat.readline().split()[1:9]]
+    idle = fields[3] + fields[4]  # idle, iowait
+    total = sum(fields)
+    return (total - idle) / CLOCK_TICKS, total / CLOCK_TICKS
+
+
+def busy_cores(start: tuple[float, float], end: tuple[float, float]) -> float:
+    """Cores busy on average between two ``machine_ticks()``, by every process (ours too)."""
+    busy, total = end[0] - start[0], end[1] - start[1]
+    return (os.cpu_count() or 1) * busy / total if total > 0 else float('nan')
+
+
+class Child:
+    """A child process in its own session, stdout captured to a file, stopped on ``stop``."""
+
+    def __init__(self, argv: list[str], env: dict, log: Path):
+        self.argv = argv
+        self.log_path = log
+        self.log = open(log, 'wb')
+        self.proc = subprocess.Popen(argv, stdout=self.log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, env=env, cwd=ROOT,
+                                     start_new_session=True)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def text(self) -> str:
+        if not self.log.closed:
+            self.log.flush()
+        return self.log_path.read_text(errors='replace')
+
+    def tail(self, lines: int = 12) -> str:
+        return '\n'.join('    ' + line for line in self.text().strip().splitlines()[-lines:])
+
+    def wait(self, timeout: float) -> int:
+        """Exit code; on time-out stop the child and raise RuntimeError with its log."""
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.stop()
+            raise RuntimeError(f'{" ".join(self.argv)} did not finish within {timeout:g} s:\n'
+                               f'{self.tail()}') from None
+
+    def stop(self) -> int | None:
+        """SIGINT, then SIGTERM, then SIGKILL to the child's process group."""
+        for sig, grace in ((signal.SIGINT, STOP_GRACE[0]), (signal.SIGTERM, STOP_GRACE[1]),
+                           (signal.SIGKILL, 5.0)):
+            if self.proc.poll() is not None:
+                break
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(grace)
+            except subprocess.TimeoutExpired:
+                continue
+        if not self.log.closed:
+            self.log.close()
+        return self.proc.poll()
+
+
+def last_json(child: Child) -> dict:
+    """The last line of the child's output that is a JSON object (its result)."""
+    for line in reversed(child.text().splitlines()):
+        line = line.strip()
+        if line.startswith('{'):
+            try:
+                return json.loads(line)
+            except ValueError:
+                continue
+    raise RuntimeError(f'{" ".join(child.argv)} printed no result:\n{child.tail()}')
+
+
+def stop_all(children) -> None:
+    """Stop every child, the last started first."""
+    for child in reversed(list(children)):
+        child.stop()
+
+
+def wall_ns() -> int:
+    """Wall-clock ns, the clock of rosbag2 receive stamps (time.time_ns)."""
+    return time.time_ns()
