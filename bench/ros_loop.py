@@ -1,0 +1,213 @@
+"""ROS closed loop: dftc_sim steps/s against the ping-pong ceiling, start-up, Table I end to end.
+
+Loop: ``dftc_sim --params-file paper_dt0p01.yaml --t-final 30 --no-plots --quiet`` (three
+node processes and the recorder, lockstep, UDPv4, a fresh random domain), 3000 steps. The
+rate is read from the bag dftc_sim writes: rosbag2 receive stamps (the recorder's
+``time.time_ns()``) of the first ``/force_setpoint`` stamped t_1 and the first stamped t_N,
+(N - 1) steps between them; forces stamped t_0 are left out because the loop also answers
+the heartbeat sample 0 before ``~/start``. Ceiling: the UDPv4 ping-pong of
+bench/ros_pingpong.py (5000 round trips), run alternately with the loop in the same run,
+medians of both; the ratio ours/ceiling is target 3 (≥ 0.8). Start-up: from launching
+``dftc_sim`` to the first step, the receive stamp of the first ``/odom`` stamped t_1 (the
+plant stepped once); its baseline is the ping-pong's launch → first answer, the floor of any
+two-process rclpy start-up here. Table I: ``dftc_sim --table1 --no-plots --quiet`` wall time
+from launch to exit; baseline the same six cases with ``--offline`` (core only, no ROS).
+
+Run alone: ``python bench/ros_loop.py [--quick]`` prints the figures as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import ros_pingpong
+from common import Figure
+from ros_common import ROOT, UDP, Child, busy_cores, isolated_env, machine_ticks, wall_ns
+
+NAME = 'ros_loop'
+TITLE = ('ROS closed loop: dftc_sim steps/s against the two-process ping-pong ceiling, '
+         'start-up, Table I end to end')
+COMMAND = 'bash .ci/dev bench --only ros_loop'
+DT = 0.01
+T_FINAL = 30.0
+RUN_TIMEOUT = 180.0  # s, one dftc_sim invocation
+
+
+def loop_command(out: Path, t_final: float = T_FINAL) -> list[str]:
+    return ['dftc_sim', '--params-file', 'paper_dt0p01.yaml', '--t-final', f'{t_final:g}',
+            '--no-plots', '--quiet', '--out', str(out)]
+
+
+def bag_times(bag: Path, dt: float = DT) -> dict:
+    """Receive stamps (ns) from the bag, read without deserialising (stamps from the CDR header).
+
+    ``by_k[(topic, k)]``: first reception of /odom and /force_setpoint stamped t_k;
+    ``first[topic]``: first reception on each topic; ``foreign``: messages of those two topics
+    whose bytes differ from the first one with the same stamp (the loop re-sends only identical
+    samples, so these came from another run that drew the same domain).
+    """
+    from rosbags.rosbag2 import Reader
+
+    from dftc_ros.sim.recorder import header_stamp_ns
+    dt_ns = round(dt * 1e9)
+    first, by_k, payload, foreign = {}, {}, {}, 0
+    with Reader(bag) as reader:
+        for connection, received, raw in reader.messages():
+            topic = connection.topic
+            first.setdefault(topic, received)
+            if topic in ('/odom', '/force_setpoint'):
+                key = (topic, round(header_stamp_ns(raw) / dt_ns))
+                by_k.setdefault(key, received)
+                foreign += bytes(payload.setdefault(key, bytes(raw))) != bytes(raw)
+    return {'first': first, 'by_k': by_k, 'foreign': foreign}
+
+
+def loop_run(t_final: float = T_FINAL) -> dict:
+    """One dftc_sim run: steps/s from the bag, start-up, wall time of the command."""
+    steps = round(t_final / DT)
+    env = isolated_env(UDP)
+    with tempfile.TemporaryDirectory(prefix='dftc_loop_') as tmp:
+        out = Path(tmp) / 'run'
+        ticks, children_cpu = machine_ticks(), _children_cpu()
+        launch = wall_ns()
+        start = time.perf_counter()
+        child = Child(loop_command(out, t_final), env, Path(tmp) / 'dftc_sim.log')
+        try:
+            code = child.wait(RUN_TIMEOUT)
+        finally:
+            child.stop()
+        wall = time.perf_counter() - start
+        busy = busy_cores(ticks, machine_ticks())
+        ours = (_children_cpu() - children_cpu) / wall
+        if code != 0:
+            raise RuntimeError(f'dftc_sim exited with {code}:\n{child.tail()}')
+        times = bag_times(out / 'bag')
+    if times['foreign']:
+        raise ForeignMessagesError(f'{times["foreign"]} messages of another run on domain '
+                              f'{env["ROS_DOMAIN_ID"]}')
+    by_k = times['by_k']
+    t1, tn = by_k[('/force_setpoint', 1)], by_k[('/force_setpoint', steps)]
+    return {'steps': steps, 'steps_per_s': (steps - 1) / ((tn - t1) * 1e-9),
+            'loop_s': (tn - t1) * 1e-9,
+            'startup_first_step_s': (by_k[('/odom', 1)] - launch) * 1e-9,
+            'startup_first_odom_s': (times['first']['/odom'] - launch) * 1e-9,
+            'command_s': wall, 'cpu_cores': ours, 'others_busy_cores': busy - ours,
+            'domain_id': int(env['ROS_DOMAIN_ID'])}
+
+
+def _children_cpu() -> float:
+    """CPU seconds of every waited-for child process and its waited-for descendants."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+class ForeignMessagesError(RuntimeError):
+    """The bag holds messages of another run that drew the same ROS_DOMAIN_ID."""
+
+
+def loop_run_clean(attempts: int = 3) -> dict:
+    """:func:`loop_run` again (on another random domain) while another run's messages got in."""
+    for attempt in range(1, attempts + 1):
+        try:
+            return dict(loop_run(), attempts=attempt)
+        except ForeignMessagesError:
+            if attempt == attempts:
+                raise
+    raise AssertionError('unreachable')
+
+
+def wall_time(argv: list[str], timeout: float = RUN_TIMEOUT) -> float:
+    """Seconds from launching ``argv`` (isolated domain, UDPv4) to its exit; raise on failure."""
+    env = isolated_env(UDP)
+    with tempfile.TemporaryDirectory(prefix='dftc_table1_') as tmp:
+        start = time.perf_counter()
+        child = Child(argv + ['--out', str(Path(tmp) / 'out')], env, Path(tmp) / 'log')
+        try:
+            code = child.wait(timeout)
+        finally:
+            child.stop()
+        seconds = time.perf_counter() - start
+        if code != 0:
+            raise RuntimeError(f'{" ".join(argv)} exited with {code}:\n{child.tail()}')
+    return seconds
+
+
+def source_state() -> str:
+    """The commit measured, with ``-dirty`` if the working tree had changes."""
+    try:
+        return subprocess.run(['git', 'describe', '--always', '--dirty'], cwd=ROOT,
+                              capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return 'unknown'
+
+
+def run(quick: bool = False) -> list[Figure]:
+    repeats, trips = (1, 2000) if quick else (3, 5000)
+    loops, ceilings = [], []
+    for _ in range(repeats):  # alternate, so a slow phase of the machine hits both
+        ceilings.append(ros_pingpong.measure(round_trips=trips, transport=UDP))
+        loops.append(loop_run_clean())
+    table1 = wall_time(['dftc_sim', '--table1', '--no-plots', '--quiet'])
+    offline = wall_time(['dftc_sim', '--offline', '--table1', '--no-plots', '--quiet'])
+    rate = statistics.median(r['steps_per_s'] for r in loops)
+    ceiling = statistics.median(r['round_trips_per_s'] for r in ceilings)
+    startup = statistics.median(r['startup_first_step_s'] for r in loops)
+    floor = statistics.median(r['startup_s'] for r in ceilings)
+    source = source_state()
+    loop_cmd = ' '.join(loop_command(Path('<tmp>')))
+    return [
+        Figure('ros_loop_steps_per_s', rate, ceiling, 'steps/s', 'higher',
+               f'dftc_sim lockstep closed loop, {loops[0]["steps"]} steps at Δt = {DT:g} s, '
+               f'median of {repeats}',
+               f'two-process rclpy ping-pong over UDPv4, {trips} round trips, median of '
+               f'{repeats} alternated with ours', 'ratio ≥ 0.8 (80 % of the ceiling)',
+               COMMAND,
+               {'loop_command': loop_cmd, 'loop_rates_per_s': [round(r['steps_per_s'])
+                                                               for r in loops],
+                'ceiling_rates_per_s': [round(r['round_trips_per_s']) for r in ceilings],
+                'ceiling_rtt_p50_us': statistics.median(r['rtt_p50_us'] for r in ceilings),
+                'loop_step_mean_us': 1e6 / rate, 'transport': UDP, 'source': source,
+                'others_busy_cores': [round(r['others_busy_cores'], 2) for r in loops],
+                'attempts': [r['attempts'] for r in loops]}),
+        Figure('ros_startup_first_step', startup, floor, 's', 'lower',
+               'dftc_sim: launch to the first step (first /odom stamped t_1 in the bag), '
+               f'median of {repeats}',
+               'ping-pong: launch of two bare rclpy processes to the first answer',
+               '≤ 3 s', COMMAND,
+               {'loop_command': loop_cmd,
+                'first_step_s': [round(r['startup_first_step_s'], 3) for r in loops],
+                'first_odom_s': [round(r['startup_first_odom_s'], 3) for r in loops],
+                'command_s': [round(r['command_s'], 2) for r in loops],
+                'pingpong_startup_s': [round(r['startup_s'], 3) for r in ceilings],
+                'source': source}),
+        Figure('ros_table1_end_to_end', table1, offline, 's', 'lower',
+               'dftc_sim --table1 --no-plots --quiet: launch to exit, six runs over ROS 2',
+               'dftc_sim --offline --table1 --no-plots --quiet (the same six cases, core only)',
+               '≤ 15 s', COMMAND,
+               {'command': 'dftc_sim --table1 --no-plots --quiet --out <tmp>',
+                'ros_steps': 2 * (500 + 200 + 300), 'source': source}),
+    ]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--quick', action='store_true', help='one repeat, shorter ping-pong')
+    ap.add_argument('--one', action='store_true', help='one dftc_sim run only, as JSON')
+    args = ap.parse_args(argv)
+    if args.one:
+        print(json.dumps(loop_run_clean(), indent=2))
+        return 0
+    print(json.dumps([f.as_json() for f in run(args.quick)], indent=2, ensure_ascii=False))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
