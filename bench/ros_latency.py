@@ -1,0 +1,346 @@
+"""Controller latency in realtime mode: odometry at 100 Hz and 1 kHz into a real fts_controller.
+
+A probe process publishes nav_msgs/Odometry on ``odom`` every Δt (a thread sleeping to
+absolute deadlines) and, half a period later, the preview (trajectory_msgs/MultiDOFJointTrajectory
+on ``reference``, five points t_{k+1} ... t_{k+5}), to a real ``fts_controller --ros-args
+--params-file config/enu_helix.yaml -p use_sim_time:=false [-p dt:=0.001]`` process (UDPv4, a
+fresh random domain, a namespace of its own). The states are those of the offline closed loop
+of the same law, so the controller sees a consistent run and stays on its normal path; the
+messages are serialized before the run, so the probe's per-sample cost is two publishes of
+ready bytes. For the WrenchStamped stamped t_k the probe keeps the DDS stamps
+(``source_timestamp``: the controller's write; ``received_timestamp``: the probe's reception)
+and takes the answers in batches every 10 ms, so its own executor delay counts nowhere. Round
+trip = reception - the probe's wall time just before publishing odom_k. In-node (arrival of
+odom_k to the force's write, inside the controller, including rclpy's take and
+deserialisation) is estimated as (write - the wall time just after publishing odom_k) -
+(reception - write): the odometry's leg is taken equal to the force's. Where the controller
+reports its own latency on /diagnostics (callback entry to publish), it is kept too. Baseline:
+the same probe against an echo node (bench/ros_pingpong.py ``pong``, a bare rclpy node that
+answers each Odometry at once), in the same run. The first second is warm-up; a sample with no
+force 0.5 s after the last odometry is skipped; CPU share is utime + stime from
+/proc/<pid>/stat over the measured window, in per cent of one core.
+
+Run alone: ``python bench/ros_latency.py [--quick]`` prints the figures as JSON;
+``python bench/ros_latency.py --rate 1000 --seconds 10 [--target echo]`` one measurement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import ros_pingpong
+from common import Figure
+from ros_common import (
+    ROOT,
+    UDP,
+    Child,
+    busy_cores,
+    cpu_seconds,
+    isolated_env,
+    last_json,
+    machine_ticks,
+    stop_all,
+    unique_namespace,
+)
+
+NAME = 'ros_latency'
+TITLE = ('Controller latency, realtime mode: odometry at 100 Hz and 1 kHz into a real '
+         'fts_controller, against an echo node')
+COMMAND = 'bash .ci/dev bench --only ros_latency'
+SCRIPT = Path(__file__).resolve()
+CONFIG = ROOT / 'config' / 'enu_helix.yaml'
+PREVIEW_POINTS = 5
+WARMUP_S = 1.0
+DRAIN_S = 0.5      # s after the last odometry before unanswered samples count as skipped
+DRAIN_PERIOD = 0.01  # s between the probe's batches of taking answers
+DIAGNOSTICS_AFTER = 250_000_000  # ns after the last odometry: later reports are ignored
+MATCH_TIMEOUT = 30.0
+
+
+def controller_command(rate: float) -> list[str]:
+    """The fts_controller of this benchmark at ``rate`` Hz (Δt = 1/rate)."""
+    argv = ['fts_controller', '--ros-args', '--params-file', str(CONFIG),
+            '-p', 'use_sim_time:=false']
+    if rate != 100:
+        argv += ['-p', f'dt:={1.0 / rate:g}']
+    return argv
+
+
+def measure(rate: float, seconds: float, target: str = 'controller') -> dict:
+    """One probe run against ``target`` (``controller`` or ``echo``) on a fresh domain."""
+    env = isolated_env(UDP)
+    namespace = unique_namespace()
+    children = []
+    with tempfile.TemporaryDirectory(prefix='dftc_latency_') as tmp:
+        try:
+            if target == 'controller':
+                argv = controller_command(rate)
+                launched = argv + ['-r', f'__ns:={namespace}']
+            else:
+                argv = [sys.executable, str(ros_pingpong.SCRIPT), '--role', 'pong']
+                launched = argv + ['--namespace', namespace]
+            node = Child(launched, env, Path(tmp) / 'target.log')
+            children.append(node)
+            probe = Child([sys.executable, str(SCRIPT), '--role', 'probe', '--rate', f'{rate:g}',
+                           '--seconds', f'{seconds:g}', '--target', target,
+                           '--namespace', namespace,
+                           '--target-pid', str(node.pid)], env, Path(tmp) / 'probe.log')
+            children.append(probe)
+            code = probe.wait(seconds + WARMUP_S + MATCH_TIMEOUT + 60.0)
+            if code != 0:
+                raise RuntimeError(f'the probe exited with {code}:\n{probe.tail()}\n'
+                                   f'{target}:\n{node.tail()}')
+            if node.proc.poll() is not None:
+                raise RuntimeError(f'{target} exited during the run:\n{node.tail()}')
+            result = last_json(probe)
+        finally:
+            stop_all(children)
+    result.update(target=target, command=' '.join(argv[:1] + [a.replace(str(ROOT) + '/', '')
+                                                             for a in argv[1:]]),
+                  domain_id=int(env['ROS_DOMAIN_ID']), namespace=namespace)
+    return result
+
+
+def run(quick: bool = False) -> list[Figure]:
+    durations = {100: 5.0, 1000: 3.0} if quick else {100: 20.0, 1000: 10.0}
+    figures = []
+    for rate, seconds in durations.items():
+        ours = measure(rate, seconds, 'controller')
+        echo = measure(rate, seconds, 'echo')
+        label = '100hz' if rate == 100 else '1khz'
+        common = {'rate_hz': rate, 'seconds': seconds, 'preview_points': PREVIEW_POINTS,
+                  'sent': ours['sent'], 'answered': ours['answered'],
+                  'skipped': ours['skipped'], 'late': ours['late'],
+                  'echo_skipped': echo['skipped'],
+                  'send_interval_p99_ms': ours['send_interval_ms']['p99'],
+                  # the probe's own wake-up delay: the machine's scheduling noise
+                  'probe_late_p99_us': ours['send_lateness']['p99'],
+                  'echo_probe_late_p99_us': echo['send_lateness']['p99'],
+                  'others_busy_cores': round(ours['others_busy_cores'], 2),
+                  'probe_cpu_pct': ours['cpu_probe_pct'],
+                  'controller_status': ours['diagnostics'].get('message', ''),
+                  # the node's own figure (callback entry -> publish) over its last 1000
+                  # samples, from its last /diagnostics report of the run
+                  'node_reported_p50_us': _number(ours['diagnostics'].get('latency_p50_us')),
+                  'node_reported_p99_us': _number(ours['diagnostics'].get('latency_p99_us')),
+                  'controller_command': ours['command']}
+        target = {('1khz', 'node', 99): 'p99 ≤ 0.5 ms, no sample skipped (in the node)',
+                  ('1khz', 'rtt', 99): '– (bounds the in-node time from above)'}
+        for kind, what in (('rtt', 'round trip odom → force as the probe sees it'),
+                           ('node', 'in-node estimate: odom arrival → force write')):
+            for q in (50, 99):
+                figures.append(Figure(
+                    f'latency_{label}_{kind}_p{q}', ours[kind][f'p{q}'], echo[kind][f'p{q}'],
+                    'µs', 'lower', f'{what}, {rate} Hz, p{q}',
+                    f'the same probe against an echo node (rclpy, no dftc_ros code), p{q}',
+                    target.get((label, kind, q), ''), COMMAND,
+                    dict(common, max_us=ours[kind]['max'], echo_max_us=echo[kind]['max'])))
+        figures.append(Figure(
+            f'latency_{label}_cpu_share', ours['cpu_target_pct'], echo['cpu_target_pct'],
+            '% of a core', 'lower', f'fts_controller CPU share at {rate} Hz (utime + stime)',
+            'the echo node at the same rate', 'reported', COMMAND, dict(common)))
+    return figures
+
+
+def _number(text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return ''
+
+
+# -- the probe ------------------------------------------------------------------------------
+def closed_loop(dt: float, samples: int):
+    """States and preview points of the offline closed loop of config/enu_helix.yaml at Δt."""
+    from dftc_ros.config import load_params, with_overrides
+    from dftc_ros.core.factory import trajectory_from
+    from dftc_ros.sim.cli import offline_run
+    params = with_overrides(load_params(CONFIG), {'dt': dt, 't_final': samples * dt})
+    run = offline_run(params, params['fts_controller']['scheme'])
+    trajectory = trajectory_from(params['trajectory_publisher'])
+    return run, trajectory, params['fts_controller']['world_frame']
+
+
+def stats(values_ns) -> dict:
+    a = np.sort(np.asarray(values_ns, dtype=float)) * 1e-3  # µs
+    if a.size == 0:
+        return {'p50': float('nan'), 'p99': float('nan'), 'max': float('nan')}
+    return {'p50': float(np.percentile(a, 50)), 'p99': float(np.percentile(a, 99)),
+            'max': float(a[-1])}
+
+
+def probe_main(args) -> int:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from dftc_ros.core.model import State
+    from dftc_ros.ros import conversions, qos
+    from dftc_ros.sim.recorder import header_stamp_ns
+
+    dt = 1.0 / args.rate
+    dt_ns = conversions.dt_nanoseconds(dt)
+    warmup = int(round(WARMUP_S * args.rate))
+    total = warmup + int(round(args.seconds * args.rate))
+    loop, trajectory, frame = closed_loop(dt, total + 1)
+    # Serialized once here: the probe's per-sample cost is a publish of ready bytes.
+    odoms = [serialize_message(conversions.state_to_odometry(
+        State(tuple(loop.position[k]), tuple(loop.velocity[k])), k * dt_ns, frame,
+        'base_link')) for k in range(total)]
+    references = [serialize_message(conversions.preview_to_trajectory(
+        trajectory.preview(k, dt, PREVIEW_POINTS).points, k * dt_ns, dt_ns, frame))
+        for k in range(total + 1)]
+    del loop
+    gc.collect()
+
+    rclpy.init()
+    node = rclpy.create_node('latency_probe', namespace=args.namespace)
+    odom_pub = node.create_publisher(Odometry, 'odom', qos.CONTROL)
+    reference_pub = node.create_publisher(MultiDOFJointTrajectory, 'reference', qos.CONTROL)
+    sent_before = np.zeros(total, dtype=np.int64)
+    sent_after = np.zeros(total, dtype=np.int64)
+    lateness = np.zeros(total, dtype=np.int64)  # of each odometry send after its deadline
+    written = np.zeros(total, dtype=np.int64)   # force source_timestamp
+    received = np.zeros(total, dtype=np.int64)  # force received_timestamp
+    state = {'diagnostics': {}, 'taken': 0}
+    sent_all = threading.Event()
+
+    def snapshot():
+        return time.process_time(), cpu_seconds(args.target_pid), time.time_ns(), machine_ticks()
+
+    def send():
+        """odom_k at t_0 + k·Δt, the preview t_{k+1} ... t_{k+5} half a period later."""
+        period = dt_ns
+        start = time.monotonic_ns() + period
+        for k in range(total):
+            for j, deadline in ((0, start + k * period), (1, start + k * period + period // 2)):
+                wait = deadline - time.monotonic_ns()
+                if wait > 0:
+                    time.sleep(wait * 1e-9)
+                if j == 0:
+                    if k == warmup:
+                        state['cpu'] = snapshot()
+                    lateness[k] = time.monotonic_ns() - deadline
+                    sent_before[k] = time.time_ns()
+                    odom_pub.publish(odoms[k])
+                    sent_after[k] = time.time_ns()
+                elif controller:
+                    reference_pub.publish(references[k + 1])
+        state['cpu_end'] = snapshot()  # the measured window ends with the last send
+        sent_all.set()
+
+    def on_force(data, info):
+        state['taken'] += 1
+        k, rest = divmod(header_stamp_ns(data), dt_ns)
+        if rest or not 0 <= k < total or received[k]:
+            return  # a failsafe output or a repeat
+        written[k] = info['source_timestamp']
+        received[k] = info['received_timestamp']
+
+    def on_diagnostics(msg):
+        state['taken'] += 1
+        if 'cpu_end' in state and time.time_ns() - state['cpu_end'][2] > DIAGNOSTICS_AFTER:
+            return  # keep the report of the run, not of the stale odometry after it
+        for status in msg.status:
+            if status.name.startswith(args.namespace + '/'):  # this run's controller
+                state['diagnostics'] = {'level': int.from_bytes(status.level, 'little')
+                                        if isinstance(status.level, bytes) else status.level,
+                                        'message': status.message,
+                                        **{v.key: v.value for v in status.values}}
+
+    force_sub = node.create_subscription(WrenchStamped, 'force_setpoint', on_force,
+                                         qos.CONTROL, raw=True)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, qos.DIAGNOSTICS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    controller = args.target == 'controller'
+    sender = threading.Thread(target=send, daemon=True)
+    try:
+        deadline = time.monotonic() + MATCH_TIMEOUT
+        while (odom_pub.get_subscription_count() < 1 or force_sub.get_publisher_count() < 1
+               or (controller and reference_pub.get_subscription_count() < 1)):
+            if time.monotonic() > deadline:
+                print(f'probe: the {args.target} did not match', file=sys.stderr)
+                return 1
+            executor.spin_once(timeout_sec=0.01)
+        if controller:
+            reference_pub.publish(references[0])
+        sender.start()
+        # Take the answers in batches: their times are the DDS reception stamps, so the
+        # probe need not wake for each one, and stays light next to the controller.
+        drain_until = None
+        while drain_until is None or time.monotonic() < drain_until:
+            time.sleep(DRAIN_PERIOD)
+            idle = 0
+            while idle < 2:  # a spin_once(0) that ends a wait's batch takes nothing: two in a
+                before = state['taken']  # row that take nothing mean none is waiting
+                executor.spin_once(timeout_sec=0)
+                idle = idle + 1 if state['taken'] == before else 0
+            if drain_until is None and sent_all.is_set():
+                drain_until = time.monotonic() + DRAIN_S
+        sender.join()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    cpu_start, cpu_end = state['cpu'], state['cpu_end']
+    window = (cpu_end[2] - cpu_start[2]) * 1e-9
+    ours = (cpu_end[0] - cpu_start[0] + cpu_end[1] - cpu_start[1]) / window
+    busy = busy_cores(cpu_start[3], cpu_end[3])
+    measured = slice(warmup, total)
+    answered = received[measured] > 0
+    before, after = sent_before[measured][answered], sent_after[measured][answered]
+    w, r = written[measured][answered], received[measured][answered]
+    back = r - w
+    # the force of k came after odom_{k+1} had been sent
+    late = int(np.sum((received[warmup:total - 1] > sent_before[warmup + 1:total])))
+    print(json.dumps({
+        'rate_hz': args.rate, 'sent': total - warmup, 'answered': int(answered.sum()),
+        'skipped': int((~answered).sum()), 'late': late,
+        'rtt': stats(r - before), 'node': stats((w - after) - back),
+        'forward_leg': stats(w - after), 'return_leg': stats(back),
+        'publish_call': stats(after - before),
+        'send_interval_ms': {k: v * 1e-3 for k, v in
+                             stats(np.diff(sent_before[measured])).items()},
+        'send_lateness': stats(lateness[measured]),
+        'cpu_target_pct': 100 * (cpu_end[1] - cpu_start[1]) / window,
+        'cpu_probe_pct': 100 * (cpu_end[0] - cpu_start[0]) / window,
+        'machine_busy_cores': busy, 'others_busy_cores': busy - ours,
+        'taken': state['taken'],
+        'window_s': window, 'diagnostics': state['diagnostics']}), flush=True)
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--role', choices=('probe',), help='(internal) the probe process')
+    ap.add_argument('--rate', type=float, help='odometry rate, Hz (one measurement)')
+    ap.add_argument('--seconds', type=float, default=10.0)
+    ap.add_argument('--target', choices=('controller', 'echo'), default='controller')
+    ap.add_argument('--namespace', default='/', help='(internal) of the probe and target')
+    ap.add_argument('--target-pid', type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument('--quick', action='store_true')
+    args = ap.parse_args(argv)
+    if args.role == 'probe':
+        return probe_main(args)
+    if args.rate:
+        print(json.dumps(measure(args.rate, args.seconds, args.target), indent=2,
+                         ensure_ascii=False))
+        return 0
+    print(json.dumps([f.as_json() for f in run(args.quick)], indent=2, ensure_ascii=False))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
