@@ -159,3 +159,13 @@ def test_table1_refuses_a_params_file(tmp_path, capsys):
                  str(tmp_path), '--no-plots'])
     assert code == 2
     assert_one_line_error(capsys, '--table1')
+
+
+def test_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
+    from dftc_ros.sim.cli import main
+    blocker = tmp_path / 'taken'
+    blocker.write_text('not a folder')
+    assert main(['--offline', '--out', str(blocker / 'sub'), '--no-plots', '--quiet']) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('dftc_sim: error: ') and 'Traceback' not in err
+    assert str(blocker) in err

@@ -191,6 +191,9 @@ def main(argv=None) -> int:
     except (DftcError, UsageError) as error:
         print(f'dftc_sim: error: {error}', file=sys.stderr)
         return 2
+    except OSError as error:  # e.g. --out names a file, or a folder we may not write
+        print(f'dftc_sim: error: {error.strerror}: {error.filename}', file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print('dftc_sim: interrupted', file=sys.stderr)
         return 130
