@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import resource
 import statistics
 import subprocess
@@ -85,6 +86,7 @@ def loop_run(t_final: float = T_FINAL) -> dict:
         finally:
             child.stop()
         wall = time.perf_counter() - start
+        ended = wall_ns()
         busy = busy_cores(ticks, machine_ticks())
         ours = (_children_cpu() - children_cpu) / wall
         if code != 0:
@@ -92,14 +94,15 @@ def loop_run(t_final: float = T_FINAL) -> dict:
         times = bag_times(out / 'bag')
     if times['foreign']:
         raise ForeignMessagesError(f'{times["foreign"]} messages of another run on domain '
-                              f'{env["ROS_DOMAIN_ID"]}')
+                                   f'{env["ROS_DOMAIN_ID"]}')
     by_k = times['by_k']
     t1, tn = by_k[('/force_setpoint', 1)], by_k[('/force_setpoint', steps)]
     return {'steps': steps, 'steps_per_s': (steps - 1) / ((tn - t1) * 1e-9),
             'loop_s': (tn - t1) * 1e-9,
             'startup_first_step_s': (by_k[('/odom', 1)] - launch) * 1e-9,
             'startup_first_odom_s': (times['first']['/odom'] - launch) * 1e-9,
-            'command_s': wall, 'cpu_cores': ours, 'others_busy_cores': busy - ours,
+            'command_s': wall, 'exit_after_last_step_s': (ended - tn) * 1e-9,
+            'cpu_cores': ours, 'others_busy_cores': busy - ours,
             'domain_id': int(env['ROS_DOMAIN_ID'])}
 
 
@@ -124,20 +127,49 @@ def loop_run_clean(attempts: int = 3) -> dict:
     raise AssertionError('unreachable')
 
 
-def wall_time(argv: list[str], timeout: float = RUN_TIMEOUT) -> float:
-    """Seconds from launching ``argv`` (isolated domain, UDPv4) to its exit; raise on failure."""
+def table1_run(offline: bool = False) -> dict:
+    """``dftc_sim --table1 --no-plots --quiet`` (or ``--offline``): wall time from launch to exit.
+
+    Over ROS the six bags also split the time, run by run in the order they ran:
+    ``between_s`` from launch or the previous run's last force to this run's first /odom
+    (stopping the nodes, reading the bag, writing the outputs, starting the next nodes, the
+    recorder discovering the plant), ``to_first_step_s`` from there to the first step (the
+    recorder waiting to hear every loop topic before ``~/start``), ``loops_s`` from the first
+    step to the last force, ``tail_s`` from the last force to the exit.
+    """
+    argv = ['dftc_sim', '--table1', '--no-plots', '--quiet'] + (['--offline'] if offline else [])
     env = isolated_env(UDP)
     with tempfile.TemporaryDirectory(prefix='dftc_table1_') as tmp:
+        out = Path(tmp) / 'out'
+        launch = wall_ns()
         start = time.perf_counter()
-        child = Child(argv + ['--out', str(Path(tmp) / 'out')], env, Path(tmp) / 'log')
+        child = Child(argv + ['--out', str(out)], env, Path(tmp) / 'log')
         try:
-            code = child.wait(timeout)
+            code = child.wait(RUN_TIMEOUT)
         finally:
             child.stop()
         seconds = time.perf_counter() - start
+        ended = wall_ns()
         if code != 0:
             raise RuntimeError(f'{" ".join(argv)} exited with {code}:\n{child.tail()}')
-    return seconds
+        result = {'seconds': seconds, 'command': ' '.join(argv) + ' --out <tmp>'}
+        if offline:
+            return result
+        spans, previous = [], launch
+        for case in sorted(out.glob('*/bag'), key=lambda bag: bag.stat().st_mtime):
+            match = re.search(r'_dt([0-9.]+)_tf([0-9.]+)$', case.parent.name)
+            dt, t_final = float(match[1]), float(match[2])
+            times = bag_times(case, dt)
+            by_k, first = times['by_k'], times['first']['/odom']
+            step1, last = by_k[('/odom', 1)], by_k[('/force_setpoint', round(t_final / dt))]
+            spans.append(((first - previous) * 1e-9, (step1 - first) * 1e-9,
+                          (last - step1) * 1e-9))
+            previous = last
+    result.update(runs=len(spans), between_s=[round(span[0], 2) for span in spans],
+                  to_first_step_s=[round(span[1], 2) for span in spans],
+                  loops_s=[round(span[2], 2) for span in spans],
+                  tail_s=round((ended - previous) * 1e-9, 2))
+    return result
 
 
 def source_state() -> str:
@@ -155,8 +187,7 @@ def run(quick: bool = False) -> list[Figure]:
     for _ in range(repeats):  # alternate, so a slow phase of the machine hits both
         ceilings.append(ros_pingpong.measure(round_trips=trips, transport=UDP))
         loops.append(loop_run_clean())
-    table1 = wall_time(['dftc_sim', '--table1', '--no-plots', '--quiet'])
-    offline = wall_time(['dftc_sim', '--offline', '--table1', '--no-plots', '--quiet'])
+    table1, offline = table1_run(), table1_run(offline=True)
     rate = statistics.median(r['steps_per_s'] for r in loops)
     ceiling = statistics.median(r['round_trips_per_s'] for r in ceilings)
     startup = statistics.median(r['startup_first_step_s'] for r in loops)
@@ -186,14 +217,19 @@ def run(quick: bool = False) -> list[Figure]:
                 'first_step_s': [round(r['startup_first_step_s'], 3) for r in loops],
                 'first_odom_s': [round(r['startup_first_odom_s'], 3) for r in loops],
                 'command_s': [round(r['command_s'], 2) for r in loops],
+                'exit_after_last_step_s': [round(r['exit_after_last_step_s'], 2)
+                                           for r in loops],
                 'pingpong_startup_s': [round(r['startup_s'], 3) for r in ceilings],
                 'source': source}),
-        Figure('ros_table1_end_to_end', table1, offline, 's', 'lower',
+        Figure('ros_table1_end_to_end', table1['seconds'], offline['seconds'], 's', 'lower',
                'dftc_sim --table1 --no-plots --quiet: launch to exit, six runs over ROS 2',
                'dftc_sim --offline --table1 --no-plots --quiet (the same six cases, core only)',
                '≤ 15 s', COMMAND,
-               {'command': 'dftc_sim --table1 --no-plots --quiet --out <tmp>',
-                'ros_steps': 2 * (500 + 200 + 300), 'source': source}),
+               {'command': table1['command'], 'ros_steps': 2 * (500 + 200 + 300),
+                'runs': table1['runs'], 'between_runs_s': table1['between_s'],
+                'to_first_step_s': table1['to_first_step_s'], 'loops_s': table1['loops_s'],
+                'tail_s': table1['tail_s'],
+                'source': source}),
     ]
 
 
@@ -201,9 +237,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--quick', action='store_true', help='one repeat, shorter ping-pong')
     ap.add_argument('--one', action='store_true', help='one dftc_sim run only, as JSON')
+    ap.add_argument('--table1', action='store_true', help='one --table1 run only, as JSON')
     args = ap.parse_args(argv)
     if args.one:
         print(json.dumps(loop_run_clean(), indent=2))
+        return 0
+    if args.table1:
+        print(json.dumps(table1_run(), indent=2))
         return 0
     print(json.dumps([f.as_json() for f in run(args.quick)], indent=2, ensure_ascii=False))
     return 0
