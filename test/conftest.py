@@ -21,6 +21,10 @@ os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
 # Fast DDS over UDP loopback only: with its shared-memory transport a peer killed by SIGKILL
 # can hand the others samples that rclpy cannot take (docs/reliability.md).
 os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+# ... and with the fast-discovery profile of config/ (docs/benchmarks.md, start-up).
+os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', os.path.join(
+    os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
+    'fastdds_discovery.xml'))
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIG = os.path.join(REPO, 'config')

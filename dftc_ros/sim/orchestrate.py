@@ -34,6 +34,16 @@ STOP_GRACE = (4.0, 2.0)  # s to wait after SIGINT, then after SIGTERM, before SI
 
 
 
+def dds_environment() -> None:
+    """Set the Fast DDS transport and discovery profile of a run, unless already chosen."""
+    os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', TRANSPORT)
+    if 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ:
+        from dftc_ros.sim.cli import config_dir
+        profile = config_dir() / 'fastdds_discovery.xml'
+        if profile.exists():
+            os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
+
+
 def node_command(name: str) -> list[str]:
     """How ``ros2 run dftc_ros <name>`` would start the node."""
     found = shutil.which(name)
@@ -75,20 +85,35 @@ class NodeProcess:
 
     def stop(self):
         """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
-        for sig, grace in ((signal.SIGINT, STOP_GRACE[0]), (signal.SIGTERM, STOP_GRACE[1]),
-                           (signal.SIGKILL, 5.0)):
-            if self.proc.poll() is not None:
-                break
+        stop_all([self])
+        return self.proc.poll()
+
+    def signal(self, sig) -> None:
+        """Send ``sig`` to the node's process group, if it still runs."""
+        if self.proc.poll() is None:
             try:
                 os.killpg(self.proc.pid, sig)
             except ProcessLookupError:
-                break
+                pass
+
+
+def stop_all(processes) -> None:
+    """Stop nodes together: SIGINT to all, wait, then SIGTERM, then SIGKILL to the rest."""
+    for sig, grace in ((signal.SIGINT, STOP_GRACE[0]), (signal.SIGTERM, STOP_GRACE[1]),
+                       (signal.SIGKILL, 5.0)):
+        running = [p for p in processes if p.proc.poll() is None]
+        if not running:
+            break
+        for process in running:
+            process.signal(sig)
+        deadline = time.monotonic() + grace
+        for process in running:
             try:
-                self.proc.wait(grace)
+                process.proc.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                continue
-        self.log.close()
-        return self.proc.poll()
+                pass
+    for process in processes:
+        process.log.close()
 
 
 class Progress:
@@ -152,7 +177,9 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import deserialize_message
     from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import Trigger
 
     from dftc_ros.ros import qos as qos_profiles
@@ -177,14 +204,22 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     state = {'k': 0, 'done': threading.Event()}
     force_topic = f'{ns}/force_setpoint'
 
+    certificate_topic = f'{ns}/certificate'
+    last_seen = {force_topic: False, certificate_topic: False}
+
     def on_message(topic, data):
+        # The run is complete when the last force AND its certificate are in the bag.
         if topic == force_topic:
             stamp = header_stamp_ns(data)
             state['k'] = max(state['k'], stamp // max(dt_nanoseconds(dt), 1))
-            if stamp >= last_ns:
-                state['done'].set()
+            last_seen[topic] = last_seen[topic] or stamp >= last_ns
+        elif topic == certificate_topic and not last_seen[topic]:
+            t = deserialize_message(data, Float64MultiArray).data[0]  # field 't'
+            last_seen[topic] = last_seen[topic] or round(t * 1e9) >= last_ns
+        if all(last_seen.values()):
+            state['done'].set()
 
-    os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', TRANSPORT)  # the recorder's too
+    dds_environment()  # the recorder's, and the nodes' below
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('dftc_sim_recorder', context=context)
@@ -194,8 +229,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
                            lambda topic: qos_profiles.RECORDER, on_message)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
+    dds_environment()
     env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
-    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', TRANSPORT)
     processes = []
     loop_topics = [t.name for t in _topics(ns)[:5]]
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
@@ -206,6 +241,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     if threading.current_thread() is threading.main_thread():
         for sig in previous:
             signal.signal(sig, terminate)
+    launched = time.monotonic()
     try:
         for name in NODES:
             args = ['--ros-args', '--params-file', str(params_file)]
@@ -233,13 +269,13 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         progress.done()
         del future
         wall = time.monotonic() - started
-        timing = {'steps': steps, 'wall_time_s': wall, 'steps_per_second': steps / wall,
+        timing = {'startup_s': started - launched, 'steps': steps, 'wall_time_s': wall,
+                  'steps_per_second': steps / wall,
                   'cpu_seconds': {p.name: (p.cpu_seconds() or 0.0) - cpu_at_start[p.name]
                                   for p in processes}}
         (out / 'timing.json').write_text(json.dumps(timing, indent=2) + '\n')
     finally:
-        for process in processes:
-            process.stop()
+        stop_all(processes)
         if any((p.proc.returncode or 0) < 0 for p in processes):
             remove_stale_shared_memory()  # a killed node leaves its segments behind
         executor.shutdown(timeout_sec=1.0)
