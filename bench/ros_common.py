@@ -34,8 +34,10 @@ STOP_GRACE = (4.0, 2.0)  # s after SIGINT, then after SIGTERM, before SIGKILL
 def isolated_env(transport: str | None = UDP) -> dict:
     """os.environ on a fresh random domain, localhost discovery, the given Fast DDS transport.
 
-    ``transport`` None removes ``FASTDDS_BUILTIN_TRANSPORTS``: Fast DDS then uses its
-    defaults (shared memory and UDPv4 between processes of one host).
+    ``transport`` None removes ``FASTDDS_BUILTIN_TRANSPORTS`` (Fast DDS defaults). Either way
+    rmw_fastrtps puts its own shared memory + UDPv4 transports in place of the built-in ones
+    for the LOCALHOST range (see :func:`shm_transport`), so data between the processes goes
+    through shared memory. The Fast DDS discovery profile that dftc_sim uses is set too.
     """
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_DOMAIN_ID=str(random.SystemRandom().randrange(10, 100)),
@@ -45,6 +47,10 @@ def isolated_env(transport: str | None = UDP) -> dict:
         env.pop('FASTDDS_BUILTIN_TRANSPORTS', None)
     else:
         env['FASTDDS_BUILTIN_TRANSPORTS'] = transport
+    # the discovery profile dftc_sim gives its nodes (dftc_ros.sim.orchestrate), if any
+    profile = ROOT / 'config' / 'fastdds_discovery.xml'
+    if 'FASTRTPS_DEFAULT_PROFILES_FILE' not in env and profile.exists():
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
     # setup.cfg puts the node executables where `ros2 run` looks: <prefix>/lib/dftc_ros
     path = [str(VENV / 'lib' / 'dftc_ros'), str(VENV / 'bin'), env.get('PATH', '')]
     env['PATH'] = os.pathsep.join(path)
@@ -54,6 +60,21 @@ def isolated_env(transport: str | None = UDP) -> dict:
 def unique_namespace() -> str:
     """A ROS namespace no other run uses, e.g. ``/bench_3fa9c2d1``."""
     return f'/bench_{secrets.token_hex(4)}'
+
+
+def shm_transport(pid: int | str = 'self') -> bool:
+    """True if the process maps Fast DDS shared-memory segments: its SHM transport is on.
+
+    Under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps replaces Fast DDS's
+    built-in transports by its own shared memory + UDPv4 pair, so ``FASTDDS_BUILTIN_TRANSPORTS``
+    is ignored and processes of one host exchange data through shared memory; this tells
+    which transport a measurement really used.
+    """
+    try:
+        with open(f'/proc/{pid}/maps') as maps:
+            return any('/dev/shm/fastrtps_' in line for line in maps)
+    except OSError:
+        return False
 
 
 def cpu_seconds(pid: int) -> float:

@@ -1,24 +1,25 @@
 """Controller latency in realtime mode: odometry at 100 Hz and 1 kHz into a real fts_controller.
 
 A probe process publishes nav_msgs/Odometry on ``odom`` every Δt (a thread sleeping to
-absolute deadlines) and, half a period later, the preview (trajectory_msgs/MultiDOFJointTrajectory
-on ``reference``, five points t_{k+1} ... t_{k+5}), to a real ``fts_controller --ros-args
---params-file config/enu_helix.yaml -p use_sim_time:=false [-p dt:=0.001]`` process (UDPv4, a
-fresh random domain, a namespace of its own). The states are those of the offline closed loop
-of the same law, so the controller sees a consistent run and stays on its normal path; the
-messages are serialized before the run, so the probe's per-sample cost is two publishes of
-ready bytes. For the WrenchStamped stamped t_k the probe keeps the DDS stamps
-(``source_timestamp``: the controller's write; ``received_timestamp``: the probe's reception)
-and takes the answers in batches every 10 ms, so its own executor delay counts nowhere. Round
-trip = reception - the probe's wall time just before publishing odom_k. In-node (arrival of
-odom_k to the force's write, inside the controller, including rclpy's take and
-deserialisation) is estimated as (write - the wall time just after publishing odom_k) -
-(reception - write): the odometry's leg is taken equal to the force's. Where the controller
-reports its own latency on /diagnostics (callback entry to publish), it is kept too. Baseline:
-the same probe against an echo node (bench/ros_pingpong.py ``pong``, a bare rclpy node that
-answers each Odometry at once), in the same run. The first second is warm-up; a sample with no
-force 0.5 s after the last odometry is skipped; CPU share is utime + stime from
-/proc/<pid>/stat over the measured window, in per cent of one core.
+absolute deadlines) and, half a period later, the preview
+(trajectory_msgs/MultiDOFJointTrajectory on ``reference``, five points t_{k+1} ... t_{k+5})
+to a real ``fts_controller --ros-args --params-file config/enu_helix.yaml -p
+use_sim_time:=false [-p dt:=0.001]`` process (the DDS environment of bench/ros_common.py, a
+fresh random domain, a namespace of its own). The states are those of the offline closed
+loop of the same law, so the controller sees a consistent run and stays on its normal path;
+the messages are serialized before the run, so the probe's per-sample cost is two publishes
+of ready bytes. For the WrenchStamped stamped t_k the probe keeps the DDS stamps
+(``source_timestamp``: the controller's write; ``received_timestamp``: the probe's
+reception) and takes the answers in batches every 10 ms, so its own executor delay counts
+nowhere. Round trip = reception - the probe's wall time just before publishing odom_k.
+In-node (arrival of odom_k to the force's write, inside the controller, including rclpy's
+take and deserialisation) is estimated as (write - the wall time just after publishing
+odom_k) - (reception - write): the odometry's leg is taken equal to the force's. The
+controller's own figure on /diagnostics (callback entry to publish, its last 1000 samples)
+is kept too. Baseline: the same probe against an echo node (bench/ros_pingpong.py ``pong``,
+a bare rclpy node that answers each Odometry at once), in the same run. The first second is
+warm-up; a sample with no force 0.5 s after the last odometry is skipped; CPU share is
+utime + stime from /proc/<pid>/stat over the measured window, in per cent of one core.
 
 Run alone: ``python bench/ros_latency.py [--quick]`` prints the figures as JSON;
 ``python bench/ros_latency.py --rate 1000 --seconds 10 [--target echo]`` one measurement.
@@ -47,6 +48,7 @@ from ros_common import (
     isolated_env,
     last_json,
     machine_ticks,
+    shm_transport,
     stop_all,
     unique_namespace,
 )
@@ -125,6 +127,7 @@ def run(quick: bool = False) -> list[Figure]:
                   'probe_late_p99_us': ours['send_lateness']['p99'],
                   'echo_probe_late_p99_us': echo['send_lateness']['p99'],
                   'others_busy_cores': round(ours['others_busy_cores'], 2),
+                  'shm_transport': ours['shm_transport'],
                   'probe_cpu_pct': ours['cpu_probe_pct'],
                   'controller_status': ours['diagnostics'].get('message', ''),
                   # the node's own figure (callback entry -> publish) over its last 1000
@@ -275,6 +278,7 @@ def probe_main(args) -> int:
                 print(f'probe: the {args.target} did not match', file=sys.stderr)
                 return 1
             executor.spin_once(timeout_sec=0.01)
+        shm = shm_transport()
         if controller:
             reference_pub.publish(references[0])
         sender.start()
@@ -317,7 +321,7 @@ def probe_main(args) -> int:
         'cpu_target_pct': 100 * (cpu_end[1] - cpu_start[1]) / window,
         'cpu_probe_pct': 100 * (cpu_end[0] - cpu_start[0]) / window,
         'machine_busy_cores': busy, 'others_busy_cores': busy - ours,
-        'taken': state['taken'],
+        'taken': state['taken'], 'shm_transport': shm,
         'window_s': window, 'diagnostics': state['diagnostics']}), flush=True)
     return 0
 

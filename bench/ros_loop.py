@@ -1,19 +1,21 @@
 """ROS closed loop: dftc_sim steps/s against the ping-pong ceiling, start-up, Table I end to end.
 
-Loop: ``dftc_sim --params-file paper_dt0p01.yaml --t-final 30 --no-plots --quiet`` (three
-node processes and the recorder, lockstep, UDPv4, a fresh random domain), 3000 steps. The
-rate is read from the bag dftc_sim writes: rosbag2 receive stamps (the recorder's
-``time.time_ns()``) of the first ``/force_setpoint`` stamped t_1 and the first stamped t_N,
-(N - 1) steps between them; forces stamped t_0 are left out because the loop also answers
-the heartbeat sample 0 before ``~/start``. Ceiling: the UDPv4 ping-pong of
-bench/ros_pingpong.py (5000 round trips), run alternately with the loop in the same run,
-medians of both; the ratio ours/ceiling is target 3 (≥ 0.8). Start-up: from launching
-``dftc_sim`` to the first step, the receive stamp of the first ``/odom`` stamped t_1 (the
-plant stepped once); its baseline is the ping-pong's launch → first answer, the floor of any
-two-process rclpy start-up here. Table I: ``dftc_sim --table1 --no-plots --quiet`` wall time
-from launch to exit; baseline the same six cases with ``--offline`` (core only, no ROS).
+Loop: ``dftc_sim --params-file paper_dt0p01.yaml --t-final 30 --no-plots --quiet`` (three node
+processes and the recorder, lockstep, a fresh random domain, the DDS environment of
+bench/ros_common.py), 3000 steps. The rate is read from the bag dftc_sim writes: rosbag2
+receive stamps (the recorder's ``time.time_ns()``) of the first ``/force_setpoint`` stamped
+t_1 and the first stamped t_N, (N - 1) steps between them; forces stamped t_0 are left out
+because the loop also answers the heartbeat sample 0 before ``~/start``. Ceiling: the
+ping-pong of bench/ros_pingpong.py (5000 round trips) in the same DDS environment, run
+alternately with the loop, medians of 3 of both; the ratio ours/ceiling is target 3 (≥ 0.8).
+Start-up: from launching ``dftc_sim`` to the first step, the receive stamp of the first
+``/odom`` stamped t_1 (the plant stepped once); its baseline is the ping-pong's launch → first
+answer, the floor of a two-process rclpy start-up here. Table I: ``dftc_sim --table1
+--no-plots --quiet`` wall time from launch to exit, split by its six bags; baseline the same
+six cases with ``--offline`` (core only, no ROS).
 
-Run alone: ``python bench/ros_loop.py [--quick]`` prints the figures as JSON.
+Run alone: ``python bench/ros_loop.py [--quick]`` prints the figures as JSON; ``--one`` one
+loop run, ``--table1`` one Table I run.
 """
 
 from __future__ import annotations
@@ -31,7 +33,16 @@ from pathlib import Path
 
 import ros_pingpong
 from common import Figure
-from ros_common import ROOT, UDP, Child, busy_cores, isolated_env, machine_ticks, wall_ns
+from ros_common import (
+    ROOT,
+    UDP,
+    Child,
+    busy_cores,
+    isolated_env,
+    machine_ticks,
+    shm_transport,
+    wall_ns,
+)
 
 NAME = 'ros_loop'
 TITLE = ('ROS closed loop: dftc_sim steps/s against the two-process ping-pong ceiling, '
@@ -82,6 +93,7 @@ def loop_run(t_final: float = T_FINAL) -> dict:
         start = time.perf_counter()
         child = Child(loop_command(out, t_final), env, Path(tmp) / 'dftc_sim.log')
         try:
+            shm = _transport_of(child)
             code = child.wait(RUN_TIMEOUT)
         finally:
             child.stop()
@@ -102,8 +114,18 @@ def loop_run(t_final: float = T_FINAL) -> dict:
             'startup_first_step_s': (by_k[('/odom', 1)] - launch) * 1e-9,
             'startup_first_odom_s': (times['first']['/odom'] - launch) * 1e-9,
             'command_s': wall, 'exit_after_last_step_s': (ended - tn) * 1e-9,
-            'cpu_cores': ours, 'others_busy_cores': busy - ours,
+            'cpu_cores': ours, 'shm_transport': shm, 'others_busy_cores': busy - ours,
             'domain_id': int(env['ROS_DOMAIN_ID'])}
+
+
+def _transport_of(child: Child, timeout: float = 20.0) -> bool | None:
+    """Whether dftc_sim's recorder took the shared-memory transport, once it is up."""
+    deadline = time.monotonic() + timeout
+    while child.proc.poll() is None and time.monotonic() < deadline:
+        if shm_transport(child.pid):
+            return True
+        time.sleep(0.1)
+    return None if child.proc.poll() is not None else False
 
 
 def _children_cpu() -> float:
@@ -198,14 +220,16 @@ def run(quick: bool = False) -> list[Figure]:
         Figure('ros_loop_steps_per_s', rate, ceiling, 'steps/s', 'higher',
                f'dftc_sim lockstep closed loop, {loops[0]["steps"]} steps at Δt = {DT:g} s, '
                f'median of {repeats}',
-               f'two-process rclpy ping-pong over UDPv4, {trips} round trips, median of '
-               f'{repeats} alternated with ours', 'ratio ≥ 0.8 (80 % of the ceiling)',
+               f'two-process rclpy ping-pong in the same DDS environment, {trips} round trips, '
+               f'median of {repeats} alternated with ours', 'ratio ≥ 0.8 (80 % of the ceiling)',
                COMMAND,
                {'loop_command': loop_cmd, 'loop_rates_per_s': [round(r['steps_per_s'])
                                                                for r in loops],
                 'ceiling_rates_per_s': [round(r['round_trips_per_s']) for r in ceilings],
                 'ceiling_rtt_p50_us': statistics.median(r['rtt_p50_us'] for r in ceilings),
-                'loop_step_mean_us': 1e6 / rate, 'transport': UDP, 'source': source,
+                'loop_step_mean_us': 1e6 / rate, 'source': source,
+                'shm_transport': sorted({str(r['shm_transport']) for r in loops}
+                                        | {str(r['shm_transport']) for r in ceilings}),
                 'others_busy_cores': [round(r['others_busy_cores'], 2) for r in loops],
                 'attempts': [r['attempts'] for r in loops]}),
         Figure('ros_startup_first_step', startup, floor, 's', 'lower',

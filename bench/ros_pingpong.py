@@ -7,10 +7,14 @@ WrenchStamped carrying its stamp. Both spin rclpy's SingleThreadedExecutor, as t
 ``run_node`` does, with the nodes' QoS (``qos.CONTROL``: reliable, keep last 100), and reuse
 one message each. Each pair starts on a fresh random domain (localhost discovery) in a
 namespace of its own, waits for its endpoints to match, runs 500 round trips of warm-up, then
-times N round trips from the first answer to the last. The UDPv4 row is the ceiling of issue
-5 target 3 (dftc_sim runs over UDP loopback); the Fast DDS defaults row (shared memory) shows
-what that transport would give. The two transports alternate, medians of 5. A round trip not
-answered within 0.25 s is re-sent (as the lockstep plant does) and counted.
+times N round trips from the first answer to the last. The ceiling of issue 5 target 3 runs in
+the DDS environment of dftc_sim runs (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``,
+``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``, dftc_sim's discovery profile); the second row unsets
+``FASTDDS_BUILTIN_TRANSPORTS``. For the LOCALHOST range rmw_fastrtps replaces the built-in
+transports with its own shared memory + UDPv4 pair, so both rows (and dftc_sim runs) move their
+data through shared memory: ``shm_transport`` records what each run really used (Fast DDS
+segments mapped by ping). The two rows alternate, medians of 5. A round trip not answered
+within 0.25 s is re-sent (as the lockstep plant does) and counted.
 
 Run alone: ``python bench/ros_pingpong.py [--round-trips 5000] [--transport default]``
 prints one measurement as JSON; ``python bench/ros_pingpong.py --figures [--quick]`` the
@@ -36,14 +40,15 @@ from ros_common import (
     isolated_env,
     last_json,
     machine_ticks,
+    shm_transport,
     stop_all,
     unique_namespace,
     wall_ns,
 )
 
 NAME = 'ros_pingpong'
-TITLE = ('ROS ceiling: two-process rclpy ping-pong (Odometry out, WrenchStamped back), '
-         'UDPv4 and Fast DDS defaults')
+TITLE = ('ROS ceiling: two-process rclpy ping-pong (Odometry out, WrenchStamped back) in '
+         "dftc_sim's DDS environment and with Fast DDS default transports")
 COMMAND = 'bash .ci/dev bench --only ros_pingpong'
 SCRIPT = Path(__file__).resolve()
 DT_NS = 10_000_000
@@ -80,7 +85,7 @@ def measure(round_trips: int = 5000, warmup: int = 500, transport: str | None = 
             result = last_json(ping)
         finally:
             stop_all(children)
-    result['transport'] = transport or 'Fast DDS defaults (SHM + UDPv4)'
+    result['FASTDDS_BUILTIN_TRANSPORTS'] = transport or '(unset)'
     result['domain_id'] = int(env['ROS_DOMAIN_ID'])
     result['namespace'] = namespace
     return result
@@ -88,11 +93,11 @@ def measure(round_trips: int = 5000, warmup: int = 500, transport: str | None = 
 
 def run(quick: bool = False) -> list[Figure]:
     repeats, trips = (1, 2000) if quick else (5, 5000)
-    udp, default = [], []
+    loop_env, default = [], []
     for _ in range(repeats):  # interleaved: a slow phase of the machine hits both
-        udp.append(measure(round_trips=trips, transport=UDP))
+        loop_env.append(measure(round_trips=trips, transport=UDP))
         default.append(measure(round_trips=trips, transport=None))
-    rate = {'udp': statistics.median(r['round_trips_per_s'] for r in udp),
+    rate = {'loop_env': statistics.median(r['round_trips_per_s'] for r in loop_env),
             'default': statistics.median(r['round_trips_per_s'] for r in default)}
 
     def details(runs):
@@ -103,17 +108,21 @@ def run(quick: bool = False) -> list[Figure]:
                 'resends': sum(r['resends'] for r in runs),
                 'cpu_ping_per_s': mid['cpu_ping'], 'cpu_pong_per_s': mid['cpu_pong'],
                 'startup_s': mid['startup_s'], 'executor': 'SingleThreadedExecutor',
+                'FASTDDS_BUILTIN_TRANSPORTS': mid['FASTDDS_BUILTIN_TRANSPORTS'],
+                'shm_transport': sorted({r['shm_transport'] for r in runs}),
                 'others_busy_cores': [r['others_busy_cores'] for r in runs]}
 
     return [
-        Figure('ros_pingpong_udpv4', rate['udp'], rate['default'], 'round trips/s', 'higher',
-               f'ping-pong over UDPv4 (the ceiling of target 3), median of {repeats}',
-               'the same ping-pong with Fast DDS default transports (shared memory)', '',
-               COMMAND, details(udp)),
-        Figure('ros_pingpong_default_transports', rate['default'], rate['udp'],
+        Figure('ros_pingpong_ceiling', rate['loop_env'], rate['default'], 'round trips/s',
+               'higher', f"ping-pong in dftc_sim's DDS environment (LOCALHOST, "
+               f'FASTDDS_BUILTIN_TRANSPORTS=UDPv4): the ceiling of target 3, median of '
+               f'{repeats}', 'the same ping-pong with FASTDDS_BUILTIN_TRANSPORTS unset', '',
+               COMMAND, details(loop_env)),
+        Figure('ros_pingpong_fastdds_defaults', rate['default'], rate['loop_env'],
                'round trips/s', 'higher',
-               f'ping-pong with Fast DDS default transports (shared memory), median of '
-               f'{repeats}', 'the same ping-pong over UDPv4', '', COMMAND, details(default)),
+               f'ping-pong with FASTDDS_BUILTIN_TRANSPORTS unset (Fast DDS defaults), median of '
+               f'{repeats}', "the same ping-pong in dftc_sim's DDS environment", '', COMMAND,
+               details(default)),
     ]
 
 
@@ -182,6 +191,7 @@ def ping_main(args) -> int:
                 return 1
             executor.spin_once(timeout_sec=0.01)
         matched_ns = wall_ns()
+        shm = shm_transport()
         state['started'] = True
         send(0)
         executor.spin_until_future_complete(done, timeout_sec=args.timeout)
@@ -204,7 +214,7 @@ def ping_main(args) -> int:
         'rtt_p99_us': rtt[min(len(rtt) - 1, int(0.99 * len(rtt)))] * 1e-3,
         'resends': state['resends'], 'cpu_ping': round(cpu_ping, 3),
         'cpu_pong': round(cpu_pong, 3), 'machine_busy_cores': round(busy, 2),
-        'others_busy_cores': round(busy - cpu_ping - cpu_pong, 2),
+        'others_busy_cores': round(busy - cpu_ping - cpu_pong, 2), 'shm_transport': shm,
         'matched_s': (matched_ns - args.launch_ns) * 1e-9,
         'startup_s': (state['first_answer_ns'] - args.launch_ns) * 1e-9}), flush=True)
     return 0
