@@ -1,20 +1,21 @@
 """Controller latency in realtime mode: odometry at 100 Hz and 1 kHz into a real fts_controller.
 
 A probe process publishes nav_msgs/Odometry on ``odom`` every Δt (a thread sleeping to
-absolute deadlines) and, half a period later, the preview
-(trajectory_msgs/MultiDOFJointTrajectory on ``reference``, five points t_{k+1} ... t_{k+5})
-to a real ``fts_controller --ros-args --params-file config/enu_helix.yaml -p
-use_sim_time:=false [-p dt:=0.001]`` process (the DDS environment of bench/ros_common.py, a
+absolute deadlines) and, half a period later, when trajectory_publisher would, the preview
+(trajectory_msgs/MultiDOFJointTrajectory on ``reference``, 50 points from t_{k+1}, a new
+window once less than half of the last lies ahead: one per 25 samples) to a real
+``fts_controller --ros-args --params-file config/enu_helix.yaml -p use_sim_time:=false
+[-p dt:=0.001]`` process (the DDS environment of bench/ros_common.py, a
 fresh random domain, a namespace of its own). The states are those of the offline closed
 loop of the same law, so the controller sees a consistent run and stays on its normal path;
 the messages are serialized before the run, so the probe's per-sample cost is two publishes
 of ready bytes. For the WrenchStamped stamped t_k the probe keeps the DDS stamps
 (``source_timestamp``: the controller's write; ``received_timestamp``: the probe's
 reception) and takes the answers in batches every 10 ms, so its own executor delay counts
-nowhere. Round trip = reception - the probe's wall time just before publishing odom_k.
-In-node (arrival of odom_k to the force's write, inside the controller, including rclpy's
-take and deserialisation) is estimated as (write - the wall time just after publishing
-odom_k) - (reception - write): the odometry's leg is taken equal to the force's. The
+nowhere. Round trip = reception - the probe's wall time just before publishing odom_k;
+to write = the node's write - the probe's wall time just after publishing odom_k: the
+one-way transit of the odometry (the same for the echo node) plus the node's own time from
+its arrival to the force's write, including rclpy's wake-up, take and deserialisation. The
 controller's own figure on /diagnostics (callback entry to publish, its last 1000 samples)
 is kept too. Baseline: the same probe against an echo node (bench/ros_pingpong.py ``pong``,
 a bare rclpy node that answers each Odometry at once), in the same run. The first second is
@@ -59,7 +60,7 @@ TITLE = ('Controller latency, realtime mode: odometry at 100 Hz and 1 kHz into a
 COMMAND = 'bash .ci/dev bench --only ros_latency'
 SCRIPT = Path(__file__).resolve()
 CONFIG = ROOT / 'config' / 'enu_helix.yaml'
-PREVIEW_POINTS = 5
+PREVIEW_POINTS = 50  # as trajectory_publisher sends them (preview_points, config/*.yaml)
 WARMUP_S = 1.0
 DRAIN_S = 0.5      # s after the last odometry before unanswered samples count as skipped
 DRAIN_PERIOD = 0.01  # s between the probe's batches of taking answers
@@ -135,10 +136,11 @@ def run(quick: bool = False) -> list[Figure]:
                   'node_reported_p50_us': _number(ours['diagnostics'].get('latency_p50_us')),
                   'node_reported_p99_us': _number(ours['diagnostics'].get('latency_p99_us')),
                   'controller_command': ours['command']}
-        target = {('1khz', 'node', 99): 'p99 ≤ 0.5 ms, no sample skipped (in the node)',
-                  ('1khz', 'rtt', 99): '– (bounds the in-node time from above)'}
-        for kind, what in (('rtt', 'round trip odom → force as the probe sees it'),
-                           ('node', 'in-node estimate: odom arrival → force write')):
+        target = {('1khz', 'write', 99): 'p99 ≤ 0.5 ms in the node, no sample skipped (this '
+                                         'figure adds the one-way transit: an upper bound)'}
+        for kind, what in (('rtt', 'round trip, odom_k sent → force_k received by the probe'),
+                           ('write', 'odom_k sent → force_k written by the node (one-way '
+                                     'transit + the node)')):
             for q in (50, 99):
                 figures.append(Figure(
                     f'latency_{label}_{kind}_p{q}', ours[kind][f'p{q}'], echo[kind][f'p{q}'],
@@ -202,9 +204,16 @@ def probe_main(args) -> int:
     odoms = [serialize_message(conversions.state_to_odometry(
         State(tuple(loop.position[k]), tuple(loop.velocity[k])), k * dt_ns, frame,
         'base_link')) for k in range(total)]
-    references = [serialize_message(conversions.preview_to_trajectory(
+    # trajectory_publisher's rule: a new window from t_{k+1} once less than half of the last
+    # one lies ahead, so one message per n/2 samples
+    starts, end = [0], PREVIEW_POINTS
+    for k in range(total):
+        if end - (k + 1) < max(3, PREVIEW_POINTS // 2):
+            starts.append(k + 1)
+            end = k + 1 + PREVIEW_POINTS
+    references = {k: serialize_message(conversions.preview_to_trajectory(
         trajectory.preview(k, dt, PREVIEW_POINTS).points, k * dt_ns, dt_ns, frame))
-        for k in range(total + 1)]
+        for k in starts}
     del loop
     gc.collect()
 
@@ -224,7 +233,7 @@ def probe_main(args) -> int:
         return time.process_time(), cpu_seconds(args.target_pid), time.time_ns(), machine_ticks()
 
     def send():
-        """odom_k at t_0 + k·Δt, the preview t_{k+1} ... t_{k+5} half a period later."""
+        """odom_k at t_0 + k·Δt; half a period later, when due, the preview from t_{k+1}."""
         period = dt_ns
         start = time.monotonic_ns() + period
         for k in range(total):
@@ -239,7 +248,7 @@ def probe_main(args) -> int:
                     sent_before[k] = time.time_ns()
                     odom_pub.publish(odoms[k])
                     sent_after[k] = time.time_ns()
-                elif controller:
+                elif controller and k + 1 in references:
                     reference_pub.publish(references[k + 1])
         state['cpu_end'] = snapshot()  # the measured window ends with the last send
         sent_all.set()
@@ -312,8 +321,7 @@ def probe_main(args) -> int:
     print(json.dumps({
         'rate_hz': args.rate, 'sent': total - warmup, 'answered': int(answered.sum()),
         'skipped': int((~answered).sum()), 'late': late,
-        'rtt': stats(r - before), 'node': stats((w - after) - back),
-        'forward_leg': stats(w - after), 'return_leg': stats(back),
+        'rtt': stats(r - before), 'write': stats(w - after), 'return_leg': stats(back),
         'publish_call': stats(after - before),
         'send_interval_ms': {k: v * 1e-3 for k, v in
                              stats(np.diff(sent_before[measured])).items()},
