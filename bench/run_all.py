@@ -30,8 +30,9 @@ ROOT = BENCH.parent
 RESULTS = BENCH / 'results.json'
 DOCS = ROOT / 'docs' / 'benchmarks.md'
 
-# Module names in bench/, in the order of issue 5's targets.
-BENCHMARKS = ('law_step', 'batch_sim')
+# Module names in bench/, in the order of issue 5's targets. The ROS ones start node
+# processes on random domains of their own (bench/ros_common.py).
+BENCHMARKS = ('law_step', 'batch_sim', 'ros_pingpong', 'ros_loop', 'ros_latency')
 
 
 def load(names):
@@ -57,7 +58,7 @@ def run(modules: dict, only, quick: bool) -> dict:
                      'figures': {f.name: f.as_json() for f in figures}}
         for f in figures:
             print(f'  {f.name:32s} {f.value:10.3f} {f.unit:<18s} baseline {f.baseline:10.3f}'
-                  f'  x{f.ratio:.1f}', flush=True)
+                  f'  x{_ratio(f.ratio)}', flush=True)
     return done
 
 
@@ -117,7 +118,7 @@ def markdown(results: dict) -> str:
         for f in figures:
             lines.append(
                 f'| `{f["name"]}` | {_number(f["value"])} {f["unit"]} | '
-                f'{_number(f["baseline"])} {f["unit"]} | {f["ratio"]:.1f}× | '
+                f'{_number(f["baseline"])} {f["unit"]} | {_ratio(f["ratio"])}× | '
                 f'{f["target"] or "–"} | `{f["command"]}` |')
         lines.append('')
         lines += [f'- `{f["name"]}`: {f["title"]}; baseline: {f["baseline_name"]}.'
@@ -135,6 +136,11 @@ def markdown(results: dict) -> str:
             lines.append(f'| `{name}` | ' + ' | '.join(cells) + ' |')
         lines += ['', '</details>']
     return '\n'.join(lines) + '\n'
+
+
+def _ratio(x: float) -> str:
+    """One decimal, two significant digits below 1 (target 3 is a ratio of 0.8)."""
+    return f'{x:.2g}' if abs(x) < 1 else f'{x:.1f}'
 
 
 def _cell(value) -> str:
