@@ -131,6 +131,9 @@ def run(quick: bool = False) -> list[Figure]:
                   'shm_transport': ours['shm_transport'],
                   'probe_cpu_pct': ours['cpu_probe_pct'],
                   'controller_status': ours['diagnostics'].get('message', ''),
+                  # since start-up, warm-up included: samples the node saw missing, rejected
+                  'controller_gaps': _number(ours['diagnostics'].get('gaps')),
+                  'controller_rejected': _number(ours['diagnostics'].get('rejected')),
                   # the node's own figure (callback entry -> publish) over its last 1000
                   # samples, from its last /diagnostics report of the run
                   'node_reported_p50_us': _number(ours['diagnostics'].get('latency_p50_us')),
