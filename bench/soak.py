@@ -1,6 +1,6 @@
 """Soak: the closed loop in realtime mode at 100 Hz for a long run (not part of CI).
 
-Starts the three nodes as processes (realtime plant, UDP transport, isolated domain), records
+Starts the three nodes as processes (realtime plant, isolated domain), records
 from a probe node: the odometry inter-arrival times (a missed deadline = a gap above
 ``tolerance`` × Δt), the per-sample latency from odometry to the answering force as seen by
 the probe, and each node's resident memory every 10 s. Writes the figures into the "Soak"
@@ -21,7 +21,6 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randrange(10, 100)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
 
 
 def rss_kib(pid):
@@ -119,7 +118,7 @@ def main(argv=None):
     lines = [
         f'Command: `python bench/soak.py --minutes {args.minutes:g}` '
         f'({time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}); realtime plant at '
-        f'{1 / dt:g} Hz, `config/enu_helix.yaml`, UDP transport, probe in a fourth process.',
+        f'{1 / dt:g} Hz, `config/enu_helix.yaml`, probe in a fourth process.',
         '',
         '| figure | value |', '|---|---|',
         f'| duration | {args.minutes:g} min, {len(arrivals)} odometry samples |',

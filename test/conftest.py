@@ -18,10 +18,7 @@ import pytest
 os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randrange(10, 100))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
-# Fast DDS over UDP loopback only: with its shared-memory transport a peer killed by SIGKILL
-# can hand the others samples that rclpy cannot take (docs/reliability.md).
-os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
-# ... and with the fast-discovery profile of config/ (docs/benchmarks.md, start-up).
+# Fast DDS with the fast-discovery profile of config/ (docs/benchmarks.md, start-up).
 os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', os.path.join(
     os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
     'fastdds_discovery.xml'))

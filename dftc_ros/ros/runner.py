@@ -37,9 +37,11 @@ def run_node(node_class, name: str, args=None) -> int:
             try:
                 executor.spin_once(timeout_sec=0.5)
             except RuntimeError as error:
-                # rclpy failed to convert a received message to Python inside the executor
-                # (seen here under heavy load, 15 node processes on 2 cores). One bad sample
-                # is an invalid input, not a reason to lose the node: drop it, say so, spin on.
+                # rclpy failed to take a received message inside the executor (seen with 15
+                # node processes on 2 cores, docs/reliability.md). While shutting down, end;
+                # otherwise one bad sample is an invalid input, not a reason to lose the node.
+                if not node.context.ok():
+                    break
                 dropped += 1
                 node.get_logger().error(f'dropped a message rclpy could not take ({dropped} '
                                         f'so far): {error}')

@@ -24,10 +24,6 @@ from dftc_ros.core.simulate import Run, steps_for
 from dftc_ros.sim import RunFailedError
 
 NODES = ('lgvi_plant', 'fts_controller', 'trajectory_publisher')
-#: Fast DDS transport of a run: UDP loopback. With the shared-memory transport a node killed
-#: by SIGKILL was seen to hand its peers samples rclpy could not take ("Unable to convert
-#: call argument '0' to Python object"), and to leave segments in /dev/shm behind.
-TRANSPORT = 'UDPv4'
 RUN_POLL = 0.05        # s between supervision checks
 STOP_GRACE = (4.0, 2.0)  # s to wait after SIGINT, then after SIGTERM, before SIGKILL
 
@@ -35,8 +31,7 @@ STOP_GRACE = (4.0, 2.0)  # s to wait after SIGINT, then after SIGTERM, before SI
 
 
 def dds_environment() -> None:
-    """Set the Fast DDS transport and discovery profile of a run, unless already chosen."""
-    os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', TRANSPORT)
+    """Set the Fast DDS discovery profile of a run, unless one is already chosen."""
     if 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ:
         from dftc_ros.sim.cli import config_dir
         profile = config_dir() / 'fastdds_discovery.xml'
