@@ -51,7 +51,8 @@ class RosProbe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.lock = threading.Lock()
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        from dftc_ros.sim.orchestrate import spin_quietly
+        self.thread = threading.Thread(target=spin_quietly, args=(self.executor,), daemon=True)
         self.thread.start()
 
     def collect(self, msg_type, topic: str, qos=None):

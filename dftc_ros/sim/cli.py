@@ -11,6 +11,7 @@ Examples
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import sys
 from pathlib import Path
@@ -164,6 +165,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Entry point of ``dftc_sim``; returns the exit code."""
+    faulthandler.enable()  # a crash in a C extension still leaves a Python stack on stderr
     args = parser().parse_args(argv)
     out = Path(args.out)
     try:

@@ -222,7 +222,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     executor.add_node(node)
     recorder = BagRecorder(node, bag_path, _topics(ns),
                            lambda topic: qos_profiles.RECORDER, on_message)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner = threading.Thread(target=spin_quietly, args=(executor,), daemon=True)
     spinner.start()
     dds_environment()
     env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
@@ -273,11 +273,14 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         stop_all(processes)
         if any((p.proc.returncode or 0) < 0 for p in processes):
             remove_stale_shared_memory()  # a killed node leaves its segments behind
-        executor.shutdown(timeout_sec=1.0)
-        spinner.join(5.0)
+        # The spinning thread must be gone before its node and context are destroyed: doing
+        # it the other way round can crash the process in rclpy's C layer.
+        executor.shutdown(timeout_sec=10.0)
+        spinner.join(10.0)
         recorder.close()
-        node.destroy_node()
-        context.try_shutdown()
+        if not spinner.is_alive():
+            node.destroy_node()
+            context.try_shutdown()
         if threading.current_thread() is threading.main_thread():
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
@@ -320,6 +323,15 @@ def remove_stale_shared_memory(directory='/dev/shm') -> list[str]:
             except FileNotFoundError:
                 pass
     return removed
+
+
+def spin_quietly(executor) -> None:
+    """``executor.spin()`` for a background thread: a shutdown race ends it, not a traceback."""
+    from rclpy.executors import ExternalShutdownException
+    try:
+        executor.spin()
+    except (ExternalShutdownException, RuntimeError):
+        pass  # the context went down under a take or a wait: the thread is done either way
 
 
 def _check(processes, deadline, doing):
