@@ -64,7 +64,7 @@ def load_params(path) -> dict:
         given = {k: v for k, v in shared.items() if k in NODE_TABLES[node]}
         given.update(sections.get(node, {}))
         try:
-            result[node] = check_settings(node, given).values
+            result[node] = check_settings(node, given)
         except InvalidParameterError as error:
             raise InvalidParameterError(f'{path}: {error}') from None
     return result

@@ -17,7 +17,7 @@ def model_from(values: dict) -> VehicleModel:
 
 def law_from(values: dict):
     """The law that an ``fts_controller`` parameter set selects (``scheme``)."""
-    values = check_settings('fts_controller', values).values
+    values = check_settings('fts_controller', values)
     model = model_from(values)
     if values['scheme'] == 'continuous':
         return SampledContinuousFTSLaw(
@@ -30,7 +30,7 @@ def law_from(values: dict):
 
 def plant_from(values: dict) -> tuple[LGVIPlant, State]:
     """The LGVI plant and initial state of an ``lgvi_plant`` parameter set."""
-    values = check_settings('lgvi_plant', values).values
+    values = check_settings('lgvi_plant', values)
     disturbance = Disturbance(values['disturbance_force'], values['disturbance_amplitude'],
                               values['disturbance_frequency'])
     return (LGVIPlant(model_from(values), disturbance),
@@ -39,4 +39,4 @@ def plant_from(values: dict) -> tuple[LGVIPlant, State]:
 
 def trajectory_from(values: dict) -> Trajectory:
     """The trajectory of a ``trajectory_publisher`` parameter set."""
-    return from_settings(check_settings('trajectory_publisher', values).values)
+    return from_settings(check_settings('trajectory_publisher', values))

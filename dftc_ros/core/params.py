@@ -8,7 +8,7 @@ disagree. Every entry names its unit; ranges are closed unless ``open_min``/``op
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from dftc_ros.core.errors import InvalidParameterError
 
@@ -225,18 +225,7 @@ NODE_TABLES = {
 }
 
 
-@dataclass
-class Settings:
-    """Checked values of one node's parameters, defaults filled in."""
-
-    node: str
-    values: dict = field(default_factory=dict)
-
-    def __getitem__(self, name):
-        return self.values[name]
-
-
-def check_settings(node: str, given: dict) -> Settings:
+def check_settings(node: str, given: dict) -> dict:
     """Check a node's parameters against its table and fill in defaults.
 
     Parameters
@@ -264,7 +253,7 @@ def check_settings(node: str, given: dict) -> Settings:
         if name == 'use_sim_time':
             continue
         values[name] = table[name].check(value)
-    return Settings(node, values)
+    return values
 
 
 def markdown_table(node: str) -> str:

@@ -165,7 +165,10 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Entry point of ``dftc_sim``; returns the exit code."""
-    faulthandler.enable()  # a crash in a C extension still leaves a Python stack on stderr
+    try:  # a crash in a C extension still leaves a Python stack on stderr
+        faulthandler.enable()
+    except (AttributeError, OSError, ValueError):
+        pass  # stderr is not a real file (captured): nothing to enable it on
     args = parser().parse_args(argv)
     out = Path(args.out)
     try:
