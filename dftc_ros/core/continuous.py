@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from math import isfinite, sqrt
 
 from dftc_ros.core.certificate import ForceCommand
-from dftc_ros.core.discrete import DENOMINATOR_FLOOR, StepConstants, command, is_diagonal
+from dftc_ros.core.discrete import DENOMINATOR_FLOOR, StepConstants, is_diagonal
 from dftc_ros.core.errors import InvalidStateError
 from dftc_ros.core.model import Matrix, State, VehicleModel, gain_matrix
 from dftc_ros.core.params import CONTROLLER
@@ -38,56 +38,43 @@ class ContinuousGains:
             object.__setattr__(self, name, CONTROLLER[name].check(getattr(self, name)))
 
 
-class SampledContinuousFTSLaw(StepConstants):
-    """The continuous FTS law sampled at t_k and held for Δt; F_k world frame, N."""
+def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: float = 0.0,
+                    wrap=None):
+    """The sampled continuous law as a function of (b, v, b_d, v_d, a_d) at t_k.
 
-    preview_points = 1
+    The constants of the step (m, g, the entries of P_r, -(1 - 1/p), ...) are computed here
+    once and read from closure cells by the returned function; whether P_r is diagonal and
+    whether the thrust is limited are decided here too.
 
-    def __init__(self, model: VehicleModel, gains: ContinuousGains, max_thrust: float = 0.0):
-        super().__init__(model, gains, max_thrust)
+    Parameters
+    ----------
+    model : VehicleModel
+        m (kg), Δt (s), gravity (m/s²).
+    gains : ContinuousGains
+        P_r, κ_t, p.
+    max_thrust : float
+        N; 0 means no limit.
+    wrap : callable, optional
+        Called with the eight results, e.g. ``discrete.command``; ``None`` returns them as a
+        tuple.
 
-    def _step_constants(self) -> tuple:
-        m, dt, g = self._model.mass, self._model.dt, self._model.gravity
-        gains = self._gains
-        r = 1.0 - 1.0 / gains.p
-        return (m, dt, *g, *gains.P_r, gains.kappa_t, r, 2.0 * r, self._max_thrust,
-                is_diagonal(gains.P_r))
+    Returns
+    -------
+    callable
+        ``step(b, v, bd, vd, ad)``, :meth:`SampledContinuousFTSLaw.force_tuple`
+        (``wrap=None``) or :meth:`SampledContinuousFTSLaw.force_from` (``wrap=command``).
+    """
+    m, dt = model.mass, model.dt
+    gx, gy, gz = model.gravity
+    a, bb, c, d, e, f, gg, h, i = gains.P_r
+    kappa_t = gains.kappa_t
+    r = 1.0 - 1.0 / gains.p
+    two_r, minus_r = 2.0 * r, -r
+    floor_power = DENOMINATOR_FLOOR ** minus_r
+    diagonal = is_diagonal(gains.P_r)
+    limited = max_thrust > 0.0
 
-    def force(self, state: State, preview: Preview) -> ForceCommand:
-        """Compute F_k from (b_k, v_k) and b_d, v_d, a_d at t_k."""
-        preview.require(1)
-        p0 = preview.points[0]
-        return self.force_from(state.position, state.velocity,
-                               p0.position, p0.velocity, p0.acceleration)
-
-    def force_from(self, b, v, bd, vd, ad) -> ForceCommand:
-        """Same as :meth:`force` on plain 3-sequences; the inputs are assumed checked."""
-        return command(*self.force_tuple(b, v, bd, vd, ad))
-
-    def force_tuple(self, b, v, bd, vd, ad) -> tuple:
-        """The fast path of :meth:`force_from`: the same numbers as plain tuples.
-
-        Parameters
-        ----------
-        b, v : 3-sequence of float
-            b_k (m) and v_k (m/s), world frame; assumed finite.
-        bd, vd, ad : 3-sequence of float
-            b_d (m), v_d (m/s), a_d (m/s²) at t_k.
-
-        Returns
-        -------
-        tuple
-            ``(force, position_error, velocity_error, surface, position_lyapunov, lyapunov,
-            lyapunov_next, saturated)``: F_k (N) then the fields of :class:`Certificate` in
-            their order, vectors as 3-tuples.
-
-        Raises
-        ------
-        InvalidStateError
-            If the force is not finite.
-        """
-        (m, dt, gx, gy, gz, a, bb, c, d, e, f, gg, h, i,
-         kappa_t, r, two_r, max_thrust, diagonal) = self._constants
+    def step(b, v, bd, vd, ad):
         bx, by, bz = b
         vx, vy, vz = v
         bdx, bdy, bdz = bd
@@ -106,7 +93,7 @@ class SampledContinuousFTSLaw(StepConstants):
         w = ex * px + ey * py + ez * pz                                  # b̃ᵀP_r b̃
         if w > 0.0:
             # (b̃ᵀP_r b̃)^{-(1-1/p)}
-            wr = (w if w > DENOMINATOR_FLOOR else DENOMINATOR_FLOOR) ** -r
+            wr = w ** minus_r if w > DENOMINATOR_FLOOR else floor_power
             cross = two_r * (ex * qx + ey * qy + ez * qz) / w            # 2r b̃ᵀP_r ṽ / w
         else:
             wr, cross = 0.0, 0.0                                         # b̃ = 0: σ = 0
@@ -114,21 +101,60 @@ class SampledContinuousFTSLaw(StepConstants):
         # σ' = P_r ṽ w^{-r} - 2r w^{-r-1} (b̃ᵀP_r ṽ) P_r b̃
         dx, dy, dz = wr * (qx - cross * px), wr * (qy - cross * py), wr * (qz - cross * pz)
         ss = sx * sx + sy * sy + sz * sz
-        k_s = kappa_t * ss ** -r if ss > 0.0 else 0.0                    # ṡ = -κ_t s/(sᵀs)^r
+        # ṡ = -κ_t s/(sᵀs)^r, as minus_k_s * s
+        minus_k_s = -(kappa_t * ss ** minus_r) if ss > 0.0 else -0.0
         # ṽ' = ṡ - σ' ; v' = ṽ' + a_d ; F = m (v' - g)
-        fx = m * (-k_s * sx - dx + adx - gx)
-        fy = m * (-k_s * sy - dy + ady - gy)
-        fz = m * (-k_s * sz - dz + adz - gz)
+        fx = m * (minus_k_s * sx - dx + adx - gx)
+        fy = m * (minus_k_s * sy - dy + ady - gy)
+        fz = m * (minus_k_s * sz - dz + adz - gz)
         if not (isfinite(fx) and isfinite(fy) and isfinite(fz)):
             raise InvalidStateError(
                 f'continuous law gave a non-finite force ({fx}, {fy}, {fz}) for position {b}, '
                 f'velocity {v}')
         clipped = False
-        if max_thrust > 0.0:                                             # saturate(), inlined
+        if limited:                                                      # saturate(), inlined
             norm = sqrt(fx * fx + fy * fy + fz * fz)
             if norm > max_thrust:
                 scale = max_thrust / norm
                 fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
         lyap = 0.5 * ss
-        return ((fx, fy, fz), (ex, ey, ez), (wx, wy, wz), (sx, sy, sz),
-                0.5 * w, lyap, lyap - dt * k_s * ss, clipped)
+        if wrap is None:
+            return ((fx, fy, fz), (ex, ey, ez), (wx, wy, wz), (sx, sy, sz),
+                    0.5 * w, lyap, lyap + dt * minus_k_s * ss, clipped)
+        return wrap((fx, fy, fz), (ex, ey, ez), (wx, wy, wz), (sx, sy, sz),
+                    0.5 * w, lyap, lyap + dt * minus_k_s * ss, clipped)
+
+    return step
+
+
+class SampledContinuousFTSLaw(StepConstants):
+    """The continuous FTS law sampled at t_k and held for Δt; F_k world frame, N.
+
+    Attributes
+    ----------
+    force_tuple : callable
+        ``force_tuple(b, v, bd, vd, ad) -> tuple``, the hot path: b_k (m) and v_k (m/s),
+        world frame, assumed finite; b_d (m), v_d (m/s), a_d (m/s²) at t_k, each a
+        3-sequence of float. Returns ``(force, position_error, velocity_error, surface,
+        position_lyapunov, lyapunov, lyapunov_next, saturated)``: F_k (N) then the fields of
+        :class:`Certificate` in their order, vectors as 3-tuples. Raises
+        :class:`InvalidStateError` if the force is not finite. Built by
+        :func:`continuous_step` whenever ``model``, ``gains`` or ``max_thrust`` is set.
+    force_from : callable
+        ``force_from(b, v, bd, vd, ad) -> ForceCommand``: the same numbers in a
+        :class:`ForceCommand`; same as :meth:`force` on plain 3-sequences, the inputs
+        assumed checked.
+    """
+
+    preview_points = 1
+    _step = staticmethod(continuous_step)
+
+    def __init__(self, model: VehicleModel, gains: ContinuousGains, max_thrust: float = 0.0):
+        super().__init__(model, gains, max_thrust)
+
+    def force(self, state: State, preview: Preview) -> ForceCommand:
+        """Compute F_k from (b_k, v_k) and b_d, v_d, a_d at t_k."""
+        preview.require(1)
+        p0 = preview.points[0]
+        return self.force_from(state.position, state.velocity,
+                               p0.position, p0.velocity, p0.acceleration)

@@ -101,11 +101,11 @@ def command(force, position_error, velocity_error, surface, position_lyapunov, l
 
 
 class StepConstants:
-    """``model``, ``gains`` and ``max_thrust`` of a law, with the constants of one step cached.
+    """``model``, ``gains`` and ``max_thrust`` of a law, with its step functions built for them.
 
-    Setting any of the three recomputes ``self._constants`` (by the subclass's
-    ``_step_constants``), so the hot path reads one tuple instead of attribute chains, and
-    never a stale value.
+    Setting any of the three rebuilds ``force_tuple`` and ``force_from`` on the instance (by
+    the subclass's ``_step``), so the hot path reads its constants from closure cells instead
+    of attribute chains or a tuple to unpack, and never a stale value.
     """
 
     def __init__(self, model: VehicleModel, gains, max_thrust: float = 0.0):
@@ -120,7 +120,7 @@ class StepConstants:
     @model.setter
     def model(self, value: VehicleModel) -> None:
         self._model = value
-        self._constants = self._step_constants()
+        self._build()
 
     @property
     def gains(self):
@@ -130,7 +130,7 @@ class StepConstants:
     @gains.setter
     def gains(self, value) -> None:
         self._gains = value
-        self._constants = self._step_constants()
+        self._build()
 
     @property
     def max_thrust(self) -> float:
@@ -140,14 +140,22 @@ class StepConstants:
     @max_thrust.setter
     def max_thrust(self, value: float) -> None:
         self._max_thrust = CONTROLLER['max_thrust'].check(value)
-        self._constants = self._step_constants()
+        self._build()
 
-    def _step_constants(self) -> tuple:  # pragma: no cover - interface
-        raise NotImplementedError
+    def _build(self) -> None:
+        self.force_tuple = self._step(self._model, self._gains, self._max_thrust, None)
+        self.force_from = self._step(self._model, self._gains, self._max_thrust, command)
+
+    _step = None    # the subclass's step factory: (model, gains, max_thrust, wrap) -> function
 
 
-class DiscreteFTSLaw(StepConstants):
-    """φ_k of Theorem 3.1, returned as the world-frame force F_k = -φ_k (docs/model.md).
+def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float = 0.0,
+                  wrap=None):
+    """φ_k of eqs. (16), (26), (27) as a function of (b_k, v_k, b^d_k, b^d_{k+1}, b^d_{k+2}).
+
+    The constants of the step (m/Δt, m g, the entries of P, ...) are computed here once and
+    read from closure cells by the returned function; whether P is diagonal and whether the
+    thrust is limited are decided here too.
 
     Parameters
     ----------
@@ -156,67 +164,27 @@ class DiscreteFTSLaw(StepConstants):
     gains : DiscreteGains
         P, β, κ, p.
     max_thrust : float
-        N; 0 means no limit. A clipped force is flagged in the certificate.
+        N; 0 means no limit.
+    wrap : callable, optional
+        Called with the eight results, e.g. :func:`command`; ``None`` returns them as a tuple.
+
+    Returns
+    -------
+    callable
+        ``step(b, v, d0, d1, d2)``, :meth:`DiscreteFTSLaw.force_tuple` (``wrap=None``) or
+        :meth:`DiscreteFTSLaw.force_from` (``wrap=command``).
     """
+    dt = model.dt
+    k, inv_dt = model.mass / dt, 1.0 / dt
+    mgx, mgy, mgz = (model.mass * g for g in model.gravity)
+    pa, pb, pc, pd, pe, pf, pg, ph, pi = gains.P
+    beta, two_beta, kappa = gains.beta, 2.0 * gains.beta, gains.kappa
+    beta_floor = beta / DENOMINATOR_FLOOR
+    r = 1.0 - 1.0 / gains.p
+    diagonal = is_diagonal(gains.P)
+    limited = max_thrust > 0.0
 
-    preview_points = 3
-
-    def __init__(self, model: VehicleModel, gains: DiscreteGains, max_thrust: float = 0.0):
-        super().__init__(model, gains, max_thrust)
-
-    def _step_constants(self) -> tuple:
-        m, dt, g = self._model.mass, self._model.dt, self._model.gravity
-        gains = self._gains
-        return (dt, m / dt, 1.0 / dt, m * g[0], m * g[1], m * g[2], *gains.P,
-                gains.beta, 2.0 * gains.beta, gains.kappa, 1.0 - 1.0 / gains.p,
-                self._max_thrust, is_diagonal(gains.P))
-
-    def force(self, state: State, preview: Preview) -> ForceCommand:
-        """Compute F_k from (b_k, v_k) and b^d at t_k, t_{k+1}, t_{k+2}.
-
-        Raises
-        ------
-        PreviewError
-            If the preview has fewer than 3 points or another step than the model's Δt.
-        InvalidStateError
-            If the result is not finite (a state far outside any flight envelope).
-        """
-        preview.require(3)
-        if preview.dt != self._model.dt:
-            raise PreviewError(
-                f'preview step {preview.dt!r} s differs from the model Δt {self._model.dt!r} s')
-        p0, p1, p2 = preview.points[0], preview.points[1], preview.points[2]
-        return self.force_from(state.position, state.velocity,
-                               p0.position, p1.position, p2.position)
-
-    def force_from(self, b, v, d0, d1, d2) -> ForceCommand:
-        """Same as :meth:`force` on plain 3-sequences; the inputs are assumed checked."""
-        return command(*self.force_tuple(b, v, d0, d1, d2))
-
-    def force_tuple(self, b, v, d0, d1, d2) -> tuple:
-        """The fast path of :meth:`force_from`: the same numbers as plain tuples.
-
-        Parameters
-        ----------
-        b, v : 3-sequence of float
-            b_k (m) and v_k (m/s), world frame; assumed finite.
-        d0, d1, d2 : 3-sequence of float
-            b^d_k, b^d_{k+1}, b^d_{k+2} (m) on the Δt grid.
-
-        Returns
-        -------
-        tuple
-            ``(force, position_error, velocity_error, surface, position_lyapunov, lyapunov,
-            lyapunov_next, saturated)``: F_k (N) then the fields of :class:`Certificate` in
-            their order, vectors as 3-tuples.
-
-        Raises
-        ------
-        InvalidStateError
-            If the force is not finite.
-        """
-        (dt, k, inv_dt, mgx, mgy, mgz, pa, pb, pc, pd, pe, pf, pg, ph, pi,
-         beta, two_beta, kappa, r, max_thrust, diagonal) = self._constants
+    def step(b, v, d0, d1, d2):
         bx, by, bz = b
         vx, vy, vz = v
         d0x, d0y, d0z = d0
@@ -242,7 +210,7 @@ class DiscreteFTSLaw(StepConstants):
         # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}. At b̃_k = 0 the
         # β-term is taken as 0, its value on the l = 0 manifold (docs/model.md, "Singular
         # points"); l_{k+1} = 𝓛 l_k holds for any l_k, so the certificate is unaffected.
-        c0 = beta / (s0 if s0 > DENOMINATOR_FLOOR else DENOMINATOR_FLOOR) if s0 > 0.0 else 0.0
+        c0 = beta / s0 if s0 > DENOMINATOR_FLOOR else beta_floor if s0 > 0.0 else 0.0
         lx, ly, lz = wx + c0 * (e1x + e0x), wy + c0 * (e1y + e0y), wz + c0 * (e1z + e0z)
         ll = lx * lx + ly * ly + lz * lz
         sl = ll ** r                                             # (l_kᵀl_k)^{1-1/p}
@@ -264,11 +232,69 @@ class DiscreteFTSLaw(StepConstants):
                 f'discrete law gave a non-finite force ({fx}, {fy}, {fz}) for position {b}, '
                 f'velocity {v}')
         clipped = False
-        if max_thrust > 0.0:                                     # saturate(), inlined
+        if limited:                                              # saturate(), inlined
             norm = sqrt(fx * fx + fy * fy + fz * fz)
             if norm > max_thrust:
                 scale = max_thrust / norm
                 fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
         lyap = 0.5 * ll                                          # 𝒱_k, eq. (25)
-        return ((fx, fy, fz), (e0x, e0y, e0z), (wx * inv_dt, wy * inv_dt, wz * inv_dt),
-                (lx, ly, lz), v0, lyap, L * L * lyap, clipped)
+        if wrap is None:
+            return ((fx, fy, fz), (e0x, e0y, e0z), (wx * inv_dt, wy * inv_dt, wz * inv_dt),
+                    (lx, ly, lz), v0, lyap, L * L * lyap, clipped)
+        return wrap((fx, fy, fz), (e0x, e0y, e0z), (wx * inv_dt, wy * inv_dt, wz * inv_dt),
+                    (lx, ly, lz), v0, lyap, L * L * lyap, clipped)
+
+    return step
+
+
+class DiscreteFTSLaw(StepConstants):
+    """φ_k of Theorem 3.1, returned as the world-frame force F_k = -φ_k (docs/model.md).
+
+    Parameters
+    ----------
+    model : VehicleModel
+        m (kg), Δt (s), gravity (m/s²).
+    gains : DiscreteGains
+        P, β, κ, p.
+    max_thrust : float
+        N; 0 means no limit. A clipped force is flagged in the certificate.
+
+    Attributes
+    ----------
+    force_tuple : callable
+        ``force_tuple(b, v, d0, d1, d2) -> tuple``, the hot path: b_k (m) and v_k (m/s),
+        world frame, assumed finite; b^d_k, b^d_{k+1}, b^d_{k+2} (m) on the Δt grid, each a
+        3-sequence of float. Returns ``(force, position_error, velocity_error, surface,
+        position_lyapunov, lyapunov, lyapunov_next, saturated)``: F_k (N) then the fields of
+        :class:`Certificate` in their order, vectors as 3-tuples. Raises
+        :class:`InvalidStateError` if the force is not finite. Built by
+        :func:`discrete_step` whenever ``model``, ``gains`` or ``max_thrust`` is set.
+    force_from : callable
+        ``force_from(b, v, d0, d1, d2) -> ForceCommand``: the same numbers in a
+        :class:`ForceCommand`; same as :meth:`force` on plain 3-sequences, the inputs
+        assumed checked.
+    """
+
+    preview_points = 3
+    _step = staticmethod(discrete_step)
+
+    def __init__(self, model: VehicleModel, gains: DiscreteGains, max_thrust: float = 0.0):
+        super().__init__(model, gains, max_thrust)
+
+    def force(self, state: State, preview: Preview) -> ForceCommand:
+        """Compute F_k from (b_k, v_k) and b^d at t_k, t_{k+1}, t_{k+2}.
+
+        Raises
+        ------
+        PreviewError
+            If the preview has fewer than 3 points or another step than the model's Δt.
+        InvalidStateError
+            If the result is not finite (a state far outside any flight envelope).
+        """
+        preview.require(3)
+        if preview.dt != self._model.dt:
+            raise PreviewError(
+                f'preview step {preview.dt!r} s differs from the model Δt {self._model.dt!r} s')
+        p0, p1, p2 = preview.points[0], preview.points[1], preview.points[2]
+        return self.force_from(state.position, state.velocity,
+                               p0.position, p1.position, p2.position)
