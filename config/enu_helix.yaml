@@ -11,6 +11,7 @@
     initial_velocity: [0.0, 0.0, 0.0]
     t_final: 5.0
     mode: lockstep
+    clock_decimation: 10  # /clock every 10th step: the other nodes take t_k from the stamps
 /**/fts_controller:
   ros__parameters:
     use_sim_time: true

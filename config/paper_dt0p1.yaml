@@ -13,6 +13,7 @@
     initial_velocity: [0.0, 0.0, 0.0]
     t_final: 30.0
     mode: lockstep
+    clock_decimation: 10  # /clock every 10th step: the other nodes take t_k from the stamps
     world_frame: odom_ned
     body_frame: base_link_frd
 /**/fts_controller:

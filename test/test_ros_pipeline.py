@@ -13,6 +13,7 @@ from dftc_ros.config import load_params, with_overrides
 from dftc_ros.core.factory import law_from, plant_from, trajectory_from
 from dftc_ros.core.simulate import simulate
 from dftc_ros.sim.orchestrate import ros_run
+from dftc_ros.sim.recorder import header_stamp_ns
 
 pytestmark = pytest.mark.ros
 
@@ -51,8 +52,14 @@ def test_bag_is_a_rosbag2_mcap_with_every_topic(tmp_path):
     with Reader(bag) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         types = {c.topic: c.msgtype for c in reader.connections}
-    for topic in ('/odom', '/force_setpoint', '/reference', '/certificate', '/clock'):
+    for topic in ('/odom', '/force_setpoint', '/reference', '/certificate'):
         assert counts[topic] >= (1 if topic == '/reference' else 31), (topic, counts[topic])
+    # /clock every clock_decimation = 10 steps, and at the last step
+    assert params['lgvi_plant']['clock_decimation'] == 10
+    with Reader(bag) as reader:
+        ticks = {round(header_stamp_ns(raw) / 1e8) for c, _, raw in reader.messages()
+                 if c.topic == '/clock'}
+    assert ticks >= {0, 10, 20, 30}, sorted(ticks)
     assert types['/odom'] == 'nav_msgs/msg/Odometry'
     assert types['/force_setpoint'] == 'geometry_msgs/msg/WrenchStamped'
     assert types['/reference'] == 'trajectory_msgs/msg/MultiDOFJointTrajectory'

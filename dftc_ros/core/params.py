@@ -161,6 +161,10 @@ PLANT = _table(
               choices=('hold', 'zero')),
     ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of odom (REP-105)'),
     ParamSpec('body_frame', STRING, 'base_link', '', 'child_frame_id of odom (REP-105)'),
+    ParamSpec('clock_decimation', INTEGER, 1, '1', 'publish /clock on every n-th step only '
+              '(and on every re-sent sample), as gazebo_ros publishes /clock at a rate below '
+              'its step rate; each /clock costs every use_sim_time node a wake-up',
+              1, 1000),
     ParamSpec('autostart', BOOL, True, '', 'lockstep: publish the first sample at once; if '
               'false, wait for a call of the ~/start service (std_srvs/Trigger)',
               read_only=True),

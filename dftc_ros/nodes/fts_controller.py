@@ -11,7 +11,8 @@ frame, off the Δt grid, a stamp that goes backwards or repeats with another sta
 too short) is rejected: no force is computed from it, ERROR goes to /diagnostics, and the
 actuator keeps the last command. Odometry older than ``odom_timeout`` (node clock: sim time
 under ``use_sim_time``) switches to the ``failsafe`` output, published every Δt, until valid
-odometry returns. A lost sample is noticed: 𝒱_k - 𝒱_{k-1} is only formed from consecutive
+odometry returns; the watchdog looks every odom_timeout/10 (at most every Δt) while odometry
+flows, so that at 1 kHz it does not cost a wake-up per sample. A lost sample is noticed: 𝒱_k - 𝒱_{k-1} is only formed from consecutive
 samples.
 """
 
@@ -45,6 +46,7 @@ FLOAT_NOISE_ABSOLUTE = 1e-20
 DIAGNOSTICS_PERIOD = 1.0  # s, wall
 MAX_PENDING = 50
 LATENCY_WINDOW = 1000  # samples over which /diagnostics reports the latency quantiles
+WATCHDOG_DIVISIONS = 10  # the stale-odometry check runs every odom_timeout / 10
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
 
@@ -84,7 +86,7 @@ class FTSControllerNode(Node):
         self.odom_sub = self.create_subscription(
             Odometry, 'odom', self.on_odometry, qos.CONTROL,
             event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
-        self.watchdog = self.create_timer(self.settings['dt'], self.on_watchdog,
+        self.watchdog = self.create_timer(self.watch_period(), self.on_watchdog,
                                           clock=self.wall)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.get_logger().info(f"{self.settings['scheme']} FTS law, dt = {self.settings['dt']} s")
@@ -185,7 +187,9 @@ class FTSControllerNode(Node):
         self.certificate_pub.publish(self.certificate)
         recovered = self.status[0] == ERROR or self.in_failsafe
         self.last_k, self.last_state, self.last_lyapunov = k, state, lyapunov
-        self.in_failsafe = False
+        if self.in_failsafe:
+            self.in_failsafe = False
+            self.watchdog.timer_period_ns = round(self.watch_period() * 1e9)
         values = {'t': ns * 1e-9, 'V': lyapunov, 'gaps': self.gaps, 'rejected': self.rejected}
         if command.certificate.saturated:
             self.report(WARN, 'force clipped at max_thrust: the FTS certificate does not '
@@ -212,7 +216,9 @@ class FTSControllerNode(Node):
         age = (now - self.last_valid_odom).nanoseconds * 1e-9
         if age <= self.settings['odom_timeout']:
             return
-        self.in_failsafe = True
+        if not self.in_failsafe:
+            self.in_failsafe = True
+            self.watchdog.timer_period_ns = round(self.settings['dt'] * 1e9)
         self.last_lyapunov = None  # the recursion restarts from the next valid sample
         force = (self.law.model.hover_force if self.settings['failsafe'] == 'hold'
                  else (0.0, 0.0, 0.0))
@@ -223,12 +229,18 @@ class FTSControllerNode(Node):
                            f"(odom_timeout {self.settings['odom_timeout']} s); failsafe "
                            f"{self.settings['failsafe']}")
 
+    def watch_period(self) -> float:
+        """Period of the stale-odometry check while odometry flows, s (wall)."""
+        return max(self.settings['dt'], self.settings['odom_timeout'] / WATCHDOG_DIVISIONS)
+
     # -- parameters and diagnostics ---------------------------------------------------------
     def on_set_parameters(self, params):
         result, values = check_changes(CONTROLLER, self.settings, params, law_from)
         if values is not None:
             self.settings = values
             self.law = law_from(values)
+            self.watchdog.timer_period_ns = round(
+                (values['dt'] if self.in_failsafe else self.watch_period()) * 1e9)
             self.get_logger().info('parameters changed: ' + ', '.join(
                 f'{p.name} = {p.value}' for p in params))
         return result

@@ -10,6 +10,11 @@ lockstep (default)
 realtime
     Step on a wall timer at 1/Δt, holding the last force (zero-order hold).
 
+/clock goes out with every ``clock_decimation``-th sample and with every sample sent again
+(heartbeat, re-send), so use_sim_time nodes need not wake at every step: with 10, the
+controller and the trajectory publisher see a tick every 10 steps, and the controller takes
+t_k from the odometry stamp in any case.
+
 With ``autostart: false`` the plant publishes sample 0 every 0.05 s and applies no force until
 its ``~/start`` service (std_srvs/Trigger) is called; ``dftc_sim`` uses this to start the run
 only when its recorder has seen every topic.
@@ -95,10 +100,11 @@ class LGVIPlantNode(Node):
         return response
 
     # -- publishing -------------------------------------------------------------------------
-    def publish_sample(self):
-        """Publish /clock and odom for the current sample k."""
+    def publish_sample(self, clock: bool = True):
+        """Publish odom for the current sample k, and /clock if ``clock`` (``True``: always)."""
         ns = self.k * self.dt_ns
-        self.clock_pub.publish(conversions.clock(ns))
+        if clock:
+            self.clock_pub.publish(conversions.clock(ns))
         self.odom_pub.publish(conversions.state_to_odometry(
             self.state, ns, self.settings['world_frame'], self.settings['body_frame'],
             self.odom_msg))
@@ -113,8 +119,9 @@ class LGVIPlantNode(Node):
             return
         self.k += 1
         self.waiting_since = self.wall.now()
-        self.publish_sample()
-        if self.last_step is not None and self.k >= self.last_step:
+        last = self.last_step is not None and self.k >= self.last_step
+        self.publish_sample(last or self.k % self.settings['clock_decimation'] == 0)
+        if last:
             self.get_logger().info(f'reached t_final = {self.settings["t_final"]} s '
                                    f'after {self.k} steps; holding the last state')
             self.timer.cancel()

@@ -2,9 +2,11 @@
 
 It publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory) whose points are b_d,
 v_d, a_d at t_k, t_{k+1}, ..., t_{k+n-1} (n = ``preview_points``), driven by the /clock:
-a new window starts at the current t_k whenever less than half of the last one lies ahead,
-so the controller always holds the t_{k+1}, t_{k+2} points it needs before odom_k arrives,
-and the topic carries one message per n/2 steps instead of one per step. A /clock tick
+a new window starts at the current t_k whenever less than half of the last one lies ahead
+(or less than the last gap between /clock ticks plus 3 points, for a plant that publishes
+/clock only every few steps, ``clock_decimation``), so the controller always holds the
+t_{k+1}, t_{k+2} points it needs before odom_k arrives, and the topic carries one message
+per n/2 steps instead of one per step. A /clock tick
 that repeats (a lockstep plant re-sending a sample because nobody answered) re-publishes
 the window, so a lost first window cannot stall the loop. Without a /clock
 (``use_sim_time`` false) a wall timer at 1/Δt drives it, with t = 0 at start-up. Changing a
@@ -37,6 +39,7 @@ class TrajectoryPublisherNode(Node):
         self.trajectory = trajectory_from(self.settings)
         self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
         self.last_k = None
+        self.gap = 1                  # steps between the last two ticks
         self.window = None            # (first k, one past the last k) of the last window
         self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference', qos.CONTROL)
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -66,8 +69,15 @@ class TrajectoryPublisherNode(Node):
     def tick(self, k: int):
         """Publish a window from k if k repeats or the last window is half used up."""
         n = self.settings['preview_points']
+        if self.last_k is not None and k > self.last_k:
+            self.gap = k - self.last_k
+            if self.gap + 3 > n:
+                self.get_logger().warn(
+                    f'/clock ticks {self.gap} steps apart but a window holds only '
+                    f'preview_points = {n}: the controller will wait for references; raise '
+                    f'preview_points above {self.gap + 3}', throttle_duration_sec=10.0)
         if (self.window is None or k == self.last_k or k < self.window[0]
-                or self.window[1] - k < max(3, n // 2)):
+                or self.window[1] - k < max(3, n // 2, self.gap + 3)):
             self.publish_from(k)
         self.last_k = k
 

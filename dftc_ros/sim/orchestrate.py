@@ -179,7 +179,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
 
     from dftc_ros.ros import qos as qos_profiles
     from dftc_ros.ros.conversions import dt_nanoseconds
-    from dftc_ros.sim.recorder import BagRecorder, header_stamp_ns, run_from_bag
+    from dftc_ros.sim.recorder import BagRecorder, header_stamp_ns, run_from_bag, spin_recording
 
     out = Path(out)
     (out / 'logs').mkdir(parents=True, exist_ok=True)
@@ -222,7 +222,9 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     executor.add_node(node)
     recorder = BagRecorder(node, bag_path, _topics(ns),
                            lambda topic: qos_profiles.RECORDER, on_message)
-    spinner = threading.Thread(target=spin_quietly, args=(executor,), daemon=True)
+    stop_recording = threading.Event()
+    spinner = threading.Thread(target=spin_recording, args=(executor, recorder, stop_recording),
+                               daemon=True)
     spinner.start()
     dds_environment()
     env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
@@ -275,8 +277,11 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             remove_stale_shared_memory()  # a killed node leaves its segments behind
         # The spinning thread must be gone before its node and context are destroyed: doing
         # it the other way round can crash the process in rclpy's C layer.
+        stop_recording.set()
         executor.shutdown(timeout_sec=10.0)
         spinner.join(10.0)
+        if not spinner.is_alive():
+            recorder.drain()  # what the nodes sent before they stopped
         recorder.close()
         if not spinner.is_alive():
             node.destroy_node()

@@ -3,6 +3,13 @@
 The recorder subscribes with ``raw=True`` and writes the serialized CDR bytes as they came
 off the wire, so the bag holds exactly what crossed DDS; ``rosbags`` writes the rosbag2
 metadata that ``ros2 bag info`` and Foxglove read.
+
+A recorder that woke for every message would cost the loop it records one executor cycle
+(about 0.2 ms of CPU here, most of it rclpy building its wait set) per message, three or four
+a step. :meth:`BagRecorder.drain` takes every waiting message of every topic at once, so its
+thread (:func:`spin_recording`) wakes once per ``period`` and records what piled up in the
+deep subscriber queues meanwhile; the receive stamps in the bag are then those of the take,
+to within ``period``.
 """
 
 from __future__ import annotations
@@ -49,13 +56,14 @@ class BagRecorder:
         self.counts = {}
         self.closed = False
         self.on_message = on_message
-        self.subscriptions = []
+        self.subscriptions = []       # (subscription, its record callback)
         for topic in topics:
             connection = self.writer.add_connection(topic.name, topic.msgtype,
                                                     typestore=TYPESTORE)
             self.counts[topic.name] = 0
-            self.subscriptions.append(node.create_subscription(
-                topic.cls, topic.name, self._callback(topic, connection), qos(topic), raw=True))
+            record = self._callback(topic, connection)
+            self.subscriptions.append((node.create_subscription(
+                topic.cls, topic.name, record, qos(topic), raw=True), record))
 
     def _callback(self, topic, connection):
         def record(data):
@@ -67,6 +75,23 @@ class BagRecorder:
             if self.on_message is not None:
                 self.on_message(topic.name, data)
         return record
+
+    def drain(self) -> int:
+        """Record every message now waiting on any topic, in order per topic; return the count.
+
+        It takes from the subscriptions' handles as rclpy's own executor and
+        ``wait_for_message`` do, so it must run on the thread that spins the node.
+        """
+        taken = 0
+        for subscription, record in self.subscriptions:
+            while True:
+                with subscription.handle:
+                    info = subscription.handle.take_message(subscription.msg_type, True)
+                if info is None:
+                    break
+                record(info[0])
+                taken += 1
+        return taken
 
     def heard(self, topics) -> bool:
         """True when at least one message of each of ``topics`` has been recorded."""
@@ -145,3 +170,20 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
 def _index(stamp, dt_ns):
     ns = stamp.sec * 1_000_000_000 + stamp.nanosec
     return int(round(ns / dt_ns))
+
+
+def spin_recording(executor, recorder: BagRecorder, stop: threading.Event,
+                   period: float = 0.005) -> None:
+    """Spin ``executor`` for a recorder until ``stop``: one wake, then a drain, per ``period`` s.
+
+    The subscriber queues (qos.RECORDER, 1000 deep) hold far more than ``period`` s of a loop.
+    A shutdown race (the context going down under a take or a wait) ends the thread quietly.
+    """
+    from rclpy.executors import ExternalShutdownException
+    try:
+        while not stop.is_set() and executor.context.ok():
+            executor.spin_once(timeout_sec=0.1)
+            recorder.drain()
+            stop.wait(period)
+    except (ExternalShutdownException, RuntimeError):
+        pass
