@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from dftc_ros.core.model import Vector
 
 
-@dataclass(frozen=True)
-class Certificate:
+class Certificate(NamedTuple):
     """The quantities of the stability proof at sample k.
+
+    An immutable record (a named tuple: the laws build one per step, and a tuple is the
+    cheapest immutable object CPython makes; a frozen dataclass costs twice as much).
 
     Attributes
     ----------
@@ -40,9 +42,11 @@ class Certificate:
     saturated: bool = False
 
 
-@dataclass(frozen=True)
-class ForceCommand:
-    """A control force F_k (N, world frame, ``m v' = m g + F``) and its certificate."""
+class ForceCommand(NamedTuple):
+    """A control force F_k (N, world frame, ``m v' = m g + F``) and its certificate.
+
+    An immutable record, a named tuple as :class:`Certificate` is.
+    """
 
     force: Vector
     certificate: Certificate

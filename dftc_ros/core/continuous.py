@@ -16,12 +16,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from math import isfinite, sqrt
 
-from dftc_ros.core.certificate import ForceCommand
+from dftc_ros.core.certificate import Certificate, ForceCommand
 from dftc_ros.core.discrete import DENOMINATOR_FLOOR, StepConstants, is_diagonal
 from dftc_ros.core.errors import InvalidStateError
 from dftc_ros.core.model import Matrix, State, VehicleModel, gain_matrix
 from dftc_ros.core.params import CONTROLLER
 from dftc_ros.core.trajectory import Preview
+
+_new = tuple.__new__
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,7 @@ class ContinuousGains:
 
 
 def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: float = 0.0,
-                    wrap=None):
+                    certified: bool = False):
     """The sampled continuous law as a function of (b, v, b_d, v_d, a_d) at t_k.
 
     The constants of the step (m, g, the entries of P_r, -(1 - 1/p), ...) are computed here
@@ -54,15 +56,14 @@ def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: flo
         P_r, κ_t, p.
     max_thrust : float
         N; 0 means no limit.
-    wrap : callable, optional
-        Called with the eight results, e.g. ``discrete.command``; ``None`` returns them as a
-        tuple.
+    certified : bool
+        Return a :class:`ForceCommand` (as ``discrete.command`` builds it) instead of a tuple.
 
     Returns
     -------
     callable
-        ``step(b, v, bd, vd, ad)``, :meth:`SampledContinuousFTSLaw.force_tuple`
-        (``wrap=None``) or :meth:`SampledContinuousFTSLaw.force_from` (``wrap=command``).
+        ``step(b, v, bd, vd, ad)``: ``SampledContinuousFTSLaw.force_tuple``, or with
+        ``certified`` ``SampledContinuousFTSLaw.force_from``.
     """
     m, dt = model.mass, model.dt
     gx, gy, gz = model.gravity
@@ -118,11 +119,12 @@ def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: flo
                 scale = max_thrust / norm
                 fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
         lyap = 0.5 * ss
-        if wrap is None:
-            return ((fx, fy, fz), (ex, ey, ez), (wx, wy, wz), (sx, sy, sz),
-                    0.5 * w, lyap, lyap + dt * minus_k_s * ss, clipped)
-        return wrap((fx, fy, fz), (ex, ey, ez), (wx, wy, wz), (sx, sy, sz),
-                    0.5 * w, lyap, lyap + dt * minus_k_s * ss, clipped)
+        if certified:                                                    # command(), inlined
+            return _new(ForceCommand, ((fx, fy, fz), _new(Certificate, (
+                (ex, ey, ez), (wx, wy, wz), (sx, sy, sz), 0.5 * w, lyap,
+                lyap + dt * minus_k_s * ss, clipped))))
+        return ((fx, fy, fz), (ex, ey, ez), (wx, wy, wz), (sx, sy, sz),
+                0.5 * w, lyap, lyap + dt * minus_k_s * ss, clipped)
 
     return step
 

@@ -7,10 +7,11 @@ why the law takes positions at t_k, t_{k+1}, t_{k+2} and no analytic velocity.
 
 The arithmetic is on plain floats: for 3-vectors CPython floats are several times faster
 than small numpy arrays (docs/benchmarks.md); ``dftc_ros.core.reference`` holds the same
-equations in numpy as the cross-check. :meth:`DiscreteFTSLaw.force_tuple` is the hot path
-(step constants precomputed; quadratic forms and saturation inlined, shorter for a diagonal
-P; plain tuples out); :meth:`DiscreteFTSLaw.force_from` wraps its result in a
-:class:`ForceCommand`.
+equations in numpy as the cross-check. ``DiscreteFTSLaw.force_tuple`` is the hot path: a
+function built by :func:`discrete_step` whenever the model, the gains or the thrust limit
+is set, with the step's constants in closure cells (quadratic forms and saturation inlined,
+shorter for a diagonal P; plain tuples out). ``DiscreteFTSLaw.force_from`` is the same
+function returning a :class:`ForceCommand`.
 """
 
 from __future__ import annotations
@@ -70,34 +71,19 @@ def saturate(fx: float, fy: float, fz: float, max_thrust: float):
     return fx, fy, fz, False
 
 
-_new = object.__new__
+_new = tuple.__new__
 
 
 def command(force, position_error, velocity_error, surface, position_lyapunov, lyapunov,
             lyapunov_next, saturated) -> ForceCommand:
-    """``ForceCommand(force, Certificate(...))``, built without the frozen-dataclass ``__init__``.
+    """``ForceCommand(force, Certificate(...))``, built by ``tuple.__new__``.
 
-    A frozen dataclass sets each field through ``object.__setattr__`` (about 0.1 µs a field
-    on the benchmark machine); writing the new instance's ``__dict__`` directly gives an
-    object equal, field for field, to the one the constructors build, in a third of the time
-    (0.4 µs instead of 1.25 µs, docs/benchmarks.md). The result is as frozen as any other.
-    This is only valid while neither class has a ``__post_init__`` or ``__slots__``;
-    test/test_fastpath.py checks both, and the equality.
+    Both are named tuples; ``tuple.__new__`` skips the Python-level ``__new__`` that
+    ``namedtuple`` generates, and builds the same objects.
     """
-    certificate = _new(Certificate)
-    fields = certificate.__dict__
-    fields['position_error'] = position_error
-    fields['velocity_error'] = velocity_error
-    fields['surface'] = surface
-    fields['position_lyapunov'] = position_lyapunov
-    fields['lyapunov'] = lyapunov
-    fields['lyapunov_next'] = lyapunov_next
-    fields['saturated'] = saturated
-    result = _new(ForceCommand)
-    fields = result.__dict__
-    fields['force'] = force
-    fields['certificate'] = certificate
-    return result
+    return _new(ForceCommand, (force, _new(Certificate, (
+        position_error, velocity_error, surface, position_lyapunov, lyapunov, lyapunov_next,
+        saturated))))
 
 
 class StepConstants:
@@ -143,14 +129,15 @@ class StepConstants:
         self._build()
 
     def _build(self) -> None:
-        self.force_tuple = self._step(self._model, self._gains, self._max_thrust, None)
-        self.force_from = self._step(self._model, self._gains, self._max_thrust, command)
+        self.force_tuple = self._step(self._model, self._gains, self._max_thrust, False)
+        self.force_from = self._step(self._model, self._gains, self._max_thrust, True)
 
-    _step = None    # the subclass's step factory: (model, gains, max_thrust, wrap) -> function
+    # the subclass's step factory: (model, gains, max_thrust, certified) -> function
+    _step = None
 
 
 def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float = 0.0,
-                  wrap=None):
+                  certified: bool = False):
     """φ_k of eqs. (16), (26), (27) as a function of (b_k, v_k, b^d_k, b^d_{k+1}, b^d_{k+2}).
 
     The constants of the step (m/Δt, m g, the entries of P, ...) are computed here once and
@@ -165,14 +152,14 @@ def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float =
         P, β, κ, p.
     max_thrust : float
         N; 0 means no limit.
-    wrap : callable, optional
-        Called with the eight results, e.g. :func:`command`; ``None`` returns them as a tuple.
+    certified : bool
+        Return a :class:`ForceCommand` (as :func:`command` builds it) instead of a tuple.
 
     Returns
     -------
     callable
-        ``step(b, v, d0, d1, d2)``, :meth:`DiscreteFTSLaw.force_tuple` (``wrap=None``) or
-        :meth:`DiscreteFTSLaw.force_from` (``wrap=command``).
+        ``step(b, v, d0, d1, d2)``: ``DiscreteFTSLaw.force_tuple``, or with ``certified``
+        ``DiscreteFTSLaw.force_from``.
     """
     dt = model.dt
     k, inv_dt = model.mass / dt, 1.0 / dt
@@ -238,11 +225,12 @@ def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float =
                 scale = max_thrust / norm
                 fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
         lyap = 0.5 * ll                                          # 𝒱_k, eq. (25)
-        if wrap is None:
-            return ((fx, fy, fz), (e0x, e0y, e0z), (wx * inv_dt, wy * inv_dt, wz * inv_dt),
-                    (lx, ly, lz), v0, lyap, L * L * lyap, clipped)
-        return wrap((fx, fy, fz), (e0x, e0y, e0z), (wx * inv_dt, wy * inv_dt, wz * inv_dt),
-                    (lx, ly, lz), v0, lyap, L * L * lyap, clipped)
+        if certified:                                            # command(), inlined
+            return _new(ForceCommand, ((fx, fy, fz), _new(Certificate, (
+                (e0x, e0y, e0z), (wx * inv_dt, wy * inv_dt, wz * inv_dt), (lx, ly, lz), v0,
+                lyap, L * L * lyap, clipped))))
+        return ((fx, fy, fz), (e0x, e0y, e0z), (wx * inv_dt, wy * inv_dt, wz * inv_dt),
+                (lx, ly, lz), v0, lyap, L * L * lyap, clipped)
 
     return step
 
