@@ -1,7 +1,9 @@
 """Law step: the cost of one φ_k (core only, CPython) against a numpy baseline, p50 and p99.
 
 Ours: ``DiscreteFTSLaw.force_from`` and ``SampledContinuousFTSLaw.force_from`` (a
-``ForceCommand`` with its certificate), and their ``force_tuple`` fast paths (plain tuples).
+``ForceCommand`` with its certificate, what ``force()`` and so the controller node get), and
+their ``force_tuple`` fast paths (plain tuples); both are the step functions a law builds
+when its model, gains or thrust limit is set, so building them is not timed.
 Baseline: ``dftc_ros.core.reference``, the same equations written in numpy as the paper
 prints them (eq. 27 unrearranged), on the same inputs in the same run. Inputs: 1000 random
 sets of five 3-vectors (b, v and the preview) as tuples of floats, uniform in [-1, 1];

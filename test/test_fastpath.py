@@ -155,8 +155,15 @@ def test_setting_model_gains_or_limit_refreshes_the_step_constants(law_class, ga
             (0.02, 0.599, 0.008))
     law = law_class(VehicleModel(), gains_class())
     model, gains = VehicleModel(2.0, 0.05, (0.0, 0.0, 9.81)), gains_class(p=1.5)
-    law.model, law.gains, law.max_thrust = model, gains, 20.0
-    assert law.force_from(*args) == law_class(model, gains, 20.0).force_from(*args)
+    # each setter rebuilds both step functions: compare with a law built with the values
+    for name, value, fresh in (('model', model, law_class(model, gains_class())),
+                               ('gains', gains, law_class(model, gains)),
+                               ('max_thrust', 10.0, law_class(model, gains, 10.0))):
+        before = law.force_tuple(*args)
+        setattr(law, name, value)
+        assert law.force_tuple(*args) != before
+        assert law.force_tuple(*args) == fresh.force_tuple(*args)
+        assert law.force_from(*args) == fresh.force_from(*args)
     with pytest.raises(InvalidParameterError, match='max_thrust'):
         law.max_thrust = -1.0
 
