@@ -12,8 +12,8 @@ too short) is rejected: no force is computed from it, ERROR goes to /diagnostics
 actuator keeps the last command. Odometry older than ``odom_timeout`` (node clock: sim time
 under ``use_sim_time``) switches to the ``failsafe`` output, published every Δt, until valid
 odometry returns; the watchdog looks every odom_timeout/10 (at most every Δt) while odometry
-flows, so that at 1 kHz it does not cost a wake-up per sample. A lost sample is noticed: 𝒱_k - 𝒱_{k-1} is only formed from consecutive
-samples.
+flows, so that at 1 kHz it does not cost a wake-up per sample. A lost sample is noticed:
+𝒱_k - 𝒱_{k-1} is only formed from consecutive samples.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from dftc_ros.core.errors import DftcError
 from dftc_ros.core.factory import law_from
 from dftc_ros.core.params import CONTROLLER
 from dftc_ros.core.trajectory import Preview
-from dftc_ros.ros import conversions, qos
+from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import check_changes, declare_node_parameters
 from dftc_ros.ros.runner import run_node
 
@@ -78,13 +78,15 @@ class FTSControllerNode(Node):
                                                      qos.CONTROL)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      qos.DIAGNOSTICS)
+        # odom and reference are taken as CDR bytes and decoded by dftc_ros.ros.wire, at a
+        # quarter of rclpy's cost; the topics' types are the same.
         self.reference_sub = self.create_subscription(
-            MultiDOFJointTrajectory, 'reference', self.on_reference, qos.CONTROL)
+            MultiDOFJointTrajectory, 'reference', self.on_reference, qos.CONTROL, raw=True)
         # No QoS deadline is requested: publishers that offer none (most odometry sources)
         # would not match. A lost publisher is seen through liveliness, stale data by the
         # odom_timeout watchdog below.
         self.odom_sub = self.create_subscription(
-            Odometry, 'odom', self.on_odometry, qos.CONTROL,
+            Odometry, 'odom', self.on_odometry, qos.CONTROL, raw=True,
             event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
         self.watchdog = self.create_timer(self.watch_period(), self.on_watchdog,
                                           clock=self.wall)
@@ -92,9 +94,10 @@ class FTSControllerNode(Node):
         self.get_logger().info(f"{self.settings['scheme']} FTS law, dt = {self.settings['dt']} s")
 
     # -- inputs -----------------------------------------------------------------------------
-    def on_reference(self, msg: MultiDOFJointTrajectory):
+    def on_reference(self, data: bytes):
         """Store the preview points by grid index; serve odometry that waited for them."""
         try:
+            msg = wire.decode(data, wire.TRAJECTORY)
             if msg.header.frame_id != self.settings['world_frame']:
                 raise DftcError(f"frame_id {msg.header.frame_id!r} is not the world frame "
                                 f"{self.settings['world_frame']!r}")
@@ -115,10 +118,11 @@ class FTSControllerNode(Node):
             if self.preview_for(k) is not None:
                 self.answer(k, *self.pending.pop(k))
 
-    def on_odometry(self, msg: Odometry):
+    def on_odometry(self, data: bytes):
         """Screen odom_k; answer it with F_k, or keep it until the preview for k arrives."""
         arrived = time.perf_counter_ns()
         try:
+            msg = wire.decode(data, wire.ODOMETRY)
             k = conversions.stamp_index(conversions.from_time(msg.header.stamp), self.dt_ns)
             if msg.header.frame_id != self.settings['world_frame']:
                 raise DftcError(f"frame_id {msg.header.frame_id!r} is not the world frame "

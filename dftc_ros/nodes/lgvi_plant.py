@@ -36,7 +36,7 @@ from dftc_ros.core.errors import DftcError
 from dftc_ros.core.factory import plant_from
 from dftc_ros.core.params import PLANT
 from dftc_ros.core.simulate import steps_for
-from dftc_ros.ros import conversions, qos
+from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import check_changes, declare_node_parameters
 from dftc_ros.ros.runner import EXIT_FAILED, EXIT_OK, run_node
 
@@ -61,7 +61,7 @@ class LGVIPlantNode(Node):
         self.odom_pub = self.create_publisher(Odometry, 'odom', qos.CONTROL)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
         self.force_sub = self.create_subscription(
-            WrenchStamped, 'force_setpoint', self.on_force, qos.CONTROL)
+            WrenchStamped, 'force_setpoint', self.on_force, qos.CONTROL, raw=True)  # wire
         self.add_on_set_parameters_callback(self.on_set_parameters)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.wall = wall
@@ -132,9 +132,10 @@ class LGVIPlantNode(Node):
             self.finished.set_result(code)
 
     # -- callbacks --------------------------------------------------------------------------
-    def on_force(self, msg: WrenchStamped):
+    def on_force(self, data: bytes):
         """Lockstep: a force stamped t_k advances the plant; others are ignored by stamp."""
         try:
+            msg = wire.decode(data, wire.WRENCH_STAMPED)
             force = conversions.wrench_to_force(msg)
             k = conversions.stamp_index(conversions.from_time(msg.header.stamp), self.dt_ns)
         except DftcError as error:

@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
 
 from dftc_ros.core.simulate import Run
+from dftc_ros.ros import wire
 from dftc_ros.sim import RunFailedError
 
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+TYPESTORE = wire.TYPESTORE
 
 
 @dataclass(frozen=True)
