@@ -16,9 +16,11 @@ nowhere. Round trip = reception - the probe's wall time just before publishing o
 to write = the node's write - the probe's wall time just after publishing odom_k: the
 one-way transit of the odometry (the same for the echo node) plus the node's own time from
 its arrival to the force's write, including rclpy's wake-up, take and deserialisation. The
-controller's own figure on /diagnostics (callback entry to publish, its last 1000 samples)
-is kept too. Baseline: the same probe against an echo node (bench/ros_pingpong.py ``pong``,
-a bare rclpy node that answers each Odometry at once), in the same run. The first second is
+controller's own figures on /diagnostics (its last 1000 samples) are kept too:
+``node_latency``, from the middleware's reception of odom_k to the force's publication, and
+``node_processing``, from the law call to the publication. Baseline: the same probe against
+an echo node (bench/ros_pingpong.py ``pong``, a bare rclpy node that answers each Odometry at
+once), in the same run. The first second is
 warm-up; a sample with no force 0.5 s after the last odometry is skipped; CPU share is
 utime + stime from /proc/<pid>/stat over the measured window, in per cent of one core.
 
@@ -134,10 +136,15 @@ def run(quick: bool = False) -> list[Figure]:
                   # since start-up, warm-up included: samples the node saw missing, rejected
                   'controller_gaps': _number(ours['diagnostics'].get('gaps')),
                   'controller_rejected': _number(ours['diagnostics'].get('rejected')),
-                  # the node's own figure (callback entry -> publish) over its last 1000
-                  # samples, from its last /diagnostics report of the run
-                  'node_reported_p50_us': _number(ours['diagnostics'].get('latency_p50_us')),
-                  'node_reported_p99_us': _number(ours['diagnostics'].get('latency_p99_us')),
+                  # the node's own figures over its last 1000 samples, from its last
+                  # /diagnostics report of the run: DDS reception -> publish (latency) and
+                  # law call -> publish (processing)
+                  'node_latency_p50_us': _number(ours['diagnostics'].get('latency_p50_us')),
+                  'node_latency_p99_us': _number(ours['diagnostics'].get('latency_p99_us')),
+                  'node_processing_p50_us': _number(
+                      ours['diagnostics'].get('processing_p50_us')),
+                  'node_processing_p99_us': _number(
+                      ours['diagnostics'].get('processing_p99_us')),
                   'controller_command': ours['command']}
         target = {('1khz', 'write', 99): 'p99 ≤ 0.5 ms in the node, no sample skipped (this '
                                          'figure adds the one-way transit: an upper bound)'}

@@ -252,6 +252,24 @@ def test_bad_input_never_reaches_the_actuator(bench, fault_matrix, fault, inject
     fault_matrix.add('input', fault, detected, outcome)
 
 
+def test_diagnostics_report_latency_from_reception_and_processing(bench):
+    seen = len(bench.statuses())
+    for _ in range(3):
+        bench.step()
+
+    def reported():
+        for status in bench.statuses()[seen:]:
+            values = {v.key: float(v.value) for v in status.values if v.key.endswith('_us')}
+            if len(values) == 4:
+                return values
+        return None
+    values = wait_until(reported, 10.0, 'a report with the latency figures')
+    # each sample's processing (law call -> publish) lies inside its latency (DDS reception
+    # -> publish), so every quantile of the one is at most that of the other
+    assert 0 < values['processing_p50_us'] <= values['latency_p50_us']
+    assert values['processing_p99_us'] <= values['latency_p99_us']
+
+
 def test_lost_sample_is_noticed_and_not_bridged(bench, fault_matrix):
     bench.step()
     seen = len(bench.statuses())

@@ -68,6 +68,7 @@ class FTSControllerNode(Node):
         self.gaps = 0
         self.rejected = 0
         self.latencies = collections.deque(maxlen=LATENCY_WINDOW)  # ns, odom in -> force out
+        self.processing = collections.deque(maxlen=LATENCY_WINDOW)  # ns, answer() -> force out
         self.status = (OK, 'waiting for odometry')
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_valid_odom = None   # node-clock time of the last valid odometry
@@ -118,9 +119,9 @@ class FTSControllerNode(Node):
             if self.preview_for(k) is not None:
                 self.answer(k, *self.pending.pop(k))
 
-    def on_odometry(self, data: bytes):
+    def on_odometry(self, data: bytes, info: dict):
         """Screen odom_k; answer it with F_k, or keep it until the preview for k arrives."""
-        arrived = time.perf_counter_ns()
+        arrived = info['received_timestamp']  # the middleware's reception, system clock, ns
         try:
             msg = wire.decode(data, wire.ODOMETRY)
             k = conversions.stamp_index(conversions.from_time(msg.header.stamp), self.dt_ns)
@@ -168,10 +169,13 @@ class FTSControllerNode(Node):
     def answer(self, k: int, state, arrived: int):
         """Compute and publish F_k and the certificate; report.
 
-        ``arrived`` is the ``perf_counter_ns`` at which odom_k entered the node: the time to
-        the force's publication is reported as ``latency_p50_us``/``latency_p99_us`` on
-        /diagnostics.
+        ``arrived`` is the time (system clock, ns) at which the middleware received odom_k:
+        the time to the force's publication, so with rclpy's wake-up, take and decode and any
+        wait behind other callbacks, is reported as ``latency_p50_us``/``latency_p99_us`` on
+        /diagnostics; the time from this call to the publication, the node's own work, as
+        ``processing_p50_us``/``processing_p99_us``.
         """
+        started = time.time_ns()
         try:
             command = self.law.force(state, self.preview_for(k))
         except DftcError as error:
@@ -180,7 +184,9 @@ class FTSControllerNode(Node):
         ns = k * self.dt_ns
         self.force_pub.publish(conversions.force_to_wrench(
             command.force, ns, self.settings['world_frame'], self.wrench))
-        self.latencies.append(time.perf_counter_ns() - arrived)
+        published = time.time_ns()
+        self.latencies.append(published - arrived)
+        self.processing.append(published - started)
         lyapunov = command.certificate.lyapunov
         consecutive = self.last_k is not None and k == self.last_k + 1
         gap = self.last_k is not None and k > self.last_k + 1
@@ -268,10 +274,12 @@ class FTSControllerNode(Node):
         status = DiagnosticStatus(level=level, name=f'{self.get_fully_qualified_name()}: FTS law',
                                   message=message, hardware_id=self.get_namespace())
         values = dict(values or {})
-        if self.latencies:
-            ordered = sorted(self.latencies)
-            values['latency_p50_us'] = round(ordered[len(ordered) // 2] * 1e-3, 1)
-            values['latency_p99_us'] = round(ordered[int(0.99 * (len(ordered) - 1))] * 1e-3, 1)
+        for name, samples in (('latency', self.latencies), ('processing', self.processing)):
+            if samples:
+                ordered = sorted(samples)
+                values[f'{name}_p50_us'] = round(ordered[len(ordered) // 2] * 1e-3, 1)
+                values[f'{name}_p99_us'] = round(
+                    ordered[int(0.99 * (len(ordered) - 1))] * 1e-3, 1)
         status.values = [KeyValue(key=k, value=repr(v)) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()

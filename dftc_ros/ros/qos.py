@@ -3,8 +3,11 @@
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 #: odom, force_setpoint, reference, certificate: every sample matters to the lockstep loop.
-#: The depth lets a recorder lag up to 100 samples behind the loop without losing one.
-CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+#: The depth is 1 s at 1 kHz: a reader (the controller, a recorder) may stall that long
+#: without losing a sample. With 100, the 1 kHz latency benchmark lost 1-1.5 % of its
+#: samples to the 50-80 ms scheduling stalls of the benchmark machine; with 1000, none, at
+#: under 1 MB more memory per node (docs/benchmarks.md).
+CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
 

@@ -262,6 +262,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         future = start.call_async(Trigger.Request())
         started = time.monotonic()
         cpu_at_start = {p.name: p.cpu_seconds() or 0.0 for p in processes}
+        own_cpu_at_start = time.process_time()  # the recorder's thread, and this one
         while not state['done'].is_set():
             _check(processes, deadline, f'running (sim time {state["k"] * dt:.2f} s)')
             progress.update(state['k'], dt)
@@ -272,8 +273,9 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         wall = time.monotonic() - started
         timing = {'startup_s': started - launched, 'steps': steps, 'wall_time_s': wall,
                   'steps_per_second': steps / wall,
-                  'cpu_seconds': {p.name: (p.cpu_seconds() or 0.0) - cpu_at_start[p.name]
-                                  for p in processes}}
+                  'cpu_seconds': {**{p.name: (p.cpu_seconds() or 0.0) - cpu_at_start[p.name]
+                                     for p in processes},
+                                  'dftc_sim': time.process_time() - own_cpu_at_start}}
         (out / 'timing.json').write_text(json.dumps(timing, indent=2) + '\n')
     finally:
         stop_all(processes)
