@@ -8,6 +8,9 @@ t_1 and the first stamped t_N, (N - 1) steps between them; forces stamped t_0 ar
 because the loop also answers the heartbeat sample 0 before ``~/start``. Ceiling: the
 ping-pong of bench/ros_pingpong.py (5000 round trips) in the same DDS environment, run
 alternately with the loop, medians of 3 of both; the ratio ours/ceiling is target 3 (≥ 0.8).
+A second baseline, for information, is the same ping-pong with a third process recording
+both topics as dftc_sim's recorder does: dftc_sim records five topics of the loop, and on
+two cores that alone takes a large part of the bare ping-pong's rate.
 Start-up: from launching ``dftc_sim`` to the first step, the receive stamp of the first
 ``/odom`` stamped t_1 (the plant stepped once); its baseline is the ping-pong's launch → first
 answer, the floor of a two-process rclpy start-up here. Table I: ``dftc_sim --table1
@@ -205,13 +208,15 @@ def source_state() -> str:
 
 def run(quick: bool = False) -> list[Figure]:
     repeats, trips = (1, 2000) if quick else (3, 5000)
-    loops, ceilings = [], []
-    for _ in range(repeats):  # alternate, so a slow phase of the machine hits both
+    loops, ceilings, recorded = [], [], []
+    for _ in range(repeats):  # alternate, so a slow phase of the machine hits all three
         ceilings.append(ros_pingpong.measure(round_trips=trips, transport=UDP))
         loops.append(loop_run_clean())
+        recorded.append(ros_pingpong.measure(round_trips=trips, transport=UDP, recorded=True))
     table1, offline = table1_run(), table1_run(offline=True)
     rate = statistics.median(r['steps_per_s'] for r in loops)
     ceiling = statistics.median(r['round_trips_per_s'] for r in ceilings)
+    recorded_ceiling = statistics.median(r['round_trips_per_s'] for r in recorded)
     startup = statistics.median(r['startup_first_step_s'] for r in loops)
     floor = statistics.median(r['startup_s'] for r in ceilings)
     source = source_state()
@@ -232,6 +237,15 @@ def run(quick: bool = False) -> list[Figure]:
                                         | {str(r['shm_transport']) for r in ceilings}),
                 'others_busy_cores': [round(r['others_busy_cores'], 2) for r in loops],
                 'attempts': [r['attempts'] for r in loops]}),
+        Figure('ros_loop_vs_recorded_pingpong', rate, recorded_ceiling, 'steps/s', 'higher',
+               'the same dftc_sim runs as ros_loop_steps_per_s',
+               "the ping-pong with a third process recording both topics with dftc_sim's "
+               f'recorder (raw, drained every 5 ms), {trips} round trips, median of {repeats} '
+               'alternated with ours: what recording alone costs the ceiling', '', COMMAND,
+               {'loop_rates_per_s': [round(r['steps_per_s']) for r in loops],
+                'recorded_ceiling_rates_per_s': [round(r['round_trips_per_s'])
+                                                 for r in recorded],
+                'plain_ceiling_per_s': round(ceiling), 'source': source}),
         Figure('ros_startup_first_step', startup, floor, 's', 'lower',
                'dftc_sim: launch to the first step (first /odom stamped t_1 in the bag), '
                f'median of {repeats}',

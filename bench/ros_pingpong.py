@@ -57,11 +57,14 @@ MATCH_TIMEOUT = 30.0  # s
 
 
 def measure(round_trips: int = 5000, warmup: int = 500, transport: str | None = UDP,
-            timeout: float = 120.0) -> dict:
+            timeout: float = 120.0, recorded: bool = False) -> dict:
     """One ping-pong on a fresh domain; ping's result (rates, percentiles, CPU, start-up).
 
     ``startup_s`` is the time from launching the two processes to the first answer: the
-    floor of any two-process rclpy start-up on this machine.
+    floor of any two-process rclpy start-up on this machine. With ``recorded``, a third
+    process records both topics into a bag with dftc_sim's own recorder
+    (``dftc_ros.sim.recorder``: raw subscriptions drained every 5 ms), and ping starts once
+    it has matched.
     """
     env = isolated_env(transport)
     namespace = unique_namespace()
@@ -72,9 +75,14 @@ def measure(round_trips: int = 5000, warmup: int = 500, transport: str | None = 
             pong = Child([sys.executable, str(SCRIPT), '--role', 'pong',
                           '--namespace', namespace], env, Path(tmp) / 'pong.log')
             children.append(pong)
+            if recorded:
+                children.append(Child([sys.executable, str(SCRIPT), '--role', 'recorder',
+                                       '--namespace', namespace,
+                                       '--bag', str(Path(tmp) / 'bag')],
+                                      env, Path(tmp) / 'recorder.log'))
             ping = Child([sys.executable, str(SCRIPT), '--role', 'ping',
                           '--namespace', namespace, '--round-trips', str(round_trips),
-                          '--warmup', str(warmup),
+                          '--warmup', str(warmup), '--readers', str(2 if recorded else 1),
                           '--launch-ns', str(launch), '--peer-pid', str(pong.pid)],
                          env, Path(tmp) / 'ping.log')
             children.append(ping)
@@ -185,7 +193,7 @@ def ping_main(args) -> int:
     executor.add_node(node)
     try:
         deadline = time.monotonic() + MATCH_TIMEOUT
-        while pub.get_subscription_count() < 1 or sub.get_publisher_count() < 1:
+        while pub.get_subscription_count() < args.readers or sub.get_publisher_count() < 1:
             if time.monotonic() > deadline:
                 print('ping: no pong matched', file=sys.stderr)
                 return 1
@@ -253,9 +261,45 @@ def pong_main(args) -> int:
     return 0
 
 
+def recorder_main(args) -> int:
+    """Record odom and force_setpoint as dftc_sim does, until SIGINT/SIGTERM."""
+    import signal
+    import threading
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from dftc_ros.ros import qos
+    from dftc_ros.sim.orchestrate import recorded_topics
+    from dftc_ros.sim.recorder import BagRecorder, spin_recording
+
+    rclpy.init()
+    node = rclpy.create_node('pingpong_recorder', namespace=args.namespace)
+    topics = [t for t in recorded_topics(args.namespace)
+              if t.name.endswith(('/odom', '/force_setpoint'))]
+    recorder = BagRecorder(node, args.bag, topics, lambda topic: qos.RECORDER)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        spin_recording(executor, recorder, stop)
+    finally:
+        recorder.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--role', choices=('ping', 'pong'), help='(internal) one of the processes')
+    ap.add_argument('--role', choices=('ping', 'pong', 'recorder'),
+                    help='(internal) one of the processes')
+    ap.add_argument('--readers', type=int, default=1, help=argparse.SUPPRESS)
+    ap.add_argument('--bag', help=argparse.SUPPRESS)
+    ap.add_argument('--recorded', action='store_true',
+                    help='a third process records both topics as dftc_sim does')
     ap.add_argument('--namespace', default='/', help='(internal) of the two nodes')
     ap.add_argument('--round-trips', type=int, default=5000)
     ap.add_argument('--warmup', type=int, default=500)
@@ -270,12 +314,14 @@ def main(argv=None) -> int:
         return ping_main(args)
     if args.role == 'pong':
         return pong_main(args)
+    if args.role == 'recorder':
+        return recorder_main(args)
     if args.figures:
         print(json.dumps([f.as_json() for f in run(args.quick)], indent=2))
         return 0
     print(json.dumps(measure(args.round_trips, args.warmup,
-                             None if args.transport == 'default' else UDP, args.timeout),
-                     indent=2))
+                             None if args.transport == 'default' else UDP, args.timeout,
+                             args.recorded), indent=2))
     return 0
 
 

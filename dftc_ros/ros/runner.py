@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import sys
 
 import rclpy
@@ -26,6 +27,11 @@ def run_node(node_class, name: str, args=None) -> int:
     node, code = None, EXIT_OK
     try:
         node = node_class()
+        # Everything built so far (rclpy, numpy, the node) lives as long as the process: move
+        # it out of the collector's reach, so that a full collection in the loop scans only
+        # what the loop made (a few ms less of pause each time).
+        gc.collect()
+        gc.freeze()
         finished = getattr(node, 'finished', None) or Future()
         executor = SingleThreadedExecutor()
         executor.add_node(node)

@@ -137,7 +137,7 @@ class Progress:
             sys.stderr.write('\n')
 
 
-def _topics(namespace: str):
+def recorded_topics(namespace: str):
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
@@ -224,7 +224,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     node = rclpy.create_node('dftc_sim_recorder', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    recorder = BagRecorder(node, bag_path, _topics(ns),
+    recorder = BagRecorder(node, bag_path, recorded_topics(ns),
                            lambda topic: qos_profiles.RECORDER, on_message)
     stop_recording = threading.Event()
     spinner = threading.Thread(target=spin_recording, args=(executor, recorder, stop_recording),
@@ -233,7 +233,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     dds_environment()
     env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
     processes = []
-    loop_topics = [t.name for t in _topics(ns)[:5]]
+    loop_topics = [t.name for t in recorded_topics(ns)[:5]]
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
 
     def terminate(signum, frame):
