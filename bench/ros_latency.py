@@ -158,6 +158,16 @@ def run(quick: bool = False) -> list[Figure]:
                     f'the same probe against an echo node (rclpy, no dftc_ros code), p{q}',
                     target.get((label, kind, q), ''), COMMAND,
                     dict(common, max_us=ours[kind]['max'], echo_max_us=echo[kind]['max'])))
+        node_p99 = common['node_latency_p99_us']
+        if node_p99 is not None:
+            figures.append(Figure(
+                f'latency_{label}_node_p99', node_p99, ours['send_lateness']['p99'],
+                'µs', 'lower', f"fts_controller's own figure on /diagnostics at {rate} Hz: "
+                'DDS reception of odom_k → force_k published, p99 of its last 1000 samples '
+                '(details: the p50, and the processing from the law call on)',
+                "the probe's own wake-up lateness p99 in the same run: the tail of a thread "
+                'sleeping to deadlines on this machine', 'p99 ≤ 0.5 ms, no sample skipped'
+                if label == '1khz' else '', COMMAND, dict(common)))
         figures.append(Figure(
             f'latency_{label}_cpu_share', ours['cpu_target_pct'], echo['cpu_target_pct'],
             '% of a core', 'lower', f'fts_controller CPU share at {rate} Hz (utime + stime)',
