@@ -183,3 +183,36 @@ def test_five_vehicles_one_controller_killed_the_others_fly_on(launch, probe, fa
     fault_matrix.add('process', 'kill -9 one controller of five namespaced lockstep vehicles',
                      detected, "that vehicle's plant stops after force_timeout (3 s) with an "
                      'error; the other four fly on and converge to 1e-9 m, unaffected')
+
+
+@pytest.mark.parametrize('gap', [1, 10])
+def test_reference_windows_stay_ahead_of_a_decimated_clock(launch, probe, gap):
+    # /clock every `gap` steps (the plant's clock_decimation): before the next tick the
+    # controller answers up to k + gap - 1 and needs the preview to k + gap + 1. With 20-point
+    # windows and a gap of 10, "re-publish when half is used" alone would fall short by 2.
+    from rosgraph_msgs.msg import Clock
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from dftc_ros.ros import qos
+    launch('trajectory_publisher', '--params-file', PAPER, '-p', 'preview_points:=20')
+    sub, windows = probe.collect(MultiDOFJointTrajectory, 'reference')
+    clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
+    wait_until(lambda: clock_pub.get_subscription_count() > 0, 20, 'the publisher to match')
+    probe.matched(sub)
+    dt_ns = cv.dt_nanoseconds(0.01)
+    covered = set()
+    for k in range(0, 200, gap):
+        clock_pub.publish(cv.clock(k * dt_ns))
+        needed = set(range(k, k + gap + 2))
+        sent = [time.monotonic()]
+
+        def ahead():
+            for msg in list(windows):
+                covered.update(cv.trajectory_to_preview(msg, dt_ns))
+            if k == 0 and time.monotonic() - sent[0] > 0.5:  # the very first tick can be
+                clock_pub.publish(cv.clock(0))              # lost to discovery: tick again
+                sent[0] = time.monotonic()
+            return needed <= covered
+        wait_until(ahead, 10.0, f'the reference to cover t_{k} ... t_{k + gap + 1}')
+    # a window per 10 steps (half of 20 used), at most one per tick
+    assert len(windows) <= 200 // max(gap, 10) + 1
