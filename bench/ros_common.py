@@ -2,10 +2,11 @@
 
 Every rclpy part of a ROS benchmark runs in a child process started here with its own
 environment: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a ``ROS_DOMAIN_ID`` drawn at random
-in 10 ... 99 for each measurement, and ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` (the transport of
-``dftc_sim`` runs) unless the Fast DDS defaults are asked for. The benchmark process itself
-never initialises rclpy, so one measurement cannot inherit another's domain or transport.
-Other sessions on the machine draw random domains too, so two runs can meet on one domain:
+in 10 ... 99 for each measurement among those no participant uses now
+(:func:`dftc_ros.sim.domain.free_domain_id`), and ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` (the
+transport of ``dftc_sim`` runs) unless the Fast DDS defaults are asked for. The benchmark
+process itself never initialises rclpy, so one measurement cannot inherit another's domain or
+transport. A run that starts elsewhere after the draw can still meet ours on one domain:
 where the benchmark starts the nodes itself it also puts them in a namespace of their own
 (:func:`unique_namespace`), so no topic of another run reaches them.
 """
@@ -14,13 +15,14 @@ from __future__ import annotations
 
 import json
 import os
-import random
 import secrets
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from dftc_ros.sim.domain import free_domain_id
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
@@ -40,7 +42,7 @@ def isolated_env(transport: str | None = UDP) -> dict:
     through shared memory. The Fast DDS discovery profile that dftc_sim uses is set too.
     """
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=str(random.SystemRandom().randrange(10, 100)),
+               ROS_DOMAIN_ID=str(free_domain_id()),
                PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0', MPLBACKEND='Agg')
     env.pop('ROS_LOCALHOST_ONLY', None)
     if transport is None:

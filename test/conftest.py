@@ -8,14 +8,15 @@ runs on one machine never see each other. Node processes are real executables, s
 from __future__ import annotations
 
 import os
-import random
 import threading
 import time
 
 import pytest
 
-# Before anything imports rclpy: 0-101 are the safe domain ids on Linux.
-os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randrange(10, 100))
+from dftc_ros.sim.domain import free_domain_id
+
+# Before anything imports rclpy: a domain of 10-99 that nobody on this machine uses now.
+os.environ['ROS_DOMAIN_ID'] = str(free_domain_id())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
 # Fast DDS with the fast-discovery profile of config/ (docs/benchmarks.md, start-up).

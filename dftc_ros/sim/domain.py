@@ -1,0 +1,49 @@
+"""A ROS_DOMAIN_ID that no participant on this machine is using now.
+
+A random domain in 10-99 collides with another run on the same machine once in 90 draws,
+and a foreign run on the same Δt grid would pass every screening of the controller. Fast DDS
+gives the first participant of domain d the metatraffic unicast port 7410 + 250·d (the RTPS
+well-known ports, d0 = 10, PB = 7400, DG = 250): while that port is bound on localhost, the
+domain is in use. This picks a random domain whose port is free. A domain taken by a process
+that starts between the check and our first participant is not seen; that window is a few
+seconds wide, against a run's lifetime before.
+
+    python -m dftc_ros.sim.domain        # prints one, e.g. for ROS_DOMAIN_ID=$(...)
+"""
+
+from __future__ import annotations
+
+import random
+import socket
+
+PORT_BASE, DOMAIN_GAIN, METATRAFFIC_UNICAST = 7400, 250, 10
+LOW, HIGH = 10, 100  # 0-101 are the domain ids that are safe on Linux; 0-9 are often taken
+
+
+def domain_in_use(domain: int) -> bool:
+    """True when the first participant's metatraffic unicast port of ``domain`` is bound."""
+    port = PORT_BASE + DOMAIN_GAIN * domain + METATRAFFIC_UNICAST
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind(('0.0.0.0', port))
+        except OSError:
+            return True
+    return False
+
+
+def free_domain_id(low: int = LOW, high: int = HIGH, rng: random.Random | None = None) -> int:
+    """A random domain id in [low, high) that :func:`domain_in_use` says is free.
+
+    If every one is in use (or the check cannot bind at all), a random one of the range.
+    """
+    rng = rng or random.SystemRandom()
+    candidates = list(range(low, high))
+    rng.shuffle(candidates)
+    for domain in candidates:
+        if not domain_in_use(domain):
+            return domain
+    return candidates[0]
+
+
+if __name__ == '__main__':
+    print(free_domain_id())

@@ -1,0 +1,22 @@
+"""dftc_ros.sim.domain: a domain with a live participant is seen as taken."""
+
+import os
+
+import pytest
+
+from dftc_ros.sim.domain import domain_in_use, free_domain_id
+
+pytestmark = pytest.mark.ros
+
+
+def test_the_sessions_domain_is_in_use_while_a_node_lives_on_it(probe):
+    ours = int(os.environ['ROS_DOMAIN_ID'])  # conftest's pick; the probe node lives on it
+    assert domain_in_use(ours)
+    if not domain_in_use(ours + 1):  # the other candidate: never ours while it is taken
+        assert all(free_domain_id(ours, ours + 2) == ours + 1 for _ in range(5))
+
+
+def test_a_domain_without_participants_is_free():
+    ours = int(os.environ['ROS_DOMAIN_ID'])
+    free = free_domain_id(100, 102)  # above the range any session here draws from
+    assert free != ours and not domain_in_use(free)
