@@ -11,6 +11,15 @@ the paper's gains, Δt = 0.01 s, m = 4 kg. Every call is timed on its own; the
 implementations take turns in blocks of 50 input sets (common.per_call_ns). The p50 is the
 headline: a loaded machine inflates the p99 of the slower baseline first.
 
+Limits: the 20× of issue 5 is not reached. Against a 23 µs (discrete) and 15 µs
+(continuous) baseline it needs 1.16 µs and 0.77 µs a call, timer included (0.1 µs). What is
+left in ``force_tuple`` is the arithmetic of the equations, about 110 (discrete) and 65
+(continuous) float operations at 8-10 ns each in CPython 3.11, plus about 0.17 µs to unpack
+five 3-vectors and pack the certificate; none can go without changing the rounding, which the
+bit-for-bit tests against the previous implementation forbid. Measured and dropped: constants
+as default arguments (slower than closure cells), code generated with the constants inlined
+(45 ns), skipping zero gravity components (10 ns). What would reach it: a compiled kernel.
+
 Run alone: ``python bench/law_step.py [--quick]`` prints the figures as JSON.
 """
 

@@ -17,6 +17,19 @@ answer, the floor of a two-process rclpy start-up here. Table I: ``dftc_sim --ta
 --no-plots --quiet`` wall time from launch to exit, split by its six bags; baseline the same
 six cases with ``--offline`` (core only, no ROS).
 
+Limits: target 3 (0.8 of the bare ping-pong) is not reached, and cannot be with a recorded
+run on this two-core machine: the ping-pong alone, recorded by dftc_sim's recorder (two
+topics), runs at 0.7-0.8 of the bare one (``ros_loop_vs_recorded_pingpong``), and dftc_sim
+records five (odom, force_setpoint, certificate, /clock, reference), in four Python
+processes. What a step costs (py-spy, perf, in-process timing): each rclpy wake-up 120-190 µs
+of CPU (rebuilding the wait set in Python, about half, and rmw_fastrtps's wait with a futex
+sleep, the other half), each delivery to a reader the writer's and the reader's Fast DDS
+work; the nodes' own Python (screening, law, certificate, report) is about 50 µs. Done:
+/clock every 10th step, CDR decoding by rosbags instead of rclpy's message objects, a
+recorder that drains every 5 ms, no timeout timer per wait, gc.freeze(): 583 -> ~1040
+steps/s (0.28 -> 0.51). Not done: a wait set kept between waits (rclpy has no public API for
+it; about 10 % by the figures above), a best-effort recorder (risks a lost sample).
+
 Run alone: ``python bench/ros_loop.py [--quick]`` prints the figures as JSON; ``--one`` one
 loop run, ``--table1`` one Table I run.
 """

@@ -125,7 +125,10 @@ def markdown(results: dict) -> str:
                   for f in figures]
         module = importlib.import_module(next(name for name in BENCHMARKS
                                               if importlib.import_module(name).NAME == key))
-        lines += ['', 'Method: ' + ' '.join(module.__doc__.split('\n\n')[1].split()), '']
+        paragraphs = module.__doc__.split('\n\n')
+        lines += ['', 'Method: ' + ' '.join(paragraphs[1].split()), '']
+        # a paragraph "Limits: ..." of the docstring says what bounds a figure short of its target
+        lines += [' '.join(p.split()) + '\n' for p in paragraphs[2:] if p.startswith('Limits:')]
         details = {name: f['details'] for name, f in bench['figures'].items()}
         keys = sorted({k for d in details.values() for k in d})
         lines += ['<details><summary>Details</summary>', '',
