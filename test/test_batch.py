@@ -200,12 +200,14 @@ def test_monte_carlo_command_writes_the_figure_and_the_quantiles(tmp_path):
     assert len(rows) == 1 + 4 * 40
 
 
-def test_monte_carlo_refuses_a_full_gain_matrix(tmp_path, capsys):
+@pytest.mark.parametrize('line, message', [
+    ('P: [4.0, 0.5, 0.0, 0.5, 4.0, 0.0, 0.0, 0.0, 4.0]', 'P must be diagonal'),
+    ('max_tilt: 30.0', 'max_tilt is not supported by the batch loop')])
+def test_monte_carlo_refuses_what_the_batch_loop_lacks(tmp_path, capsys, line, message):
     from dftc_ros.sim import monte_carlo
-    params = tmp_path / 'full.yaml'
-    params.write_text('fts_controller:\n  ros__parameters:\n'
-                      '    P: [4.0, 0.5, 0.0, 0.5, 4.0, 0.0, 0.0, 0.0, 4.0]\n')
+    params = tmp_path / 'params.yaml'
+    params.write_text(f'fts_controller:\n  ros__parameters:\n    {line}\n')
     code = monte_carlo.main(['--params-file', str(params), '--vehicles', '4',
                              '--out', str(tmp_path / 'out')])
     assert code == 2
-    assert 'P must be diagonal' in capsys.readouterr().err
+    assert message in capsys.readouterr().err

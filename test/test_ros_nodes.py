@@ -1,5 +1,6 @@
 """The nodes as a ROS user meets them: real processes, live parameters, namespaces, Ctrl-C."""
 
+import math
 import os
 import re
 import signal
@@ -87,6 +88,7 @@ def test_gain_change_mid_run_shapes_the_next_force(launch, probe):
     ('dt', 0.02, 'read-only'),
     ('scheme', 'pid', "'scheme'"),
     ('beta', 'fast', "'beta' must be a number"),
+    ('max_tilt', 90.0, r"'max_tilt' = 90 is outside \[0, 90\)"),
 ])
 def test_invalid_parameter_set_is_refused_with_a_reason(launch, probe, name, value, reason):
     launch('fts_controller', '--params-file', PAPER)
@@ -216,3 +218,22 @@ def test_reference_windows_stay_ahead_of_a_decimated_clock(launch, probe, gap):
         wait_until(ahead, 10.0, f'the reference to cover t_{k} ... t_{k + gap + 1}')
     # a window per 10 steps (half of 20 used), at most one per tick
     assert len(windows) <= 200 // max(gap, 10) + 1
+
+
+def test_tilt_limit_caps_every_force_the_controller_publishes(launch, probe):
+    start_loop(launch, PAPER, controller=['-p', 'max_tilt:=5.0'])
+    odom_sub, odoms = probe.collect(Odometry, '/odom')
+    force_sub, forces = probe.collect(WrenchStamped, '/force_setpoint')
+    probe.matched(odom_sub, force_sub)
+    wait_until(lambda: len(by_stamp(forces)) > 40, 30, 'the closed loop to run')
+    settings = dict(load_params(PAPER)['fts_controller'], max_tilt=5.0)
+    odom_by, force_by = by_stamp(odoms), by_stamp(forces)
+    tilts = []
+    for stamp in sorted(s for s in force_by if s in odom_by)[:40]:
+        got = cv.wrench_to_force(force_by[stamp])
+        assert got == pytest.approx(expected_force(settings, odom_by[stamp], 0.01),
+                                    rel=1e-12, abs=1e-12)
+        up = -got[2]  # paper gravity +9.81 e3: "up" is -e3
+        tilts.append(math.degrees(math.atan2(math.hypot(got[0], got[1]), up)))
+    assert max(tilts) <= 5.0 + 1e-9
+    assert max(tilts) == pytest.approx(5.0)  # the 1 m start error needs more: clipped

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from math import isfinite, sqrt
 
 from dftc_ros.core.certificate import Certificate, ForceCommand
-from dftc_ros.core.discrete import DENOMINATOR_FLOOR, StepConstants, is_diagonal
+from dftc_ros.core.discrete import DENOMINATOR_FLOOR, StepConstants, is_diagonal, output_limit
 from dftc_ros.core.errors import InvalidStateError
 from dftc_ros.core.model import Matrix, State, VehicleModel, gain_matrix
 from dftc_ros.core.params import CONTROLLER
@@ -41,7 +41,7 @@ class ContinuousGains:
 
 
 def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: float = 0.0,
-                    certified: bool = False):
+                    max_tilt: float = 0.0, certified: bool = False):
     """The sampled continuous law as a function of (b, v, b_d, v_d, a_d) at t_k.
 
     The constants of the step (m, g, the entries of P_r, -(1 - 1/p), ...) are computed here
@@ -56,6 +56,8 @@ def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: flo
         P_r, κ_t, p.
     max_thrust : float
         N; 0 means no limit.
+    max_tilt : float
+        Degrees; 0 means no limit (``discrete.output_limit``).
     certified : bool
         Return a :class:`ForceCommand` (as ``discrete.command`` builds it) instead of a tuple.
 
@@ -73,7 +75,8 @@ def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: flo
     two_r, minus_r = 2.0 * r, -r
     floor_power = DENOMINATOR_FLOOR ** minus_r
     diagonal = is_diagonal(gains.P_r)
-    limited = max_thrust > 0.0
+    limited = max_thrust > 0.0 and not max_tilt
+    limit = output_limit(max_thrust, max_tilt, model.gravity) if max_tilt else None
 
     def step(b, v, bd, vd, ad):
         bx, by, bz = b
@@ -118,6 +121,8 @@ def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: flo
             if norm > max_thrust:
                 scale = max_thrust / norm
                 fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
+        elif limit is not None:                                          # a tilt limit
+            fx, fy, fz, clipped = limit(fx, fy, fz)
         lyap = 0.5 * ss
         if certified:                                                    # command(), inlined
             return _new(ForceCommand, ((fx, fy, fz), _new(Certificate, (
@@ -151,8 +156,9 @@ class SampledContinuousFTSLaw(StepConstants):
     preview_points = 1
     _step = staticmethod(continuous_step)
 
-    def __init__(self, model: VehicleModel, gains: ContinuousGains, max_thrust: float = 0.0):
-        super().__init__(model, gains, max_thrust)
+    def __init__(self, model: VehicleModel, gains: ContinuousGains, max_thrust: float = 0.0,
+                 max_tilt: float = 0.0):
+        super().__init__(model, gains, max_thrust, max_tilt)
 
     def force(self, state: State, preview: Preview) -> ForceCommand:
         """Compute F_k from (b_k, v_k) and b_d, v_d, a_d at t_k."""

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from math import isfinite, sqrt
 
 from dftc_ros.core.certificate import Certificate, ForceCommand
-from dftc_ros.core.errors import InvalidStateError, PreviewError
+from dftc_ros.core.errors import InvalidParameterError, InvalidStateError, PreviewError
 from dftc_ros.core.model import Matrix, State, VehicleModel, gain_matrix
 from dftc_ros.core.params import CONTROLLER
 from dftc_ros.core.trajectory import Preview
@@ -71,6 +71,64 @@ def saturate(fx: float, fy: float, fz: float, max_thrust: float):
     return fx, fy, fz, False
 
 
+def output_limit(max_thrust: float, max_tilt: float, gravity):
+    """The saturation of F_k for the limits given, or None when there is none.
+
+    Tilt first: the tilt is the angle between F and u = -g/‖g‖ (up, against gravity). Beyond
+    ``max_tilt`` the component of F along u is kept and the rest shrunk to tan(max_tilt)
+    times it (altitude before the horizontal, as multirotor position controllers do); a
+    force with no component along u cannot be flown by a thrust within the tilt cone and
+    becomes 0. Then the whole vector is scaled to ‖F‖ ≤ ``max_thrust``, which keeps its tilt.
+
+    Parameters
+    ----------
+    max_thrust : float
+        N; 0 means no limit.
+    max_tilt : float
+        Degrees, in [0, 90); 0 means no limit.
+    gravity : 3-sequence of float
+        m/s²; must not be zero when ``max_tilt`` is set.
+
+    Returns
+    -------
+    callable or None
+        ``limit(fx, fy, fz) -> (fx, fy, fz, clipped)``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a tilt limit without gravity (no "up" to measure the tilt from).
+    """
+    if not max_tilt:
+        if not max_thrust:
+            return None
+        return lambda fx, fy, fz: saturate(fx, fy, fz, max_thrust)
+    gx, gy, gz = gravity
+    g = math.sqrt(gx * gx + gy * gy + gz * gz)
+    if g == 0.0:
+        raise InvalidParameterError('max_tilt needs a nonzero gravity: the tilt is measured '
+                                    'from the direction opposite to it')
+    ux, uy, uz = -gx / g, -gy / g, -gz / g
+    tan_max = math.tan(math.radians(max_tilt))
+
+    def limit(fx, fy, fz):
+        up = fx * ux + fy * uy + fz * uz                   # the component against gravity
+        clipped = False
+        if up <= 0.0:
+            if fx or fy or fz:
+                fx, fy, fz, clipped = 0.0, 0.0, 0.0, True
+        else:
+            hx, hy, hz = fx - up * ux, fy - up * uy, fz - up * uz
+            h = math.sqrt(hx * hx + hy * hy + hz * hz)
+            if h > up * tan_max:
+                scale = up * tan_max / h
+                fx, fy, fz = up * ux + scale * hx, up * uy + scale * hy, up * uz + scale * hz
+                clipped = True
+        fx, fy, fz, thrust_clipped = saturate(fx, fy, fz, max_thrust)
+        return fx, fy, fz, clipped or thrust_clipped
+    return limit
+
+
 _new = tuple.__new__
 
 
@@ -87,15 +145,17 @@ def command(force, position_error, velocity_error, surface, position_lyapunov, l
 
 
 class StepConstants:
-    """``model``, ``gains`` and ``max_thrust`` of a law, with its step functions built for them.
+    """``model``, ``gains``, ``max_thrust`` and ``max_tilt`` of a law, with its step functions.
 
-    Setting any of the three rebuilds ``force_tuple`` and ``force_from`` on the instance (by
-    the subclass's ``_step``), so the hot path reads its constants from closure cells instead
-    of attribute chains or a tuple to unpack, and never a stale value.
+    Setting any of them rebuilds ``force_tuple`` and ``force_from`` on the instance (by the
+    subclass's ``_step``), so the hot path reads its constants from closure cells instead of
+    attribute chains or a tuple to unpack, and never a stale value.
     """
 
-    def __init__(self, model: VehicleModel, gains, max_thrust: float = 0.0):
+    def __init__(self, model: VehicleModel, gains, max_thrust: float = 0.0,
+                 max_tilt: float = 0.0):
         self._model, self._gains, self._max_thrust = model, gains, 0.0
+        self._max_tilt = CONTROLLER['max_tilt'].check(max_tilt)
         self.max_thrust = max_thrust
 
     @property
@@ -128,16 +188,27 @@ class StepConstants:
         self._max_thrust = CONTROLLER['max_thrust'].check(value)
         self._build()
 
-    def _build(self) -> None:
-        self.force_tuple = self._step(self._model, self._gains, self._max_thrust, False)
-        self.force_from = self._step(self._model, self._gains, self._max_thrust, True)
+    @property
+    def max_tilt(self) -> float:
+        """Limit of the angle between F_k and the direction opposite to gravity, degrees."""
+        return self._max_tilt
 
-    # the subclass's step factory: (model, gains, max_thrust, certified) -> function
+    @max_tilt.setter
+    def max_tilt(self, value: float) -> None:
+        self._max_tilt = CONTROLLER['max_tilt'].check(value)
+        self._build()
+
+    def _build(self) -> None:
+        limits = self._max_thrust, self._max_tilt
+        self.force_tuple = self._step(self._model, self._gains, *limits, certified=False)
+        self.force_from = self._step(self._model, self._gains, *limits, certified=True)
+
+    # the subclass's step factory: (model, gains, max_thrust, max_tilt, certified=) -> function
     _step = None
 
 
 def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float = 0.0,
-                  certified: bool = False):
+                  max_tilt: float = 0.0, certified: bool = False):
     """φ_k of eqs. (16), (26), (27) as a function of (b_k, v_k, b^d_k, b^d_{k+1}, b^d_{k+2}).
 
     The constants of the step (m/Δt, m g, the entries of P, ...) are computed here once and
@@ -152,6 +223,8 @@ def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float =
         P, β, κ, p.
     max_thrust : float
         N; 0 means no limit.
+    max_tilt : float
+        Degrees; 0 means no limit (:func:`output_limit`).
     certified : bool
         Return a :class:`ForceCommand` (as :func:`command` builds it) instead of a tuple.
 
@@ -169,7 +242,8 @@ def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float =
     beta_floor = beta / DENOMINATOR_FLOOR
     r = 1.0 - 1.0 / gains.p
     diagonal = is_diagonal(gains.P)
-    limited = max_thrust > 0.0
+    limited = max_thrust > 0.0 and not max_tilt
+    limit = output_limit(max_thrust, max_tilt, model.gravity) if max_tilt else None
 
     def step(b, v, d0, d1, d2):
         bx, by, bz = b
@@ -224,6 +298,8 @@ def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float =
             if norm > max_thrust:
                 scale = max_thrust / norm
                 fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
+        elif limit is not None:                                  # a tilt limit
+            fx, fy, fz, clipped = limit(fx, fy, fz)
         lyap = 0.5 * ll                                          # 𝒱_k, eq. (25)
         if certified:                                            # command(), inlined
             return _new(ForceCommand, ((fx, fy, fz), _new(Certificate, (
@@ -266,8 +342,9 @@ class DiscreteFTSLaw(StepConstants):
     preview_points = 3
     _step = staticmethod(discrete_step)
 
-    def __init__(self, model: VehicleModel, gains: DiscreteGains, max_thrust: float = 0.0):
-        super().__init__(model, gains, max_thrust)
+    def __init__(self, model: VehicleModel, gains: DiscreteGains, max_thrust: float = 0.0,
+                 max_tilt: float = 0.0):
+        super().__init__(model, gains, max_thrust, max_tilt)
 
     def force(self, state: State, preview: Preview) -> ForceCommand:
         """Compute F_k from (b_k, v_k) and b^d at t_k, t_{k+1}, t_{k+2}.

@@ -22,10 +22,10 @@ def law_from(values: dict):
     if values['scheme'] == 'continuous':
         return SampledContinuousFTSLaw(
             model, ContinuousGains(values['P_r'], values['kappa_t'], values['p']),
-            values['max_thrust'])
+            values['max_thrust'], values['max_tilt'])
     return DiscreteFTSLaw(
         model, DiscreteGains(values['P'], values['beta'], values['kappa'], values['p']),
-        values['max_thrust'])
+        values['max_thrust'], values['max_tilt'])
 
 
 def plant_from(values: dict) -> tuple[LGVIPlant, State]:

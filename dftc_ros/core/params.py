@@ -188,6 +188,10 @@ CONTROLLER = _table(
               open_min=True),
     ParamSpec('max_thrust', DOUBLE, 0.0, 'N', 'clip ‖F‖ to this value; 0 means no limit',
               0.0, _BIG),
+    ParamSpec('max_tilt', DOUBLE, 0.0, 'deg', 'limit of the angle between F and the direction '
+              'opposite to gravity; 0 means no limit. Beyond it the part of F against gravity '
+              'is kept and the rest shrunk; a force with no part against gravity becomes 0',
+              0.0, 90.0, open_max=True),
     ParamSpec('world_frame', STRING, 'odom', '', 'frame the odometry pose must be given in'),
     ParamSpec('odom_timeout', DOUBLE, 0.5, 's', 'time (node clock: sim time with use_sim_time) '
               'without valid odometry after which the controller enters its failsafe',

@@ -202,8 +202,8 @@ class FTSControllerNode(Node):
             self.watchdog.timer_period_ns = round(self.watch_period() * 1e9)
         values = {'t': ns * 1e-9, 'V': lyapunov, 'gaps': self.gaps, 'rejected': self.rejected}
         if command.certificate.saturated:
-            self.report(WARN, 'force clipped at max_thrust: the FTS certificate does not '
-                              'hold while clipped, so a rise of V is expected', values)
+            self.report(WARN, 'force clipped at max_thrust or max_tilt: the FTS certificate '
+                              'does not hold while clipped, so a rise of V is expected', values)
         elif gap and not recovered:
             self.report(WARN, f'sample gap before t = {ns * 1e-9:.6f} s: the law restarts '
                               'from this sample', values)

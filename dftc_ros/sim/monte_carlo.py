@@ -163,6 +163,9 @@ def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
             tolerance: float) -> dict:
     """Run every (scheme, Δt) group; return {(scheme, dt): (BatchRun, summary)}."""
     plant, control = params['lgvi_plant'], params['fts_controller']
+    if control['max_tilt']:
+        raise InvalidParameterError('max_tilt is not supported by the batch loop (only '
+                                    'max_thrust); set it to 0 for dftc_monte_carlo')
     trajectory = trajectory_from(params['trajectory_publisher'])
     disturbance = Disturbance(plant['disturbance_force'], plant['disturbance_amplitude'],
                               plant['disturbance_frequency'])
