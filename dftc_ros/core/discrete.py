@@ -178,25 +178,20 @@ class StepConstants:
         self._gains = value
         self._build()
 
-    @property
-    def max_thrust(self) -> float:
-        """Limit of ‖F_k‖, N; 0 means no limit."""
-        return self._max_thrust
+    def _limit(name: str, doc: str):  # noqa: N805 - a property factory of the class body
+        """A property for an output limit: checked by the parameter table, rebuilds on set."""
+        def get(self):
+            return getattr(self, '_' + name)
 
-    @max_thrust.setter
-    def max_thrust(self, value: float) -> None:
-        self._max_thrust = CONTROLLER['max_thrust'].check(value)
-        self._build()
+        def set_(self, value):
+            setattr(self, '_' + name, CONTROLLER[name].check(value))
+            self._build()
+        return property(get, set_, doc=doc)
 
-    @property
-    def max_tilt(self) -> float:
-        """Limit of the angle between F_k and the direction opposite to gravity, degrees."""
-        return self._max_tilt
-
-    @max_tilt.setter
-    def max_tilt(self, value: float) -> None:
-        self._max_tilt = CONTROLLER['max_tilt'].check(value)
-        self._build()
+    max_thrust = _limit('max_thrust', 'Limit of ‖F_k‖, N; 0 means no limit.')
+    max_tilt = _limit('max_tilt', 'Limit of the angle between F_k and the direction opposite '
+                                  'to gravity, degrees; 0 means no limit.')
+    del _limit
 
     def _build(self) -> None:
         limits = self._max_thrust, self._max_tilt
