@@ -121,7 +121,8 @@ class FTSControllerNode(Node):
 
     def on_odometry(self, data: bytes, info: dict):
         """Screen odom_k; answer it with F_k, or keep it until the preview for k arrives."""
-        arrived = info['received_timestamp']  # the middleware's reception, system clock, ns
+        # the middleware's reception (system clock, ns); an RMW that does not report it gives 0
+        arrived = info.get('received_timestamp') or time.time_ns()
         try:
             msg = wire.decode(data, wire.ODOMETRY)
             k = conversions.stamp_index(conversions.from_time(msg.header.stamp), self.dt_ns)
