@@ -125,8 +125,13 @@ def fault_matrix():
 
 
 def pytest_sessionfinish(session, exitstatus):
-    # only a run of the whole matrix rewrites the document, never a subset
-    if len(FaultMatrix.rows) < 20 or os.environ.get('DFTC_NO_MATRIX'):
+    # only a run of the whole suite rewrites the document, never a subset (a run of
+    # test_ros_fault_matrix.py alone has 21 of its 28 rows)
+    options = session.config.option
+    whole = (not options.keyword and not options.markexpr
+             and [os.path.realpath(os.path.join(session.config.invocation_params.dir, a))
+                  for a in session.config.args] == [os.path.realpath(os.path.join(REPO, 'test'))])
+    if not whole or len(FaultMatrix.rows) < 20 or os.environ.get('DFTC_NO_MATRIX'):
         return
     import platform
     import sys
