@@ -126,7 +126,7 @@ def fault_matrix():
 
 def pytest_sessionfinish(session, exitstatus):
     # only a run of the whole suite rewrites the document, never a subset (a run of
-    # test_ros_fault_matrix.py alone has 21 of its 28 rows)
+    # test_ros_fault_matrix.py alone has only the rows of that file)
     options = session.config.option
     whole = (not options.keyword and not options.markexpr
              and [os.path.realpath(os.path.join(session.config.invocation_params.dir, a))

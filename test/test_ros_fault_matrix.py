@@ -162,6 +162,21 @@ def off_grid(msg, bench):
     return stamp
 
 
+def truncated_odometry(bench):
+    """odom_k's bytes cut short: not a message of its type at all (the stamp survives)."""
+    from rclpy.serialization import serialize_message
+    k = bench.k
+    bench.ref_pub.publish(bench.reference(k))
+    bench.odom_pub.publish(serialize_message(bench.odometry(k))[:40])
+    bench.k += 1
+    return k * DT_NS
+
+
+def truncated_reference(bench):
+    from rclpy.serialization import serialize_message
+    bench.ref_pub.publish(serialize_message(bench.reference(bench.k))[:60])
+
+
 def bad_reference(mutate, n=5):
     def inject(bench):
         k = bench.k
@@ -211,6 +226,8 @@ INPUT_FAULTS = [
     ('odometry stamp repeats with another state', bad_odometry(repeat_other_state),
      'repeats with another state'),
     ('odometry stamp off the Δt grid', bad_odometry(off_grid), 'not on the Δt'),
+    ('odometry bytes cut short (40 of ~700)', truncated_odometry,
+     '40 bytes that are not a nav_msgs/msg/Odometry'),
     ('reference position NaN',
      bad_reference(point_attr(2, 'transforms.0.translation.x', math.nan)),
      'reference point 2 position is not finite'),
@@ -225,6 +242,8 @@ INPUT_FAULTS = [
     ('reference preview too short (2 points)', bad_reference(lambda m: None, n=2),
      '2 points; the discrete law needs 3'),
     ('reference with no points', bad_reference(lambda m: None, n=0), '0 points'),
+    ('reference bytes cut short (60)', truncated_reference,
+     '60 bytes that are not a trajectory_msgs/msg/MultiDOFJointTrajectory'),
 ]
 
 
