@@ -39,9 +39,21 @@ def by_stamp(messages):
     return {cv.from_time(m.header.stamp): m for m in list(messages)}
 
 
-def call(future, timeout=10.0):
-    wait_until(future.done, timeout, 'a parameter service answer')
-    return future.result()
+def call(request, timeout=15.0, attempts=3):
+    """``request()`` (a parameter client call) until it is answered; return the answer.
+
+    A service can be matched on its request side before its response reaches this client
+    (DDS discovers the two topics apart), so a first request can go unanswered: ask again,
+    as a client in a real system would. The requests here are idempotent.
+    """
+    for attempt in range(attempts):
+        future = request()
+        deadline = time.monotonic() + timeout / attempts
+        while time.monotonic() < deadline and not future.done():
+            time.sleep(0.02)
+        if future.done():
+            return future.result()
+    pytest.fail(f'no parameter service answer to {attempts} requests in {timeout} s')
 
 
 def expected_force(settings, odom, dt):
@@ -61,7 +73,7 @@ def test_gain_change_mid_run_shapes_the_next_force(launch, probe):
     wait_until(lambda: len(forces) > 20 and len(odoms) > 20, 30, 'the closed loop to run')
     client = AsyncParameterClient(probe.node, 'fts_controller')
     assert client.wait_for_services(10.0)
-    result = call(client.set_parameters([Parameter('beta', value=0.05)]))
+    result = call(lambda: client.set_parameters([Parameter('beta', value=0.05)]))
     assert result.results[0].successful, result.results[0].reason
     k_set = max(by_stamp(forces))
     wait_until(lambda: max(by_stamp(forces)) > k_set + 30 * 10_000_000, 30, 'more forces')
@@ -94,10 +106,10 @@ def test_invalid_parameter_set_is_refused_with_a_reason(launch, probe, name, val
     launch('fts_controller', '--params-file', PAPER)
     client = AsyncParameterClient(probe.node, 'fts_controller')
     assert client.wait_for_services(15.0)
-    result = call(client.set_parameters([Parameter(name, value=value)])).results[0]
+    result = call(lambda: client.set_parameters([Parameter(name, value=value)])).results[0]
     assert not result.successful
     assert re.search(reason, result.reason), result.reason
-    current = call(client.get_parameters(['beta', 'p', 'mass'])).values
+    current = call(lambda: client.get_parameters(['beta', 'p', 'mass'])).values
     assert [v.double_value for v in current] == [0.01, 1.2, 4.0]
 
 

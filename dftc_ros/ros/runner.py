@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import signal
 import sys
 
 import rclpy
@@ -23,6 +24,11 @@ def run_node(node_class, name: str, args=None) -> int:
     a force time-out. A bad parameter at start-up ends the process with exit code 2 and one
     line naming the parameter, never a traceback.
     """
+    # Ctrl-C: rclpy's own handler shuts the context down and wakes the wait, which ends the
+    # loop below; Python's default handler would in addition raise KeyboardInterrupt wherever
+    # the main thread happens to be, once inside the constructor of an rclpy Task, whose
+    # __del__ then printed a traceback at exit (seen with 15 nodes stopped together).
+    signal.signal(signal.SIGINT, lambda signum, frame: None)
     rclpy.init(args=args)
     node, code = None, EXIT_OK
     try:
@@ -64,6 +70,10 @@ def run_node(node_class, name: str, args=None) -> int:
         code = EXIT_BAD_PARAMETERS
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        # stopped while starting: the context went down under the node's construction
     finally:
         if node is not None:
             node.destroy_node()
