@@ -14,7 +14,7 @@ step (zero-order hold). Its Lyapunov value is 𝒱_k = ½ s_kᵀs_k.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import isfinite, sqrt
+from math import isfinite
 
 from dftc_ros.core.certificate import Certificate, ForceCommand
 from dftc_ros.core.discrete import DENOMINATOR_FLOOR, StepConstants, is_diagonal, output_limit
@@ -46,7 +46,7 @@ def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: flo
 
     The constants of the step (m, g, the entries of P_r, -(1 - 1/p), ...) are computed here
     once and read from closure cells by the returned function; whether P_r is diagonal and
-    whether the thrust is limited are decided here too.
+    whether the output is limited (``discrete.output_limit``) are decided here too.
 
     Parameters
     ----------
@@ -75,8 +75,7 @@ def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: flo
     two_r, minus_r = 2.0 * r, -r
     floor_power = DENOMINATOR_FLOOR ** minus_r
     diagonal = is_diagonal(gains.P_r)
-    limited = max_thrust > 0.0 and not max_tilt
-    limit = output_limit(max_thrust, max_tilt, model.gravity) if max_tilt else None
+    limit = output_limit(max_thrust, max_tilt, model.gravity)
 
     def step(b, v, bd, vd, ad):
         bx, by, bz = b
@@ -116,12 +115,7 @@ def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: flo
                 f'continuous law gave a non-finite force ({fx}, {fy}, {fz}) for position {b}, '
                 f'velocity {v}')
         clipped = False
-        if limited:                                                      # saturate(), inlined
-            norm = sqrt(fx * fx + fy * fy + fz * fz)
-            if norm > max_thrust:
-                scale = max_thrust / norm
-                fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
-        elif limit is not None:                                          # a tilt limit
+        if limit is not None:                                   # max_thrust, max_tilt
             fx, fy, fz, clipped = limit(fx, fy, fz)
         lyap = 0.5 * ss
         if certified:                                                    # command(), inlined
@@ -136,6 +130,16 @@ def continuous_step(model: VehicleModel, gains: ContinuousGains, max_thrust: flo
 
 class SampledContinuousFTSLaw(StepConstants):
     """The continuous FTS law sampled at t_k and held for Δt; F_k world frame, N.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        m (kg), Δt (s), gravity (m/s²).
+    gains : ContinuousGains
+        P_r, κ_t, p.
+    max_thrust, max_tilt : float
+        N and degrees; 0 means no limit (``discrete.output_limit``). A clipped force is
+        flagged in the certificate.
 
     Attributes
     ----------

@@ -16,9 +16,10 @@ function returning a :class:`ForceCommand`.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
-from math import isfinite, sqrt
+from math import isfinite
 
 from dftc_ros.core.certificate import Certificate, ForceCommand
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError, PreviewError
@@ -102,7 +103,7 @@ def output_limit(max_thrust: float, max_tilt: float, gravity):
     if not max_tilt:
         if not max_thrust:
             return None
-        return lambda fx, fy, fz: saturate(fx, fy, fz, max_thrust)
+        return functools.partial(saturate, max_thrust=max_thrust)
     gx, gy, gz = gravity
     g = math.sqrt(gx * gx + gy * gy + gz * gz)
     if g == 0.0:
@@ -208,7 +209,7 @@ def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float =
 
     The constants of the step (m/Δt, m g, the entries of P, ...) are computed here once and
     read from closure cells by the returned function; whether P is diagonal and whether the
-    thrust is limited are decided here too.
+    output is limited (:func:`output_limit`) are decided here too.
 
     Parameters
     ----------
@@ -237,8 +238,7 @@ def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float =
     beta_floor = beta / DENOMINATOR_FLOOR
     r = 1.0 - 1.0 / gains.p
     diagonal = is_diagonal(gains.P)
-    limited = max_thrust > 0.0 and not max_tilt
-    limit = output_limit(max_thrust, max_tilt, model.gravity) if max_tilt else None
+    limit = output_limit(max_thrust, max_tilt, model.gravity)
 
     def step(b, v, d0, d1, d2):
         bx, by, bz = b
@@ -288,12 +288,7 @@ def discrete_step(model: VehicleModel, gains: DiscreteGains, max_thrust: float =
                 f'discrete law gave a non-finite force ({fx}, {fy}, {fz}) for position {b}, '
                 f'velocity {v}')
         clipped = False
-        if limited:                                              # saturate(), inlined
-            norm = sqrt(fx * fx + fy * fy + fz * fz)
-            if norm > max_thrust:
-                scale = max_thrust / norm
-                fx, fy, fz, clipped = fx * scale, fy * scale, fz * scale, True
-        elif limit is not None:                                  # a tilt limit
+        if limit is not None:                                   # max_thrust, max_tilt
             fx, fy, fz, clipped = limit(fx, fy, fz)
         lyap = 0.5 * ll                                          # 𝒱_k, eq. (25)
         if certified:                                            # command(), inlined
@@ -317,6 +312,9 @@ class DiscreteFTSLaw(StepConstants):
         P, β, κ, p.
     max_thrust : float
         N; 0 means no limit. A clipped force is flagged in the certificate.
+    max_tilt : float
+        Degrees, angle of F_k from the direction opposite to gravity; 0 means no limit
+        (:func:`output_limit`). A tilted-back force is flagged in the certificate too.
 
     Attributes
     ----------
