@@ -12,12 +12,10 @@ Run alone: ``python bench/batch_sim.py [--quick]`` prints the figures as JSON.
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 
 import numpy as np
-from common import Figure, median
+from common import Figure, median, print_figures
 
 from dftc_ros.core.batch import (
     BatchInitial,
@@ -96,12 +94,5 @@ def run(quick: bool = False) -> list[Figure]:
     return figures
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--quick', action='store_true')
-    figures = run(ap.parse_args().quick)
-    print(json.dumps([f.as_json() for f in figures], indent=2))
-
-
 if __name__ == '__main__':
-    main()
+    print_figures(run, __doc__)

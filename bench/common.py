@@ -145,3 +145,13 @@ def machine() -> dict:
         'load_average_1_5_15_min': load,
         'executable': sys.executable,
     }
+
+
+def print_figures(run, doc: str, argv=None) -> None:
+    """``main()`` of a benchmark module: ``[--quick]``, then its figures as JSON."""
+    import argparse
+    import json
+    ap = argparse.ArgumentParser(description=doc.split('\n\n')[0])
+    ap.add_argument('--quick', action='store_true')
+    figures = run(ap.parse_args(argv).quick)
+    print(json.dumps([f.as_json() for f in figures], indent=2, ensure_ascii=False))

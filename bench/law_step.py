@@ -25,11 +25,9 @@ Run alone: ``python bench/law_step.py [--quick]`` prints the figures as JSON.
 
 from __future__ import annotations
 
-import argparse
-import json
 import random
 
-from common import Figure, per_call_ns, percentile
+from common import Figure, per_call_ns, percentile, print_figures
 
 from dftc_ros.core.continuous import ContinuousGains, SampledContinuousFTSLaw
 from dftc_ros.core.discrete import DiscreteFTSLaw, DiscreteGains
@@ -90,12 +88,5 @@ def run(quick: bool = False) -> list[Figure]:
     return figures
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--quick', action='store_true')
-    figures = run(ap.parse_args().quick)
-    print(json.dumps([f.as_json() for f in figures], indent=2))
-
-
 if __name__ == '__main__':
-    main()
+    print_figures(run, __doc__)

@@ -80,7 +80,7 @@ class FTSControllerNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      qos.DIAGNOSTICS)
         # odom and reference are taken as CDR bytes and decoded by dftc_ros.ros.wire, at a
-        # quarter of rclpy's cost; the topics' types are the same.
+        # third to a quarter of rclpy's cost (bench/cdr_codec.py); the topic types are the same
         self.reference_sub = self.create_subscription(
             MultiDOFJointTrajectory, 'reference', self.on_reference, qos.CONTROL, raw=True)
         # No QoS deadline is requested: publishers that offer none (most odometry sources)

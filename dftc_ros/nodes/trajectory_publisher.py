@@ -84,7 +84,7 @@ class TrajectoryPublisherNode(Node):
     def publish_from(self, k: int):
         """Publish the window t_k ... t_{k+n-1}."""
         preview = self.trajectory.preview(k, self.settings['dt'], self.settings['preview_points'])
-        # the CDR bytes, built by dftc_ros.ros.wire at a seventh of rclpy's cost
+        # the CDR bytes, built by dftc_ros.ros.wire at a third of rclpy's cost
         self.pub.publish(wire.preview_to_trajectory_cdr(
             preview.points, k * self.dt_ns, self.dt_ns, self.settings['world_frame']))
         self.window = (k, k + self.settings['preview_points'])

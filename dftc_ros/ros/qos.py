@@ -4,9 +4,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 #: odom, force_setpoint, reference, certificate: every sample matters to the lockstep loop.
 #: The depth is 1 s at 1 kHz: a reader (the controller, a recorder) may stall that long
-#: without losing a sample. With 100, the 1 kHz latency benchmark lost 1-1.5 % of its
-#: samples to the 50-80 ms scheduling stalls of the benchmark machine; with 1000, none, at
-#: under 1 MB more memory per node (docs/benchmarks.md).
+#: without losing a sample. With 100, ``python bench/ros_latency.py --rate 1000 --seconds
+#: 10`` lost 97-153 of 10 000 samples to the 50-80 ms scheduling stalls of the benchmark
+#: machine; with 1000, none (the ``skipped`` detail of docs/benchmarks.md), for under 1 MB
+#: more resident memory per node.
 CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)

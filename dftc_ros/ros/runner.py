@@ -45,9 +45,11 @@ def run_node(node_class, name: str, args=None) -> int:
         # spin_once in a loop, not spin_until_future_complete: Jazzy's rclpy adds a done-
         # callback to the future on every iteration of the latter, which leaks about 250
         # bytes a callback (30-44 MiB in a 10-minute soak at 100 Hz). No timeout: with one,
-        # rclpy creates a new rcl timer for every wait, 40-60 µs of CPU a message here
-        # (docs/benchmarks.md); ``finished`` is only ever set from a callback, after which
-        # spin_once returns, and Ctrl-C/SIGTERM wake the wait through rclpy's guard condition.
+        # rclpy creates a new rcl timer for every wait: a spin_once taking one ready message
+        # costs 124-144 µs with timeout_sec=0.5 and 85 µs without, on the benchmark machine
+        # (timed in one process, publishing to itself). ``finished`` is only ever set from a
+        # callback, after which spin_once returns, and Ctrl-C/SIGTERM wake the wait through
+        # rclpy's guard condition.
         while not finished.done():
             try:
                 executor.spin_once()

@@ -1,15 +1,16 @@
 """The hot topics as serialized CDR, decoded and encoded by rosbags' generated codec.
 
 rclpy turns every nested message it takes into a Python object through checked
-constructors and setters: a 50-point ``reference`` window costs 2.6 ms to take and 2.5 ms
-to build and publish on the benchmark machine, an Odometry 45 µs and a WrenchStamped 70 µs
-to take (bench/wire.py, docs/benchmarks.md). The same bytes through ``rosbags``' CDR codec
-cost a quarter to a seventh of that. So the nodes subscribe to odom, force_setpoint and
-reference with ``raw=True`` and decode here, and the trajectory publisher publishes the
-window's bytes. The decoded objects carry the field names of the rclpy messages, so the
-functions of :mod:`dftc_ros.ros.conversions` read either, and rclpy reads the window's
-bytes back as the message it would have built (test/test_wire.py, on random messages; the
-bytes differ only in CDR's alignment padding, which Fast CDR leaves uninitialised).
+constructors and setters: on the benchmark machine a 50-point ``reference`` window costs
+1.0 ms to take and 0.83 ms to build and serialize, an Odometry 36 µs and a WrenchStamped
+15 µs to take; the same bytes through ``rosbags``' CDR codec cost 3-4.4 times less (0.33 ms,
+0.29 ms, 8 µs and 3.7 µs; ``bash .ci/dev bench --only cdr_codec``, docs/benchmarks.md).
+So the nodes subscribe to odom, force_setpoint and reference with ``raw=True`` and decode
+here, and the trajectory publisher publishes the window's bytes. The decoded objects carry
+the field names of the rclpy messages, so the functions of :mod:`dftc_ros.ros.conversions`
+read either, and rclpy reads the window's bytes back as the message it would have built
+(test/test_wire.py, on random messages; the bytes differ only in CDR's alignment padding,
+which Fast CDR leaves uninitialised).
 """
 
 from __future__ import annotations
