@@ -17,6 +17,5 @@ def test_the_sessions_domain_is_in_use_while_a_node_lives_on_it(probe):
 
 
 def test_a_domain_without_participants_is_free():
-    ours = int(os.environ['ROS_DOMAIN_ID'])
     free = free_domain_id(100, 102)  # above the range any session here draws from
-    assert free != ours and not domain_in_use(free)
+    assert free in (100, 101) and not domain_in_use(free)

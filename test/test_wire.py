@@ -78,7 +78,5 @@ def test_decoded_wrench_gives_the_same_force(force, k):
 def test_bytes_of_another_shape_are_refused_by_name(msgtype):
     data = serialize_message(conversions.force_to_wrench((1.0, 2.0, 3.0), 0, 'odom'))
     for bad in (b'', data[:10], b'\x00\x01\x00\x00' + b'\xff' * 40):
-        if msgtype == wire.WRENCH_STAMPED and bad == data:
-            continue
         with pytest.raises(wire.UndecodableMessageError, match=msgtype):
             wire.decode(bad, msgtype)

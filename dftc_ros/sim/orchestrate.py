@@ -201,7 +201,6 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
 
     certificate_topic = f'{ns}/certificate'
     last_seen = {force_topic: False, certificate_topic: False}
-    latest_certificate = []
 
     def on_message(topic, data):
         # The run is complete when the last force AND its certificate are in the bag.
@@ -210,10 +209,10 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             state['k'] = max(state['k'], stamp // max(dt_nanoseconds(dt), 1))
             last_seen[topic] = last_seen[topic] or stamp >= last_ns
         elif topic == certificate_topic:
-            latest_certificate[:] = [data]  # they come in order: the latest has the largest t
-        if last_seen[force_topic] and not last_seen[certificate_topic] and latest_certificate:
+            state['certificate'] = data  # they come in order: the latest has the largest t
+        if last_seen[force_topic] and not last_seen[certificate_topic] and 'certificate' in state:
             # decoded only from the last force on: certificate k goes out after force k
-            t = deserialize_message(latest_certificate[0], Float64MultiArray).data[0]  # 't'
+            t = deserialize_message(state['certificate'], Float64MultiArray).data[0]  # 't'
             last_seen[certificate_topic] = round(t * 1e9) >= last_ns
         if all(last_seen.values()):
             state['done'].set()
