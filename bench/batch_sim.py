@@ -1,11 +1,16 @@
-"""Batch simulation: vehicle-steps per second of core.batch against the scalar closed loop.
+"""Batch simulation: vehicle-steps per second of ``simulate`` over N vehicles against one.
 
-Ours: ``simulate_batch`` over N random vehicles (initial state, mass, gains drawn around the
-paper's values as in test/test_batch.py), Δt = 0.01 s, the paper's helix, 200 steps, metrics
-only (no time series). Baseline: ``simulate`` (the scalar law and plant, sample by sample)
-on vehicles of the same batch, one after each batch run. The rate is N·steps closed-loop
-steps (law and plant) over the wall time of the whole call, which also holds the last law
-call of every vehicle, the sampling of the reference and the metrics.
+Ours: ``core.simulate.simulate`` over N random vehicles held in arrays (initial state (N, 3),
+mass (N,), gains β, κ, p (N,) and P as (N, 3) diagonals, drawn around the paper's values as
+in test/test_batch.py), Δt = 0.01 s, the paper's helix, 200 steps, metrics only (no time
+series). Baseline: the same ``simulate`` on one vehicle of that batch (arrays of shape (3,)),
+one after each batch run. The rate is N·steps closed-loop steps (law and plant) over the wall
+time of the whole call, which also holds the last law call of every vehicle, the sampling of
+the reference, the divergence check and the metrics.
+
+Limits: the law step itself (numpy over (N, 3) arrays, P as (N, 3, 3)) is about two thirds
+of the time at N = 10 000; the loop around it (divergence check, masks, metrics, plant) the
+rest.
 
 Run alone: ``python bench/batch_sim.py [--quick]`` prints the figures as JSON.
 """
@@ -17,55 +22,70 @@ import time
 import numpy as np
 from common import Figure, median, print_figures
 
-from dftc_ros.core.batch import (
-    BatchInitial,
-    ContinuousBatchGains,
-    DiscreteBatchGains,
-    simulate_batch,
-    vehicle,
+from dftc_ros.core.laws import (
+    ContinuousGains,
+    DiscreteFTSLaw,
+    DiscreteGains,
+    SampledContinuousFTSLaw,
 )
-from dftc_ros.core.model import VehicleModel
+from dftc_ros.core.model import State, VehicleModel
+from dftc_ros.core.plant import LGVIPlant
 from dftc_ros.core.simulate import simulate
 from dftc_ros.core.trajectory import Helix
 
 NAME = 'batch'
-TITLE = 'Batch simulation: N vehicles in one numpy closed loop, against the scalar loop'
+TITLE = 'Batch simulation: N vehicles in one numpy closed loop, against one vehicle'
 COMMAND = 'bash .ci/dev bench --only batch'
 DT, STEPS = 0.01, 200
-MODEL = VehicleModel(4.0, DT, (0.0, 0.0, 9.81))
+GRAVITY = (0.0, 0.0, 9.81)
 
 
 def batch_inputs(scheme: str, n: int, seed: int = 1):
+    """(law, plant, initial state) of N random vehicles."""
     rng = np.random.default_rng(seed)
     spread = rng.uniform(0.5, 2.0, (4, n))
     if scheme == 'discrete':
-        gains = DiscreteBatchGains(4.0 * rng.uniform(0.5, 2.0, (n, 3)), 0.01 * spread[0],
-                                   0.009 * spread[1], rng.uniform(1.1, 1.5, n))
+        gains = DiscreteGains(4.0 * rng.uniform(0.5, 2.0, (n, 3)), 0.01 * spread[0],
+                              0.009 * spread[1], rng.uniform(1.1, 1.5, n))
     else:
-        gains = ContinuousBatchGains(5.0 * rng.uniform(0.5, 2.0, (n, 3)), 0.8 * spread[0],
-                                     rng.uniform(1.1, 1.5, n))
-    initial = BatchInitial(np.array([1.0, 0.0, 0.0]) + rng.uniform(-1.0, 1.0, (n, 3)),
-                           rng.uniform(-0.5, 0.5, (n, 3)))
-    return gains, initial, 4.0 * rng.uniform(0.75, 1.25, n)
+        gains = ContinuousGains(5.0 * rng.uniform(0.5, 2.0, (n, 3)), 0.8 * spread[0],
+                                rng.uniform(1.1, 1.5, n))
+    initial = State(np.array([1.0, 0.0, 0.0]) + rng.uniform(-1.0, 1.0, (n, 3)),
+                    rng.uniform(-0.5, 0.5, (n, 3)))
+    model = VehicleModel(4.0 * rng.uniform(0.75, 1.25, n), DT, GRAVITY)
+    law = (DiscreteFTSLaw if scheme == 'discrete' else SampledContinuousFTSLaw)(model, gains)
+    return law, LGVIPlant(model), initial
+
+
+def one_vehicle(scheme: str, i: int, law, initial: State):
+    """(law, plant, state) of vehicle i of a batch, as one-vehicle arrays."""
+    model = VehicleModel(float(law.model.mass[i]), DT, GRAVITY)
+    g = law.gains
+    if scheme == 'discrete':
+        gains = DiscreteGains(g.P[i], g.beta[i], g.kappa[i], g.p[i])
+    else:
+        gains = ContinuousGains(g.P_r[i], g.kappa_t[i], g.p[i])
+    return (type(law)(model, gains), LGVIPlant(model),
+            State(initial.position[i], initial.velocity[i]))
 
 
 def rates(scheme: str, n: int, repeats: int) -> tuple[dict, dict]:
-    """Vehicle-steps/s of ``repeats`` batch runs and of as many scalar runs, interleaved.
+    """Vehicle-steps/s of ``repeats`` batch runs and of as many one-vehicle runs, interleaved.
 
-    Each repeat runs the batch once and then one vehicle of it through ``simulate``, so
-    that a busy spell of a shared machine slows both alike.
+    Each repeat runs the batch once and then one vehicle of it alone, so that a busy spell
+    of a shared machine slows both alike.
     """
-    gains, initial, mass = batch_inputs(scheme, n)
+    law, plant, initial = batch_inputs(scheme, n)
     t_final = STEPS * DT
     ours, theirs = [], []
     for i in range(repeats):
         start = time.perf_counter()
-        run = simulate_batch(gains, Helix(), initial, t_final, MODEL, mass=mass)
-        ours.append(n * run.steps / (time.perf_counter() - start))
-        law, plant, state = vehicle(i % n, gains, initial, MODEL, mass=mass)
+        run = simulate(law, plant, Helix(), initial, t_final, record=False)
+        ours.append(n * STEPS / (time.perf_counter() - start))
+        single = one_vehicle(scheme, i % n, law, initial)
         start = time.perf_counter()
-        scalar = simulate(law, plant, Helix(), state, t_final)
-        theirs.append((scalar.t.size - 1) / (time.perf_counter() - start))
+        simulate(*single[:2], Helix(), single[2], t_final, record=False)
+        theirs.append(STEPS / (time.perf_counter() - start))
     return ({'median': median(ours), 'best': max(ours), 'worst': min(ours),
              'repeats': repeats, 'diverged': int(run.diverged.sum())},
             {'median': median(theirs), 'repeats': repeats})
@@ -81,9 +101,10 @@ def run(quick: bool = False) -> list[Figure]:
             figures.append(Figure(
                 name=f'batch_{scheme}_n{n}', value=rate['median'] / 1e6,
                 baseline=baseline['median'] / 1e6, unit='M vehicle-steps/s', better='higher',
-                title=f'simulate_batch, {scheme} law, N = {n:,}, median of {repeats} runs',
-                baseline_name=f'simulate() of one vehicle of the batch with the scalar '
-                              f'{scheme} law, median of {repeats} runs interleaved with ours',
+                title=f'simulate() of N = {n:,} vehicles, {scheme} law, median of '
+                      f'{repeats} runs',
+                baseline_name=f'simulate() of one vehicle of the batch, {scheme} law, median '
+                              f'of {repeats} runs interleaved with ours',
                 target='≥ 5 M vehicle-steps/s at N = 10 000' if n == 10_000 else '',
                 command=COMMAND,
                 details={'vehicles': n, 'steps': STEPS, 'dt_s': DT,

@@ -33,9 +33,9 @@ def run(quick: bool = False) -> list[Figure]:
     from rclpy.serialization import deserialize_message, serialize_message
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-    from dftc_ros.core.factory import trajectory_from
     from dftc_ros.core.model import State
-    from dftc_ros.core.params import check_settings
+    from dftc_ros.core.settings import TrajectorySettings
+    from dftc_ros.core.trajectory import trajectory_from
     from dftc_ros.ros import conversions, wire
 
     rng = random.Random(7)
@@ -44,8 +44,8 @@ def run(quick: bool = False) -> list[Figure]:
         return tuple(rng.uniform(-scale, scale) for _ in range(3))
 
     count = 50 if quick else 200
-    helix = trajectory_from(check_settings('trajectory_publisher', {}))
-    windows = [(helix.preview(k, DT_NS * 1e-9, WINDOW).points, k * DT_NS)
+    helix = trajectory_from(TrajectorySettings())
+    windows = [(helix.preview(k, DT_NS * 1e-9, WINDOW), k * DT_NS)
                for k in range(0, 25 * count, 25)]
     odoms = [(serialize_message(conversions.state_to_odometry(
         State(vector(5.0), vector(2.0)), k * DT_NS, 'odom', 'base_link')),)

@@ -23,14 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from dftc_ros.config import load_params, with_overrides
-from dftc_ros.core.factory import law_from, plant_from, trajectory_from
-from dftc_ros.core.metrics import dv_max
-from dftc_ros.core.simulate import simulate, steps_for
+from dftc_ros.config import scenario_of
+from dftc_ros.core.model import norm
+from dftc_ros.core.settings import steps_for
+from dftc_ros.core.simulate import metrics_of, run_scenario
+from dftc_ros.sim.cases import PAPER_CASES as CASES
+from dftc_ros.sim.cases import case_params
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = (('paper_dt0p01.yaml', 0.01, 5.0), ('paper_dt0p05.yaml', 0.05, 10.0),
-         ('paper_dt0p1.yaml', 0.1, 30.0))
 DEFAULT_P = tuple(sorted({1.01, 1.02, 1.16, 1.18, 1.22, 1.24, 1.26, 1.28}
                          | {round(x, 2) for x in np.arange(1.05, 1.951, 0.05)}))
 HORIZON = 2000          # steps run to find when ‖b̃‖ stays below 1e-9 (beyond t_f too)
@@ -41,15 +41,17 @@ CONTINUOUS_FLOOR = 1e-7  # ΔV_max of the sampled continuous scheme, every case
 CONTINUOUS_RATIO = 10.0  # its ΔV_max at Δt = 0.1 over Δt = 0.01
 
 
-def case_params(file_name: str, p: float, scheme: str) -> dict:
-    return with_overrides(load_params(ROOT / 'config' / file_name), {'p': p, 'scheme': scheme})
+def run_case(file_name: str, dt: float, p: float, scheme: str, steps: int):
+    """The bundled case ``file_name`` (step ``dt``) with p and the scheme set, ``steps`` long."""
+    return run_scenario(scenario_of(case_params(file_name, p=p, scheme=scheme,
+                                                t_final=steps * dt)))
 
 
-def run_case(params: dict, steps: int):
-    law = law_from(params['fts_controller'])
-    plant, initial = plant_from(params['lgvi_plant'])
-    trajectory = trajectory_from(params['trajectory_publisher'])
-    return simulate(law, plant, trajectory, initial, steps * params['lgvi_plant']['dt'])
+def dv_max(run, samples: int) -> float:
+    """ΔV_max of eq. (35) over the first ``samples`` samples of a recorded run."""
+    metrics, _ = metrics_of(run.t[:samples], run.lyapunov[:samples],
+                            run.position_error[:samples], run.force[:samples])
+    return float(metrics.dv_max)
 
 
 def discrete_case(file_name: str, dt: float, t_final: float, p: float) -> dict:
@@ -58,24 +60,25 @@ def discrete_case(file_name: str, dt: float, t_final: float, p: float) -> dict:
     One run of max(N, HORIZON) steps: its first N + 1 samples are the paper-horizon run.
     """
     n = steps_for(t_final, dt)
-    run = run_case(case_params(file_name, p, 'discrete'), max(n, HORIZON))
-    errors = np.linalg.norm(run.position_error, axis=1)
-    thrust = np.linalg.norm(run.force, axis=1)
+    run = run_case(file_name, dt, p, 'discrete', max(n, HORIZON))
+    errors = norm(run.position_error)
+    thrust = norm(run.force)
     above = np.nonzero(~(errors <= ERROR_TARGET))[0]
     settle = int(above[-1]) + 1 if above.size else 0
     return {
         'steps': n,
-        'dV_max': dv_max(run.lyapunov[:n + 1]),
+        'dV_max': dv_max(run, n + 1),
         'final_position_error': float(errors[n]) if errors.size > n else math.inf,
         'max_thrust': float(thrust[:n + 1].max()),
         'steps_to_1e-9': settle if settle < errors.size else None,
         'diverged': bool(run.diverged),
+        'saturated': bool(run.saturated[:n + 1].any()),  # the thrust limit clipped F
     }
 
 
 def continuous_dv(file_name: str, dt: float, t_final: float, p: float) -> float:
-    run = run_case(case_params(file_name, p, 'continuous'), steps_for(t_final, dt))
-    return dv_max(run.lyapunov)
+    run = run_case(file_name, dt, p, 'continuous', steps_for(t_final, dt))
+    return float(run.metrics.dv_max)
 
 
 def sweep(values) -> list[dict]:
@@ -136,6 +139,26 @@ def result_text(rows: list[dict], passing: list[float], default) -> list[str]:
         f'{min(passing):g} to {max(passing):g}: p = {DEFAULT:g} sits inside it, '
         f'{DEFAULT - min(passing):.2f} above its low end and {max(passing) - DEFAULT:.2f} '
         f'below its high end, and is kept as the default.')
+    return text
+
+
+def certificate_text(rows: list[dict]) -> str:
+    """What ΔV_max of the discrete scheme does over p, apart from the runs the limit clipped."""
+    free = [c['dV_max'] for row in rows for c in row['cases'].values() if not c['saturated']]
+    clipped = [(row['p'], dt, c['dV_max']) for row in rows for dt, c in row['cases'].items()
+               if c['saturated']]
+    text = (f'ΔV_max of the discrete scheme stays at rounding level for every p (at most '
+            f'{max(free, default=0.0):.1e}, often exactly 0)')
+    if clipped:
+        text += (' wherever the thrust limit (`max_thrust`, or `thrust_to_weight` times m‖g‖) '
+                 'leaves the force alone: the certificate 𝒱_{k+1} = 𝓛² 𝒱_k holds whatever p '
+                 'is, and p only decides how fast the errors go. The limit clipped the force '
+                 f'in {len(clipped)} runs (p ≥ {min(p for p, _, _ in clipped):g}); there the '
+                 'law is not the one of the proof and 𝒱 may rise (ΔV_max up to '
+                 f'{max(dv for _, _, dv in clipped):.1e}).')
+    else:
+        text += (': the certificate 𝒱_{k+1} = 𝓛² 𝒱_k holds whatever p is; p only decides how '
+                 'fast the errors go.')
     return text
 
 
@@ -305,10 +328,7 @@ def report(rows: list[dict], seconds: float, command: str) -> str:
         'first steps: the peak moves to the first samples and grows '
         f'({peak_thrust(rows, 1.5):.0f} N for p = 1.5).',
         '',
-        f'ΔV_max of the discrete scheme stays at rounding level for every p (at most '
-        f'{max(c["dV_max"] for row in rows for c in row["cases"].values()):.1e}, often exactly '
-        '0): the certificate 𝒱_{k+1} = 𝓛² 𝒱_k holds whatever p is; p only decides how fast '
-        'the errors go. ' + continuous_text(rows),
+        certificate_text(rows) + ' ' + continuous_text(rows),
         '',
         f'_{len(rows)} values of p × 3 cases × 2 schemes in {seconds:.0f} s._',
         '',

@@ -185,13 +185,13 @@ def _number(text):
 # -- the probe ------------------------------------------------------------------------------
 def closed_loop(dt: float, samples: int):
     """States and preview points of the offline closed loop of config/enu_helix.yaml at Δt."""
-    from dftc_ros.config import load_params, with_overrides
-    from dftc_ros.core.factory import trajectory_from
-    from dftc_ros.sim.cli import offline_run
-    params = with_overrides(load_params(CONFIG), {'dt': dt, 't_final': samples * dt})
-    run = offline_run(params, params['fts_controller']['scheme'])
-    trajectory = trajectory_from(params['trajectory_publisher'])
-    return run, trajectory, params['fts_controller']['world_frame']
+    from dftc_ros.config import scenario_of
+    from dftc_ros.core.simulate import run_scenario
+    from dftc_ros.core.trajectory import trajectory_from
+    from dftc_ros.sim.cases import case_params
+    scenario = scenario_of(case_params(CONFIG, dt=dt, t_final=samples * dt))
+    return (run_scenario(scenario), trajectory_from(scenario.trajectory),
+            scenario.controller.world_frame)
 
 
 def stats(values_ns) -> dict:
@@ -212,17 +212,18 @@ def probe_main(args) -> int:
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     from dftc_ros.core.model import State
+    from dftc_ros.core.timing import dt_nanoseconds
     from dftc_ros.ros import conversions, qos
     from dftc_ros.sim.recorder import header_stamp_ns
 
     dt = 1.0 / args.rate
-    dt_ns = conversions.dt_nanoseconds(dt)
+    dt_ns = dt_nanoseconds(dt)
     warmup = int(round(WARMUP_S * args.rate))
     total = warmup + int(round(args.seconds * args.rate))
     loop, trajectory, frame = closed_loop(dt, total + 1)
     # Serialized once here: the probe's per-sample cost is a publish of ready bytes.
     odoms = [serialize_message(conversions.state_to_odometry(
-        State(tuple(loop.position[k]), tuple(loop.velocity[k])), k * dt_ns, frame,
+        State(loop.position[k], loop.velocity[k]), k * dt_ns, frame,
         'base_link')) for k in range(total)]
     # trajectory_publisher's rule: a new window from t_{k+1} once less than half of the last
     # one lies ahead, so one message per n/2 samples
@@ -232,7 +233,7 @@ def probe_main(args) -> int:
             starts.append(k + 1)
             end = k + 1 + PREVIEW_POINTS
     references = {k: serialize_message(conversions.preview_to_trajectory(
-        trajectory.preview(k, dt, PREVIEW_POINTS).points, k * dt_ns, dt_ns, frame))
+        trajectory.preview(k, dt, PREVIEW_POINTS), k * dt_ns, dt_ns, frame))
         for k in starts}
     del loop
     gc.collect()

@@ -48,6 +48,7 @@ def main(argv=None):
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
 
+    from dftc_ros.config import NODES
     from dftc_ros.ros import conversions as cv
     from dftc_ros.ros import qos
     from dftc_ros.sim.orchestrate import NodeProcess
@@ -57,8 +58,8 @@ def main(argv=None):
     out = Path('/tmp/dftc_soak')
     out.mkdir(exist_ok=True)
     env = dict(os.environ, PYTHONUNBUFFERED='1')
-    extra = {'lgvi_plant': ['-p', 'mode:=realtime', '-p', 't_final:=0.0'],
-             'fts_controller': [], 'trajectory_publisher': []}
+    extra = {name: [] for name in NODES}
+    extra['lgvi_plant'] = ['-p', 'mode:=realtime', '-p', 't_final:=0.0']
     procs = [NodeProcess(name, ['--ros-args', '--params-file', config, *extra[name]],
                          out / f'{name}.log', env) for name in extra]
     rclpy.init()

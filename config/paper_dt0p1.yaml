@@ -29,7 +29,7 @@
     p: 1.2
     P_r: [5.0]
     kappa_t: 0.8
-    max_thrust: 0.0
+    max_thrust: 0.0          # 0: thrust_to_weight (default 2, 78.5 N) limits ‖F‖
     world_frame: odom_ned
 /**/trajectory_publisher:
   ros__parameters:

@@ -6,19 +6,20 @@ offline path and the orchestration script, so both see one set of values.
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 
 import yaml
 
 from dftc_ros.core.errors import InvalidParameterError
-from dftc_ros.core.params import NODE_TABLES, check_settings
+from dftc_ros.core.params import NODE_TABLES
+from dftc_ros.core.settings import NODE_SETTINGS
+from dftc_ros.core.simulate import Scenario
 
 NODES = tuple(NODE_TABLES)
 
 
 def load_params(path) -> dict:
-    """Return {node: {name: value}} for the three nodes, defaults filled in, all checked.
+    """Return {node: settings} for the three nodes, defaults filled in, all checked.
 
     Raises
     ------
@@ -64,7 +65,7 @@ def load_params(path) -> dict:
         given = {k: v for k, v in shared.items() if k in NODE_TABLES[node]}
         given.update(sections.get(node, {}))
         try:
-            result[node] = check_settings(node, given)
+            result[node] = NODE_SETTINGS[node].from_parameters(given)
         except InvalidParameterError as error:
             raise InvalidParameterError(f'{path}: {error}') from None
     return result
@@ -79,16 +80,22 @@ def _yaml_problem(error: yaml.YAMLError) -> str:
     return ' '.join(str(error).split())
 
 
+def scenario_of(params: dict) -> Scenario:
+    """The :class:`Scenario` of {node: settings}, checked to fit together."""
+    return Scenario(params['lgvi_plant'], params['fts_controller'],
+                    params['trajectory_publisher'])
+
+
 def with_overrides(params: dict, overrides: dict) -> dict:
     """Copy ``params`` with {name: value} set in every node that declares the name."""
-    merged = copy.deepcopy(params)
+    merged = dict(params)
     for name, value in overrides.items():
         if value is None:
             continue
         hit = False
         for node in NODES:
             if name in NODE_TABLES[node]:
-                merged[node][name] = NODE_TABLES[node][name].check(value)
+                merged[node] = merged[node].changed({name: value}, running=False)
                 hit = True
         if not hit:
             raise InvalidParameterError(f'no node has a parameter {name!r}')
@@ -96,7 +103,7 @@ def with_overrides(params: dict, overrides: dict) -> dict:
 
 
 def write_params(params: dict, path, sim_time: dict | None = None) -> None:
-    """Write {node: values} as a ROS 2 parameters YAML that ``--params-file`` accepts.
+    """Write {node: settings} as a ROS 2 parameters YAML that ``--params-file`` accepts.
 
     ``use_sim_time`` is true for every node unless ``sim_time`` says otherwise by node name.
     """
@@ -104,8 +111,8 @@ def write_params(params: dict, path, sim_time: dict | None = None) -> None:
     # '/**/name' matches the node in any namespace (``-r __ns:=/uav1``), as a plain
     # 'name' key would not.
     document = {f'/**/{node}': {'ros__parameters': {'use_sim_time': sim_time.get(node, True)}
-                       | {k: _plain(v) for k, v in values.items()}}
-                for node, values in params.items()}
+                       | {k: _plain(v) for k, v in settings.as_parameters().items()}}
+                for node, settings in params.items()}
     Path(path).write_text(yaml.safe_dump(document, sort_keys=False))
 
 

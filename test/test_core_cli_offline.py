@@ -7,11 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from dftc_ros.core.metrics import dv_max
+from dftc_ros.core.simulate import metrics_of
 from dftc_ros.sim.cli import main
 
 TABLE1_KEYS = {'scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust'}
-CSV_AT_LEAST = ('t', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'xd', 'yd', 'zd', 'fx', 'fy', 'fz', 'V')
+SUMMARY_KEYS = ['scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust',
+                'settling_time', 'settling_tolerance', 'samples', 'diverged', 'reason', 'mode']
+CSV_COLUMNS = ['t', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'xd', 'yd', 'zd', 'fx', 'fy', 'fz', 'V',
+               'ex', 'ey', 'ez', 'evx', 'evy', 'evz', 'thrust', 'V_position']
 PAPER = {(0.01, 5.0), (0.05, 10.0), (0.1, 30.0)}
 
 
@@ -64,7 +67,9 @@ def test_every_run_has_a_summary_with_settling_time(table1):
     assert len(found) == 6
     rows = {(r['scheme'], r['dt']): r for r in json.loads((table1[1] / 'table1.json').read_text())}
     for key, (summary, _) in found.items():
-        assert TABLE1_KEYS | {'settling_time'} <= set(summary)
+        assert list(summary) == SUMMARY_KEYS
+        assert summary['mode'] == 'offline' and summary['samples'] == round(key[1] ** -1 * {
+            0.01: 5.0, 0.05: 10.0, 0.1: 30.0}[key[1]]) + 1
         for name in TABLE1_KEYS:
             assert summary[name] == rows[key][name]
         if key[0] == 'discrete':
@@ -76,13 +81,17 @@ def test_every_run_has_a_summary_with_settling_time(table1):
 def test_run_csv_has_one_row_per_sample(table1, scheme, dt, t_final):
     summary, folder = summaries(table1[1])[(scheme, dt)]
     header, columns = read_csv(folder / 'run.csv')
-    for name in CSV_AT_LEAST:
-        assert name in header
+    assert header == CSV_COLUMNS
     n = int(round(t_final / dt))
     assert columns['t'].size == n + 1
     np.testing.assert_allclose(columns['t'], np.arange(n + 1) * dt, rtol=0, atol=1e-12)
     # The file holds the run itself, to the last bit (%.17g): the summary follows from it.
-    assert dv_max(columns['V']) == summary['dV_max']
+    error, force = (np.column_stack([columns[a + c] for c in 'xyz']) for a in ('e', 'f'))
+    metrics, settling = metrics_of(columns['t'], columns['V'], error, force)
+    assert float(metrics.dv_max) == summary['dV_max']
+    settled = None if np.isnan(settling) else float(settling)
+    assert settled == summary['settling_time']
+    np.testing.assert_array_equal(columns['thrust'], np.linalg.norm(force, axis=1))
     error = np.array([columns[a][-1] - columns[a + 'd'][-1] for a in 'xyz'])
     assert math.isclose(np.linalg.norm(error), summary['final_position_error'],
                         rel_tol=1e-12, abs_tol=1e-15)
@@ -169,3 +178,80 @@ def test_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith('dftc_sim: error: ') and 'Traceback' not in err
     assert str(blocker) in err
+
+
+def test_one_run_writes_its_plot_and_prints_its_summary(tmp_path, capsys):
+    code = main(['--offline', '--params-file', 'paper_dt0p1.yaml', '--t-final', '3',
+                 '--out', str(tmp_path)])
+    assert code == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == json.loads((tmp_path / 'summary.json').read_text())
+    assert list(printed) == SUMMARY_KEYS and printed['samples'] == 31
+    assert (tmp_path / 'errors_thrust.png').stat().st_size > 10_000
+
+
+def test_sweep_writes_both_schemes_at_every_step(tmp_path):
+    from dftc_ros.sim.cases import SWEEP_STEPS
+    assert main(['--offline', '--sweep', '--t-final', '1', '--out', str(tmp_path),
+                 '--quiet']) == 0
+    sweep = json.loads((tmp_path / 'sweep.json').read_text())
+    assert set(sweep) == {'discrete', 'continuous'}
+    for rows in sweep.values():
+        assert [row['dt'] for row in rows] == list(SWEEP_STEPS)
+        assert all(row['t_final'] == 1.0 for row in rows)
+    assert (tmp_path / 'dv_max_vs_dt.png').stat().st_size > 10_000
+
+
+@pytest.mark.parametrize('args, fragments', [
+    (['--dt', '10', '--t-final', '5'], ('t_final = 5 s', 'less than one step', 'dt = 10 s')),
+    (['--t-final', '0'], ('t_final > 0',)),
+    (['--timeout', 'nan'], ('--timeout', 'nan')),
+    (['--timeout', '-1'], ('--timeout',)),
+    (['--dt', '0'], ("'dt'",)),
+])
+def test_bad_command_line_values_exit_2_in_one_line(tmp_path, capsys, args, fragments):
+    code = main(['--offline', *args, '--out', str(tmp_path / 'o'), '--no-plots'])
+    assert code == 2
+    assert_one_line_error(capsys, *fragments)
+    assert not (tmp_path / 'o').exists()
+
+
+def test_nodes_that_disagree_on_dt_exit_2_in_one_line(tmp_path, capsys):
+    path = tmp_path / 'mismatch.yaml'
+    path.write_text('lgvi_plant:\n  ros__parameters:\n    dt: 0.01\n'
+                    'fts_controller:\n  ros__parameters:\n    dt: 0.02\n')
+    code = main(['--offline', '--params-file', str(path), '--out', str(tmp_path / 'o'),
+                 '--no-plots'])
+    assert code == 2
+    assert_one_line_error(capsys, 'disagree on dt', 'lgvi_plant 0.01 s', 'fts_controller 0.02 s')
+    assert not (tmp_path / 'o').exists()
+
+
+def test_a_diverging_run_exits_1_and_still_writes_its_files(tmp_path, capsys):
+    # a start 9e5 m/s fast leaves the 1e6 envelope within a few steps
+    path = tmp_path / 'fast.yaml'
+    path.write_text('lgvi_plant:\n  ros__parameters:\n    initial_velocity: [0.0, 0.0, 900000.0]\n'
+                    '    dt: 0.1\n    t_final: 5.0\n'
+                    'fts_controller:\n  ros__parameters:\n    dt: 0.1\n    thrust_to_weight: 0.0\n'
+                    'trajectory_publisher:\n  ros__parameters:\n    dt: 0.1\n')
+    code = main(['--offline', '--params-file', str(path), '--out', str(tmp_path / 'o'),
+                 '--no-plots', '--quiet'])
+    assert code == 1
+    summary = json.loads((tmp_path / 'o' / 'summary.json').read_text())
+    assert summary['diverged'] is True and 'left the envelope' in summary['reason']
+    _, columns = read_csv(tmp_path / 'o' / 'run.csv')
+    assert columns['t'].size == summary['samples'] < 51
+
+
+def test_the_offline_path_imports_no_rclpy(tmp_path):
+    import subprocess
+    import sys
+    code = ('import sys; from dftc_ros.sim.cli import main; '
+            f'assert main(["--offline", "--t-final", "0.5", "--out", {str(tmp_path)!r}, '
+            '"--quiet"]) == 0; '
+            'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosbags") '
+            'or m.startswith("dftc_ros.ros") or m == "dftc_ros.sim.orchestrate"]; '
+            'assert not bad, bad')
+    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr

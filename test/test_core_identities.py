@@ -2,9 +2,9 @@
 
 - eqs. (17), (21)-(23): on b̃_{k+1} = 𝓑 b̃_k, V_{k+1} - V_k = -γ_k V_k^{1/p};
 - eqs. (29)-(33): law + LGVI plant give l_{k+1} = 𝓛 l_k and 𝒱_{k+1} - 𝒱_k = -λ_k 𝒱_k^{1/p};
-- eq. (27): the rearranged form of ``discrete`` equals the printed form of ``reference``,
-  and both solve eq. (34);
-- the fast laws equal the numpy reference to 1e-12 (relative to the force).
+- eq. (27): the guarded rearranged form of ``core.laws`` equals the printed form of the
+  oracle (test/paper_form.py), and both solve eq. (34);
+- both laws equal the oracle to 1e-12 (relative to the force).
 
 Tolerances are relative to the size of the terms that are added (rounding is relative to
 them, not to a result that may cancel). Every check here still passed with TOL = 1e-15 on
@@ -14,56 +14,48 @@ mutants).
 """
 
 import numpy as np
+import paper_form as ref
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from paper_form import (
+    continuous_gains,
+    discrete_gains,
+    exponents,
+    gains_scale,
+    models,
+    spd_matrices,
+    vectors,
+)
 
-from dftc_ros.core import reference as ref
-from dftc_ros.core.continuous import ContinuousGains, SampledContinuousFTSLaw
-from dftc_ros.core.discrete import DiscreteFTSLaw, DiscreteGains
-from dftc_ros.core.model import State, VehicleModel
+from dftc_ros.core.laws import (
+    DiscreteFTSLaw,
+    SampledContinuousFTSLaw,
+)
+from dftc_ros.core.model import State
 from dftc_ros.core.plant import LGVIPlant
+from dftc_ros.core.trajectory import ReferencePoint
 
 EXAMPLES = settings(max_examples=150, deadline=None)
 TOL = 1e-11
 
 
-def log_uniform(lo: float, hi: float):
-    """Floats spread evenly over the decades between lo and hi."""
-    return st.floats(np.log10(lo), np.log10(hi)).map(lambda u: float(10.0 ** u))
+def discrete(law, b, v, d0, d1, d2):
+    """The discrete law's output for b_k, v_k and b^d at t_k, t_{k+1}, t_{k+2}."""
+    return law.force(b, v, tuple(ReferencePoint(np.asarray(d, dtype=float))
+                                 for d in (d0, d1, d2)))
 
 
-@st.composite
-def vectors(draw, lo: float = 1e-3, hi: float = 10.0):
-    """A 3-vector whose norm is log-uniform in [lo, hi] and whose direction is random."""
-    direction = np.array(draw(st.tuples(*[st.floats(-1.0, 1.0)] * 3)))
-    assume(np.linalg.norm(direction) > 0.1)
-    return tuple(direction / np.linalg.norm(direction) * draw(log_uniform(lo, hi)))
+def continuous(law, b, v, bd, vd, ad):
+    """The continuous law's output for b, v and b_d, v_d, a_d at t_k."""
+    point = ReferencePoint(*(np.asarray(x, dtype=float) for x in (bd, vd, ad)))
+    return law.force(b, v, (point,))
 
 
-@st.composite
-def spd_matrices(draw):
-    """A symmetric positive definite 3×3 gain as a row-major 9-tuple, condition ≤ ~1e3."""
-    a = np.array(draw(st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9))).reshape(3, 3)
-    scale = draw(log_uniform(0.1, 10.0))
-    matrix = scale * (a @ a.T + draw(st.floats(0.05, 2.0)) * np.eye(3))
-    matrix = 0.5 * (matrix + matrix.T)
-    return tuple(float(x) for x in matrix.ravel())
-
-
-exponents = st.floats(1.05, 1.95)
-gains_scale = log_uniform(1e-3, 1.0)
-steps = log_uniform(1e-3, 0.3)
-models = st.builds(VehicleModel, mass=st.floats(0.1, 50.0), dt=steps,
-                   gravity=st.tuples(*[st.floats(-15.0, 15.0)] * 3))
-discrete_gains = st.builds(DiscreteGains, P=spd_matrices(), beta=gains_scale, kappa=gains_scale,
-                           p=exponents)
-continuous_gains = st.builds(ContinuousGains, P_r=spd_matrices(), kappa_t=gains_scale,
-                             p=exponents)
 points = st.tuples(*[st.floats(-10.0, 10.0)] * 3)
 
 
 def quadratic(P, x) -> float:
-    return float(np.asarray(x) @ ref.gain_array(P) @ np.asarray(x))
+    return float(np.asarray(x) @ np.asarray(P).reshape(3, 3) @ np.asarray(x))
 
 
 # eqs. (17), (21), (22), (23) ---------------------------------------------------------------
@@ -97,9 +89,9 @@ def test_lyapunov_decrease_on_the_position_manifold(error, P, beta, p):
 
 def closed_loop_step(law, plant, b, v, d0, d1, d2, d3):
     """Certificates at k and k+1 and the states, for one step of law + LGVI plant."""
-    now = law.force_from(b, v, d0, d1, d2)
+    now = discrete(law, b, v, d0, d1, d2)
     following = plant.step(State(b, v), now.force)
-    after = law.force_from(following.position, following.velocity, d1, d2, d3)
+    after = discrete(law, following.position, following.velocity, d1, d2, d3)
     return now, after, following
 
 
@@ -116,32 +108,32 @@ def test_closed_loop_surface_contracts_by_eq30(model, gains, b, d, v):
     law, plant = DiscreteFTSLaw(model, gains), LGVIPlant(model)
     now, after, _ = closed_loop_step(law, plant, b, v, tuple(d0), tuple(d1), tuple(d2),
                                      tuple(d3))
-    l0, l1 = np.array(now.certificate.surface), np.array(after.certificate.surface)
+    l0, l1 = np.array(now.surface), np.array(after.surface)
     r = 1.0 - 1.0 / gains.p
     ll = float(l0 @ l0) ** r
     contraction = (ll - gains.kappa) / (ll + gains.kappa)     # 𝓛, eq. (30)
     # rounding: b_{k+1}, b^d are O(size), scaled by 1 + β/(b̃ᵀPb̃)^{1-1/p} in l
-    e1, e2 = np.array(after.certificate.position_error), np.array(b) + model.dt * np.array(v)
+    e1, e2 = np.array(after.position_error), np.array(b) + model.dt * np.array(v)
     size = max(np.abs(np.concatenate([b, d0, d1, d2, d3, e2])).max(), np.linalg.norm(l0))
     gain1 = 1.0 + gains.beta / max(quadratic(gains.P, e1), 1e-300) ** r
-    gain0 = 1.0 + gains.beta / max(quadratic(gains.P, now.certificate.position_error),
+    gain0 = 1.0 + gains.beta / max(quadratic(gains.P, now.position_error),
                                    1e-300) ** r
     tol = TOL * size * (gain0 + gain1)
     assume(np.linalg.norm(l0) > 1e3 * tol)                    # else the check says nothing
     assert np.linalg.norm(l1 - contraction * l0) <= tol       # eq. (29)
     # eqs. (32)-(33): 𝒱_{k+1} - 𝒱_k = -λ_k 𝒱_k^{1/p}
-    v0, v1 = now.certificate.lyapunov, after.certificate.lyapunov
+    v0, v1 = now.lyapunov, after.lyapunov
     lam = ref.decrease_rate(v0, gains.kappa, gains.p)
     assert abs((v1 - v0) + lam * v0 ** (1.0 / gains.p)) <= 4 * tol * np.linalg.norm(l0)
     # the law's own prediction of 𝒱_{k+1} (its certificate) is the same number
-    assert abs(now.certificate.lyapunov_next - v1) <= 4 * tol * np.linalg.norm(l0)
+    assert abs(now.lyapunov_next - v1) <= 4 * tol * np.linalg.norm(l0)
 
 
 @EXAMPLES
 @given(model=models, gains=discrete_gains, b=points, v=vectors(1e-3, 10.0),
        d=st.tuples(points, points, points))
 def test_certificate_is_eq16_of_the_reference(model, gains, b, v, d):
-    cert = DiscreteFTSLaw(model, gains).force_from(b, v, *d).certificate
+    cert = discrete(DiscreteFTSLaw(model, gains), b, v, *d)
     e0 = np.array(b) - np.array(d[0])                          # eq. (3)
     e1 = np.array(b) + model.dt * np.array(v) - np.array(d[1])  # eq. (4)
     assume(np.linalg.norm(e0) > 1e-6)
@@ -187,9 +179,8 @@ def test_rearranged_eq27_is_the_printed_eq27_and_solves_eq34(model, gains, b, v,
     dt, m, g = model.dt, model.mass, np.array(model.gravity)
     e0, e1 = b - d0, b + dt * v - d1
     assume(np.linalg.norm(e0) > 1e-6 and np.linalg.norm(e1) > 1e-6)
-    force = np.array(DiscreteFTSLaw(model, gains).force_from(
-        tuple(b), tuple(v), tuple(d0), tuple(d1), tuple(d2)).force)
-    # ṽ_{k+1} that discrete.py's force produces through eq. (4)
+    force = discrete(DiscreteFTSLaw(model, gains), b, v, d0, d1, d2).force
+    # ṽ_{k+1} that the law's force produces through eq. (4)
     v1 = v + dt * (g + force / m)
     fast = v1 - (d2 - d1) / dt
     lvec = ref.surface(e0, e1, gains.P, gains.beta, gains.p)
@@ -205,7 +196,7 @@ def test_rearranged_eq27_is_the_printed_eq27_and_solves_eq34(model, gains, b, v,
         assert np.all(np.abs(residual) <= TOL * (terms + gain * size * dt))
 
 
-# the fast laws against the numpy reference -------------------------------------------------
+# the laws against the oracle ---------------------------------------------------------
 
 def assert_same_force(fast, slow, scale):
     fast, slow = np.asarray(fast), np.asarray(slow)
@@ -220,8 +211,8 @@ def test_discrete_force_equals_reference(model, gains, b, v, d):
     e0 = np.array(b) - np.array(d[0])
     e1 = np.array(b) + model.dt * np.array(v) - np.array(d[1])
     assume(np.linalg.norm(e0) > 1e-6 and np.linalg.norm(e1) > 1e-6)
-    fast = DiscreteFTSLaw(model, gains).force_from(b, v, *d).force
-    slow = ref.ReferenceDiscreteLaw(model, gains).force_from(b, v, *d)
+    fast = discrete(DiscreteFTSLaw(model, gains), b, v, *d).force
+    slow = ref.discrete_force(model, gains, b, v, *d)
     assert isinstance(slow, np.ndarray)
     assert_same_force(fast, slow, np.linalg.norm(slow))
 
@@ -231,20 +222,20 @@ def test_discrete_force_equals_reference(model, gains, b, v, d):
        vd=vectors(1e-3, 10.0), ad=vectors(1e-3, 50.0))
 def test_continuous_force_equals_reference(model, gains, b, bd, v, vd, ad):
     assume(np.linalg.norm(np.array(b) - np.array(bd)) > 1e-3)
-    fast = SampledContinuousFTSLaw(model, gains).force_from(b, v, bd, vd, ad).force
-    slow = ref.ReferenceContinuousLaw(model, gains).force_from(b, v, bd, vd, ad)
+    fast = continuous(SampledContinuousFTSLaw(model, gains), b, v, bd, vd, ad).force
+    slow = ref.continuous_force(model, gains, b, v, bd, vd, ad)
     assert isinstance(slow, np.ndarray)
     assert_same_force(fast, slow, np.linalg.norm(slow))
 
 
-def test_reference_laws_take_the_same_state_and_preview():
-    # The benchmark swaps the reference in for the fast law: same force(state, preview).
-    from dftc_ros.core.trajectory import Helix
-    model = VehicleModel(4.0, 0.05, (0.0, 0.0, 9.81))
-    state, preview = State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), Helix().preview(3, 0.05, 3)
-    fast = DiscreteFTSLaw(model, DiscreteGains()).force(state, preview).force
-    assert_same_force(fast, ref.ReferenceDiscreteLaw(model, DiscreteGains()).force(
-        state, preview), 40.0)
-    fast = SampledContinuousFTSLaw(model, ContinuousGains()).force(state, preview).force
-    assert_same_force(fast, ref.ReferenceContinuousLaw(model, ContinuousGains()).force(
-        state, preview), 40.0)
+@EXAMPLES
+@given(model=models, gains=discrete_gains, b=points, v=vectors(1e-3, 10.0),
+       d=st.tuples(points, points, points))
+def test_a_batch_of_one_vehicle_is_that_vehicle(model, gains, b, v, d):
+    # the law on (1, 3) arrays is the law on (3,) arrays, bit for bit
+    law = DiscreteFTSLaw(model, gains)
+    one = discrete(law, b, v, *d)
+    preview = tuple(ReferencePoint(np.asarray(x, dtype=float)) for x in d)
+    batch = law.step(np.array([b, b]), np.array([v, v]), preview)
+    for name, value in one._asdict().items():
+        np.testing.assert_array_equal(getattr(batch, name)[1], value, err_msg=name)

@@ -36,8 +36,8 @@ def probe(module: str) -> dict:
 
 def test_every_core_module_is_probed():
     # The list is read from the package folder, not typed in: a new module is probed too.
-    for expected in ('continuous', 'discrete', 'metrics', 'model', 'params', 'plant',
-                     'reference', 'simulate', 'trajectory'):
+    for expected in ('laws', 'model', 'monitor', 'params', 'plant', 'settings', 'simulate',
+                     'timing', 'trajectory'):
         assert expected in MODULES
 
 

@@ -1,16 +1,32 @@
-"""Output limits of the laws: max_thrust and the tilt limit (core.discrete.output_limit)."""
+"""Output limits of the laws: max_thrust and the tilt limit (core.laws.Limits)."""
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dftc_ros.core.continuous import ContinuousGains, SampledContinuousFTSLaw
-from dftc_ros.core.discrete import DiscreteFTSLaw, DiscreteGains, output_limit
 from dftc_ros.core.errors import InvalidParameterError
+from dftc_ros.core.laws import (
+    ContinuousGains,
+    DiscreteFTSLaw,
+    DiscreteGains,
+    Limits,
+    SampledContinuousFTSLaw,
+)
 from dftc_ros.core.model import VehicleModel
 from dftc_ros.core.params import CONTROLLER
+from dftc_ros.core.trajectory import ReferencePoint
+
+
+def output_limit(max_thrust, max_tilt, gravity):
+    """The limit as a function of one force: (fx, fy, fz, clipped)."""
+    def limit(*force):
+        f, clipped = Limits(max_thrust, max_tilt).apply(np.array(force, dtype=float),
+                                                         np.array(gravity, dtype=float))
+        return (*f.tolist(), bool(clipped))
+    return limit
 
 forces = st.tuples(*(st.floats(-500.0, 500.0) for _ in range(3)))
 gravities = st.sampled_from([(0.0, 0.0, -9.81), (0.0, 0.0, 9.81), (1.0, -2.0, -9.0)])
@@ -55,9 +71,20 @@ def test_thrust_limit_after_the_tilt_limit_keeps_both(force, gravity, tilt, max_
     assert clipped or (fx, fy, fz) == force
 
 
-def test_no_limit_is_no_function_and_thrust_alone_is_saturate():
-    assert output_limit(0.0, 0.0, (0.0, 0.0, -9.81)) is None
+def test_no_limit_changes_nothing_and_thrust_alone_scales():
+    assert output_limit(0.0, 0.0, (0.0, 0.0, -9.81))(30.0, 0.0, 40.0) == (30.0, 0.0, 40.0, False)
     assert output_limit(10.0, 0.0, (0.0, 0.0, -9.81))(30.0, 0.0, 40.0) == (6.0, 0.0, 8.0, True)
+
+
+def test_limits_per_vehicle_apply_to_their_own_vehicle():
+    forces = np.array([[30.0, 0.0, 40.0], [30.0, 0.0, 40.0], [30.0, 0.0, 40.0]])
+    limited, clipped = Limits([0.0, 10.0, 0.0], [0.0, 0.0, 10.0]).apply(
+        forces, np.array([0.0, 0.0, -9.81]))
+    for i in range(3):
+        one = output_limit([0.0, 10.0, 0.0][i], [0.0, 0.0, 10.0][i], (0.0, 0.0, -9.81))(
+            30.0, 0.0, 40.0)
+        assert (*limited[i].tolist(), bool(clipped[i])) == one
+    assert clipped.tolist() == [False, True, True]
 
 
 MODEL = VehicleModel(4.0, 0.01, (0.0, 0.0, -9.81))
@@ -67,24 +94,24 @@ STATES = [((1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.6, 0.0), (0.012, 0.6, 0.004
 
 
 @pytest.mark.parametrize('make', [
-    lambda **kw: DiscreteFTSLaw(MODEL, DiscreteGains(), **kw),
-    lambda **kw: SampledContinuousFTSLaw(MODEL, ContinuousGains(), **kw)])
+    lambda *limits: DiscreteFTSLaw(MODEL, DiscreteGains(), Limits(*limits)),
+    lambda *limits: SampledContinuousFTSLaw(MODEL, ContinuousGains(), Limits(*limits))])
 @pytest.mark.parametrize('inputs', STATES)
 def test_a_law_with_a_tilt_limit_is_the_free_law_then_the_limit(make, inputs):
-    free = make().force_tuple(*inputs)
-    limited = make(max_thrust=60.0, max_tilt=20.0)
-    ours = limited.force_tuple(*inputs)
-    fx, fy, fz, clipped = output_limit(60.0, 20.0, MODEL.gravity)(*free[0])
-    assert ours[0] == (fx, fy, fz) and ours[7] == clipped
-    assert ours[1:7] == free[1:7]  # the certificate's values are the free law's
-    assert limited.force_from(*inputs).certificate.saturated == clipped
-    limited.max_tilt = 0.0  # the setter rebuilds the step functions
-    assert limited.force_tuple(*inputs)[0] == make(max_thrust=60.0).force_tuple(*inputs)[0]
+    b, v, *points = inputs
+    preview = tuple(ReferencePoint(np.array(d)) for d in points)
+    free = make().force(b, v, preview)
+    ours = make(60.0, 20.0).force(b, v, preview)
+    fx, fy, fz, clipped = output_limit(60.0, 20.0, MODEL.gravity)(*free.force)
+    assert ours.force.tolist() == [fx, fy, fz] and bool(ours.saturated) == clipped
+    for name in free._fields[1:-1]:  # the certificate's values are the free law's
+        np.testing.assert_array_equal(getattr(ours, name), getattr(free, name))
 
 
 def test_tilt_limit_needs_gravity_and_an_angle_below_90():
     with pytest.raises(InvalidParameterError, match='max_tilt needs a nonzero gravity'):
-        DiscreteFTSLaw(VehicleModel(4.0, 0.01, (0.0, 0.0, 0.0)), DiscreteGains(), max_tilt=30.0)
+        DiscreteFTSLaw(VehicleModel(4.0, 0.01, (0.0, 0.0, 0.0)), DiscreteGains(),
+                       Limits(max_tilt=30.0))
     for bad in (90.0, -1.0, float('nan')):
         with pytest.raises(InvalidParameterError, match='max_tilt'):
             CONTROLLER['max_tilt'].check(bad)

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dftc_ros.config import load_params, with_overrides
-from dftc_ros.core.factory import law_from, plant_from, trajectory_from
-from dftc_ros.core.simulate import simulate, steps_for
+from dftc_ros.config import load_params, scenario_of, with_overrides
+from dftc_ros.core.settings import steps_for
+from dftc_ros.core.simulate import run_scenario
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 CASES = {0.01: ('paper_dt0p01.yaml', 5.0), 0.05: ('paper_dt0p05.yaml', 10.0),
@@ -24,11 +24,7 @@ def run(file_name: str, scheme: str):
     key = (file_name, scheme)
     if key not in _runs:
         params = with_overrides(load_params(CONFIG / file_name), {'scheme': scheme})
-        law = law_from(params['fts_controller'])
-        plant, initial = plant_from(params['lgvi_plant'])
-        trajectory = trajectory_from(params['trajectory_publisher'])
-        result = simulate(law, plant, trajectory, initial, params['lgvi_plant']['t_final'],
-                          scheme)
+        result = run_scenario(scenario_of(params))
         _runs[key] = (result, result.summary())
     return _runs[key]
 
@@ -40,19 +36,19 @@ def test_config_is_the_paper_case(dt):
     params = load_params(CONFIG / file_name)
     plant, ctrl, traj = (params[n] for n in ('lgvi_plant', 'fts_controller',
                                              'trajectory_publisher'))
-    assert plant['dt'] == ctrl['dt'] == traj['dt'] == dt
-    assert plant['t_final'] == t_final
-    assert plant['mass'] == ctrl['mass'] == 4.0
-    assert plant['gravity'] == ctrl['gravity'] == (0.0, 0.0, 9.81)  # the paper's +g e3
-    assert plant['initial_position'] == (1.0, 0.0, 0.0)
-    assert plant['initial_velocity'] == (0.0, 0.0, 0.0)
-    assert (ctrl['P'], ctrl['beta'], ctrl['kappa']) == ((4.0,), 0.01, 0.009)
-    assert (ctrl['P_r'], ctrl['kappa_t']) == ((5.0,), 0.8)
-    assert ctrl['max_thrust'] == 0.0
-    assert traj['type'] == 'helix'
-    assert (traj['radius_x'], traj['radius_y'], traj['climb_rate']) == (0.4, 0.6, 0.4)
-    assert traj['omega'] == pytest.approx(np.pi, rel=1e-15)
-    assert traj['centre'] == (0.0, 0.0, 0.0)
+    assert plant.dt == ctrl.dt == traj.dt == dt
+    assert plant.t_final == t_final
+    assert plant.mass == ctrl.mass == 4.0
+    assert plant.gravity == ctrl.gravity == (0.0, 0.0, 9.81)  # the paper's +g e3
+    assert plant.initial_position == (1.0, 0.0, 0.0)
+    assert plant.initial_velocity == (0.0, 0.0, 0.0)
+    assert (ctrl.P, ctrl.beta, ctrl.kappa) == ((4.0,), 0.01, 0.009)
+    assert (ctrl.P_r, ctrl.kappa_t) == ((5.0,), 0.8)
+    assert ctrl.max_thrust == 0.0
+    assert traj.type == 'helix'
+    assert (traj.radius_x, traj.radius_y, traj.climb_rate) == (0.4, 0.6, 0.4)
+    assert traj.omega == pytest.approx(np.pi, rel=1e-15)
+    assert traj.centre == (0.0, 0.0, 0.0)
 
 
 @pytest.mark.parametrize('dt', sorted(CASES))
@@ -103,7 +99,7 @@ def test_enu_frame_needs_more_thrust_than_the_paper_frame():
     # it, so its transient peak is above the paper's 46 N: the frames are not cosmetic.
     enu_result, enu = run('enu_helix.yaml', 'discrete')
     params = load_params(CONFIG / 'enu_helix.yaml')
-    assert params['lgvi_plant']['gravity'] == params['fts_controller']['gravity'] == (
+    assert params['lgvi_plant'].gravity == params['fts_controller'].gravity == (
         0.0, 0.0, -9.81)
     paper = run(CASES[0.01][0], 'discrete')[1]
     assert enu['max_thrust'] > 46.0

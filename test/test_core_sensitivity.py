@@ -11,17 +11,15 @@ import copy
 from pathlib import Path
 
 import numpy as np
+import paper_form as ref
 import pytest
 
-from dftc_ros.config import load_params, with_overrides
-from dftc_ros.core import reference as ref
-from dftc_ros.core.certificate import ForceCommand
-from dftc_ros.core.discrete import DiscreteFTSLaw, DiscreteGains
-from dftc_ros.core.factory import law_from, plant_from, trajectory_from
+from dftc_ros.config import load_params, scenario_of, with_overrides
+from dftc_ros.core.laws import DiscreteFTSLaw, DiscreteGains, law_from
 from dftc_ros.core.model import State, VehicleModel
-from dftc_ros.core.plant import LGVIPlant
-from dftc_ros.core.simulate import simulate
-from dftc_ros.core.trajectory import Helix, Preview, ReferencePoint, Trajectory
+from dftc_ros.core.plant import LGVIPlant, plant_from
+from dftc_ros.core.simulate import run_scenario, simulate
+from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory, trajectory_from
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 CASES = {0.01: 'paper_dt0p01.yaml', 0.05: 'paper_dt0p05.yaml', 0.1: 'paper_dt0p1.yaml'}
@@ -33,10 +31,12 @@ def paper(dt: float, **overrides) -> dict:
 
 def run(params: dict, law=None, trajectory=None):
     """A paper-case run, optionally with another law or another preview source."""
+    if law is None and trajectory is None:
+        return run_scenario(scenario_of(params))
     law = law or law_from(params['fts_controller'])
     plant, initial = plant_from(params['lgvi_plant'])
     trajectory = trajectory or trajectory_from(params['trajectory_publisher'])
-    return simulate(law, plant, trajectory, initial, params['lgvi_plant']['t_final'])
+    return simulate(law, plant, trajectory, initial, params['lgvi_plant'].t_final)
 
 
 def final_error(result) -> float:
@@ -55,29 +55,25 @@ class AnalyticVelocityPreview(Trajectory):
         self.trajectory, self.mode = trajectory, mode
 
     def preview(self, k, dt, n=3):
-        exact = self.trajectory.preview(k, dt, n).points
-        d0 = np.array(exact[0].position)
-        d1 = d0 + dt * np.array(exact[0].velocity) if self.mode == 'both' else np.array(
-            exact[1].position)
-        d2 = d1 + dt * np.array(exact[1].velocity)
-        points = [ReferencePoint(tuple(map(float, d)), p.velocity, p.acceleration)
-                  for d, p in zip((d0, d1, d2), exact)]
-        return Preview(tuple(points), dt)
+        exact = self.trajectory.preview(k, dt, n)
+        d0 = exact[0].position
+        d1 = d0 + dt * exact[0].velocity if self.mode == 'both' else exact[1].position
+        d2 = d1 + dt * exact[1].velocity
+        return tuple(ReferencePoint(d, p.velocity, p.acceleration)
+                     for d, p in zip((d0, d1, d2), exact))
 
 
 class NegatedForce:
     """Mutant law: returns φ_k where F_k = -φ_k is due (the paper's sign convention missed)."""
 
     def __init__(self, law):
-        self.law, self.preview_points = law, law.preview_points
+        self.law, self.preview_points, self.scheme = law, law.preview_points, law.scheme
 
-    def force(self, state, preview):
-        command = self.law.force(state, preview)
-        return ForceCommand(tuple(-f for f in command.force), command.certificate)
+    def step(self, b, v, preview):
+        out = self.law.step(b, v, preview)
+        return out._replace(force=-out.force)
 
-    def force_from(self, *args):
-        command = self.law.force_from(*args)
-        return ForceCommand(tuple(-f for f in command.force), command.certificate)
+    force = step
 
 
 def mutated_gains(gains: DiscreteGains, **fields) -> DiscreteGains:
@@ -113,7 +109,7 @@ def test_analytic_desired_velocity_stalls_at_millimetres(dt, mode):
 @pytest.mark.parametrize('dt', sorted(CASES))
 def test_gravity_sign_mismatch_breaks_convergence(dt):
     params = paper(dt)
-    flipped = dict(params['fts_controller'], gravity=(0.0, 0.0, -9.81))
+    flipped = params['fts_controller'].changed({'gravity': (0.0, 0.0, -9.81)}, running=False)
     mutant = run(params, law=law_from(flipped))
     assert final_error(mutant) > 0.1
     # Flipping it in the plant as well is a consistent (ENU) set-up, and converges again.
@@ -150,7 +146,7 @@ def test_the_exponent_decides_the_binding_case(p, meets):
 # one step: the identity check of test_core_identities.py rejects every mutant ----------------
 
 MODEL = VehicleModel(4.0, 0.05, (0.0, 0.0, 9.81))
-GAINS = DiscreteGains((4.0,), 0.01, 0.009, 1.2)
+GAINS = DiscreteGains(4.0, 0.01, 0.009, 1.2)
 HELIX = Helix()
 
 
@@ -162,15 +158,16 @@ def surface_defect(law, model=MODEL, gains=GAINS, k=7, offset=(0.05, -0.03, 0.02
     grid positions of the helix, not taken from the law, so a mutant cannot vouch for itself.
     """
     dt = model.dt
-    exact = [np.array(p.position) for p in HELIX.preview(k, dt, 4).points]
+    exact = [p.position for p in HELIX.preview(k, dt, 4)]
     here = HELIX.sample(k * dt)
-    b = np.array(here.position) + offset
-    v = np.array(here.velocity) + velocity_offset
+    b = here.position + offset
+    v = here.velocity + velocity_offset
     preview = preview_source.preview(k, dt, 3)
-    command = law.force(State(tuple(b), tuple(v)), preview)
-    following = LGVIPlant(model).step(State(tuple(b), tuple(v)), tuple(command.force))
+    force = law.force(b, v, preview)
+    force = getattr(force, 'force', force)
+    following = LGVIPlant(model).step(State(b, v), force)
     e0, e1 = b - exact[0], b + dt * v - exact[1]
-    b1, v1 = np.array(following.position), np.array(following.velocity)
+    b1, v1 = following.position, following.velocity
     e2 = b1 + dt * v1 - exact[2]
     l0 = ref.surface(e0, e1, gains.P, gains.beta, gains.p)
     l1 = ref.surface(e1, e2, gains.P, gains.beta, gains.p)
@@ -178,19 +175,16 @@ def surface_defect(law, model=MODEL, gains=GAINS, k=7, offset=(0.05, -0.03, 0.02
     return float(np.linalg.norm(l1 - contraction * l0) / np.linalg.norm(l0))
 
 
-class _Forced:
-    """A reference law as a ``force(state, preview)`` returning a ForceCommand-like value."""
+class _Oracle:
+    """The paper-form discrete force of test/paper_form.py as a law."""
 
-    def __init__(self, law):
-        self.law = law
-
-    def force(self, state, preview):
-        return ForceCommand(tuple(self.law.force(state, preview)), None)
+    def force(self, b, v, preview):
+        return ref.discrete_force(MODEL, GAINS, b, v, *(p.position for p in preview))
 
 
 def test_real_laws_pass_the_one_step_check():
     assert surface_defect(DiscreteFTSLaw(MODEL, GAINS)) <= 1e-12
-    assert surface_defect(_Forced(ref.ReferenceDiscreteLaw(MODEL, GAINS))) <= 1e-12
+    assert surface_defect(_Oracle()) <= 1e-12
 
 
 MUTANTS = {

@@ -10,14 +10,20 @@ import numpy as np
 import pytest
 
 from dftc_ros.config import load_params
-from dftc_ros.core.continuous import ContinuousGains, SampledContinuousFTSLaw
-from dftc_ros.core.discrete import DiscreteFTSLaw, DiscreteGains
 from dftc_ros.core.errors import DftcError, InvalidParameterError, InvalidStateError, PreviewError
-from dftc_ros.core.factory import law_from
+from dftc_ros.core.laws import (
+    ContinuousGains,
+    DiscreteFTSLaw,
+    DiscreteGains,
+    Limits,
+    SampledContinuousFTSLaw,
+    law_from,
+)
 from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant
 from dftc_ros.core.simulate import simulate
-from dftc_ros.core.trajectory import Circle, Helix, Hover, Preview, ReferencePoint, grid_index
+from dftc_ros.core.timing import dt_nanoseconds, sample_index
+from dftc_ros.core.trajectory import Circle, Helix, Hover, ReferencePoint
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 NAN, INF = math.nan, math.inf
@@ -52,10 +58,19 @@ def test_bad_gain_matrix_is_refused(gain, value, message):
 
 
 def test_full_spd_matrix_is_accepted():
-    matrix = (4.0, 1.0, 0.0, 1.0, 3.0, 0.5, 0.0, 0.5, 2.0)
-    assert DiscreteGains(matrix).P == matrix
-    assert DiscreteGains([[4.0, 1.0, 0.0], [1.0, 3.0, 0.5], [0.0, 0.5, 2.0]]).P == matrix
-    assert DiscreteGains((1.0, 2.0, 3.0)).P == (1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 3.0)
+    matrix = np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 0.5], [0.0, 0.5, 2.0]])
+    np.testing.assert_array_equal(DiscreteGains(matrix.reshape(-1)).P, matrix)
+    np.testing.assert_array_equal(DiscreteGains(matrix.tolist()).P, matrix)
+    np.testing.assert_array_equal(DiscreteGains((1.0, 2.0, 3.0)).P, np.diag([1.0, 2.0, 3.0]))
+
+
+def test_one_gain_per_vehicle_is_checked_per_vehicle():
+    gains = DiscreteGains(np.array([[1.0, 2.0, 3.0], [4.0, 4.0, 4.0]]), [0.01, 0.02])
+    assert gains.P.shape == (2, 3, 3) and gains.beta.tolist() == [0.01, 0.02]
+    with pytest.raises(InvalidParameterError, match=r"vehicle 1: parameter 'beta' = -1"):
+        DiscreteGains(4.0, [0.01, -1.0])
+    with pytest.raises(InvalidParameterError, match=r'gain P of vehicle 1 must be positive'):
+        DiscreteGains(np.array([[1.0, 2.0, 3.0], [1.0, -1.0, 1.0]]))
 
 
 @pytest.mark.parametrize('build, message', [
@@ -95,7 +110,7 @@ def test_exponent_just_inside_the_open_interval_is_accepted():
     (lambda: VehicleModel(gravity=(0.0, 0.0, INF)), r"parameter 'gravity'\[2\] must be finite"),
     (lambda: VehicleModel(gravity=(0.0, 9.81)), r"parameter 'gravity' has 2 elements; it "
                                                 r'needs 3'),
-    (lambda: DiscreteFTSLaw(VehicleModel(), DiscreteGains(), max_thrust=-1.0),
+    (lambda: DiscreteFTSLaw(VehicleModel(), DiscreteGains(), Limits(max_thrust=-1.0)),
      r"parameter 'max_thrust' = -1 is outside \[0"),
 ])
 def test_bad_model_is_refused(build, message):
@@ -119,8 +134,8 @@ def test_bad_state_is_refused(position, velocity, message):
 
 
 @pytest.mark.parametrize('build, message', [
-    (lambda: Hover((NAN, 0.0, 0.0)), r'hover position is not finite: \(nan'),
-    (lambda: Hover((0.0, INF, 0.0)), r'hover position is not finite: \(0.0, inf'),
+    (lambda: Hover((NAN, 0.0, 0.0)), r"parameter 'centre'\[0\] must be finite, got nan"),
+    (lambda: Hover((0.0, INF, 0.0)), r"parameter 'centre'\[1\] must be finite, got inf"),
     (lambda: Helix(centre=(0.0, INF, 0.0)), r"parameter 'centre'\[1\] must be finite, got inf"),
     (lambda: Helix(radius_x=NAN), r"parameter 'radius_x' must be finite, got nan"),
     (lambda: Helix(climb_rate=-INF), r"parameter 'climb_rate' must be finite, got -inf"),
@@ -140,33 +155,26 @@ def test_non_finite_reference_is_refused(build, message):
 def test_non_finite_point_in_a_hand_built_preview_raises_not_returns(law, bad, index):
     # A Preview built by hand is not checked point by point (the ROS conversions and the
     # trajectories check theirs); the law still refuses to return a non-finite force.
-    zero = (0.0, 0.0, 0.0)
+    zero = np.zeros(3)
     points = [ReferencePoint(zero, zero, zero)] * 3
     if law.preview_points == 1:       # continuous: b_d, v_d or a_d at t_k is bad
         fields = [zero] * 3
-        fields[index] = (bad, 0.0, 0.0)
+        fields[index] = np.array((bad, 0.0, 0.0))
         points[0] = ReferencePoint(*fields)
     else:                             # discrete: b^d at t_k, t_{k+1} or t_{k+2} is bad
-        points[index] = ReferencePoint((bad, 0.0, 0.0), zero, zero)
-    with pytest.raises(InvalidStateError, match=r'law gave a non-finite force \('):
-        law.force(State((1.0, 0.0, 0.0), zero), Preview(tuple(points), 0.01))
+        points[index] = ReferencePoint(np.array((bad, 0.0, 0.0)), zero, zero)
+    with pytest.raises(InvalidStateError, match=r'law gave a non-finite force \['):
+        law.force((1.0, 0.0, 0.0), zero, tuple(points))
 
 
 def test_preview_shorter_than_the_law_needs_is_refused():
-    state = State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    b, v = (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     discrete = DiscreteFTSLaw(VehicleModel(), DiscreteGains())
-    with pytest.raises(PreviewError, match=r'preview has 2 points; this law needs 3'):
-        discrete.force(state, Helix().preview(0, 0.01, 2))
+    with pytest.raises(PreviewError, match=r'preview has 2 points; the discrete law needs 3'):
+        discrete.force(b, v, Helix().preview(0, 0.01, 2))
     continuous = SampledContinuousFTSLaw(VehicleModel(), ContinuousGains())
-    with pytest.raises(PreviewError, match=r'preview has 0 points; this law needs 1'):
-        continuous.force(state, Preview((), 0.01))
-
-
-def test_preview_on_another_grid_is_refused():
-    law = DiscreteFTSLaw(VehicleModel(dt=0.01), DiscreteGains())
-    with pytest.raises(PreviewError, match=r'preview step 0.02 s differs from the model Δt '
-                                           r'0.01 s'):
-        law.force(State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), Helix().preview(0, 0.02, 3))
+    with pytest.raises(PreviewError, match=r'preview has 0 points; the continuous law needs 1'):
+        continuous.force(b, v, ())
 
 
 @pytest.mark.parametrize('dt', [0.0, -0.01, NAN])
@@ -175,10 +183,12 @@ def test_preview_step_must_be_positive(dt):
         Helix().preview(0, dt, 3)
 
 
-def test_time_off_the_grid_is_refused():
-    assert grid_index(0.03, 0.01) == 3
-    with pytest.raises(PreviewError, match=r't = 0.015 s is not on the Δt = 0.01 s grid'):
-        grid_index(0.015, 0.01)
+def test_a_stamp_off_the_grid_is_refused():
+    dt_ns = dt_nanoseconds(0.01)
+    assert sample_index(30_000_000, dt_ns) == 3
+    assert sample_index(30_000_009, dt_ns) == 3       # within Δt/1000
+    with pytest.raises(PreviewError, match=r'stamp 0.015000000 s is not on the Δt = 0.01 s'):
+        sample_index(15_000_000, dt_ns)
 
 
 # parameter files --------------------------------------------------------------------------
@@ -198,6 +208,13 @@ def test_bundled_files_load(tmp_path):
         params = load_params(path)
         assert set(params) == {'lgvi_plant', 'fts_controller', 'trajectory_publisher'}
         law_from(params['fts_controller'])
+
+
+def test_a_typo_in_a_section_names_the_closest_parameter(tmp_path):
+    path = write(tmp_path, paper_text().replace('    beta: 0.01\n', '    betta: 0.01\n', 1))
+    with pytest.raises(InvalidParameterError, match=r"unknown parameter 'betta'; did you mean "
+                                                    r"'beta'\?"):
+        load_params(path)
 
 
 @pytest.mark.parametrize('old, new, message', [
@@ -223,8 +240,7 @@ def test_bad_parameter_file_is_refused(tmp_path, old, new, message):
     assert old in text
     path = write(tmp_path, text.replace(old, new, 1))
     with pytest.raises(InvalidParameterError, match=message):
-        params = load_params(path)
-        law_from(params['fts_controller'])    # P's SPD check happens when the law is built
+        load_params(path)
 
 
 def test_parameter_file_errors_name_the_file(tmp_path):
@@ -266,9 +282,9 @@ def test_missing_parameter_file_is_refused(tmp_path):
 def test_wildcard_section_feeds_every_node_that_declares_the_name(tmp_path):
     path = write(tmp_path, '/**:\n  ros__parameters:\n    dt: 0.05\n    mass: 2.0\n')
     params = load_params(path)
-    assert params['lgvi_plant']['dt'] == params['fts_controller']['dt'] == 0.05
-    assert params['trajectory_publisher']['dt'] == 0.05
-    assert params['lgvi_plant']['mass'] == params['fts_controller']['mass'] == 2.0
+    assert params['lgvi_plant'].dt == params['fts_controller'].dt == 0.05
+    assert params['trajectory_publisher'].dt == 0.05
+    assert params['lgvi_plant'].mass == params['fts_controller'].mass == 2.0
 
 
 # singular points --------------------------------------------------------------------------
@@ -282,11 +298,11 @@ def test_hover_at_the_setpoint_at_rest_gives_the_hover_force(gravity, dt):
     state, preview = State(setpoint, (0.0, 0.0, 0.0)), Hover(setpoint).preview(0, dt, 3)
     for law in (DiscreteFTSLaw(model, DiscreteGains()),
                 SampledContinuousFTSLaw(model, ContinuousGains())):
-        command = law.force(state, preview)
-        assert all(math.isfinite(f) for f in command.force)
+        command = law.force(state.position, state.velocity, preview)
+        assert np.isfinite(command.force).all()
         np.testing.assert_allclose(command.force, model.hover_force, rtol=1e-15, atol=1e-12)
-        assert command.certificate.lyapunov == 0.0
-        assert command.certificate.lyapunov_next == 0.0
+        assert command.lyapunov == 0.0
+        assert command.lyapunov_next == 0.0
     # ... and the vehicle stays there.
     run = simulate(DiscreteFTSLaw(model, DiscreteGains()), LGVIPlant(model), Hover(setpoint),
                    state, 20 * dt)
@@ -298,24 +314,24 @@ def test_start_on_the_helix_gives_the_feed_forward_force():
     # b_0 = b^d_0 and v_0 = (b^d_1 - b^d_0)/Δt: b̃_0 = b̃_1 = 0 and l_0 = 0; the force is the
     # pure feed-forward m (b^d_2 - 2 b^d_1 + b^d_0)/Δt² - m g.
     model, helix = VehicleModel(4.0, 0.05, PAPER), Helix()
-    d0, d1, d2 = (np.array(p.position) for p in helix.preview(0, 0.05, 3).points)
-    state = State(tuple(d0), tuple((d1 - d0) / 0.05))
-    command = DiscreteFTSLaw(model, DiscreteGains()).force(state, helix.preview(0, 0.05, 3))
+    d0, d1, d2 = (p.position for p in helix.preview(0, 0.05, 3))
+    command = DiscreteFTSLaw(model, DiscreteGains()).force(d0, (d1 - d0) / 0.05,
+                                                           helix.preview(0, 0.05, 3))
     feed_forward = 4.0 * ((d2 - 2 * d1 + d0) / 0.05 ** 2 - np.array(PAPER))
     np.testing.assert_allclose(command.force, feed_forward, rtol=1e-12, atol=1e-9)
-    assert command.certificate.lyapunov == 0.0
+    assert command.lyapunov == 0.0
 
 
 def singular_start(name: str, dt: float):
     """(initial state, trajectory) of three ways to meet b̃_k = 0 with b̃_{k+1} ≠ 0."""
     helix = Helix()
-    d0, d1 = (np.array(p.position) for p in helix.preview(0, dt, 2).points)
+    d0, d1 = (p.position for p in helix.preview(0, dt, 2))
     return {
         # on the helix with its discrete velocity: b̃_k = 0 exactly until, at t = 0.5 s,
         # rounding leaves b̃_k = 0 but b̃_{k+1} ~ 1e-17 m
-        'flying exactly on the helix': (State(tuple(d0), tuple((d1 - d0) / dt)), helix),
+        'flying exactly on the helix': (State(d0, (d1 - d0) / dt), helix),
         # initial_position = the helix start (0, 0.6, 0), at rest: b̃_0 = 0, b̃_1 = -Δt v^d_0
-        'at rest on the helix start': (State(tuple(d0), (0.0, 0.0, 0.0)), helix),
+        'at rest on the helix start': (State(d0, (0.0, 0.0, 0.0)), helix),
         # passing through a hover setpoint at 1 m/s: b̃_0 = 0, b̃_1 = Δt v_0
         'through the setpoint at 1 m/s': (State((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
                                           Hover((0.0, 0.0, 0.0))),
@@ -341,25 +357,25 @@ def test_zero_position_error_with_motion_gives_a_sane_force(name, dt, t_final):
 def test_max_thrust_clips_and_flags(scheme):
     model = VehicleModel(4.0, 0.01, PAPER)
     state, preview = State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), Helix().preview(0, 0.01, 3)
-    make = {'discrete': lambda limit: DiscreteFTSLaw(model, DiscreteGains(), limit),
+    make = {'discrete': lambda limit: DiscreteFTSLaw(model, DiscreteGains(), Limits(limit)),
             'continuous': lambda limit: SampledContinuousFTSLaw(model, ContinuousGains(),
-                                                                limit)}[scheme]
-    free = make(0.0).force(state, preview)
-    assert not free.certificate.saturated
+                                                                Limits(limit))}[scheme]
+    free = make(0.0).force(state.position, state.velocity, preview)
+    assert not free.saturated
     wanted = np.array(free.force)
     limit = 0.5 * np.linalg.norm(wanted)
-    clipped = make(limit).force(state, preview)
-    assert clipped.certificate.saturated
+    clipped = make(limit).force(state.position, state.velocity, preview)
+    assert clipped.saturated
     np.testing.assert_allclose(np.linalg.norm(clipped.force), limit, rtol=1e-14)
     np.testing.assert_allclose(clipped.force, wanted * 0.5, rtol=1e-14)   # same direction
-    loose = make(2.0 * np.linalg.norm(wanted)).force(state, preview)
-    assert not loose.certificate.saturated
-    assert loose.force == free.force
+    loose = make(2.0 * np.linalg.norm(wanted)).force(state.position, state.velocity, preview)
+    assert not loose.saturated
+    np.testing.assert_array_equal(loose.force, free.force)
 
 
 def test_clipping_is_recorded_in_a_run():
     model = VehicleModel(4.0, 0.01, PAPER)
-    run = simulate(DiscreteFTSLaw(model, DiscreteGains(), max_thrust=41.0), LGVIPlant(model),
+    run = simulate(DiscreteFTSLaw(model, DiscreteGains(), Limits(41.0)), LGVIPlant(model),
                    Helix(), State((1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), 5.0)
     thrust = np.linalg.norm(run.force, axis=1)
     assert run.saturated.any() and not run.saturated.all()

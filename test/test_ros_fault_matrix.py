@@ -19,8 +19,12 @@ from nav_msgs.msg import Odometry
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dftc_ros.config import load_params
-from dftc_ros.core.factory import law_from, plant_from, trajectory_from
+from dftc_ros.core.laws import law_from
+from dftc_ros.core.model import State
+from dftc_ros.core.plant import plant_from
 from dftc_ros.core.simulate import simulate
+from dftc_ros.core.timing import dt_nanoseconds
+from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
 
@@ -28,7 +32,7 @@ pytestmark = pytest.mark.ros
 
 PAPER = os.path.join(CONFIG, 'paper_dt0p01.yaml')
 DT = 0.01
-DT_NS = cv.dt_nanoseconds(DT)
+DT_NS = dt_nanoseconds(DT)
 MAX_THRUST = 100.0
 FRAME = 'odom_ned'
 
@@ -57,8 +61,8 @@ class Bench:
         self.probe.matched(self.force_sub, self.diag_sub)
 
     def reference(self, k, n=5, frame=FRAME):
-        return cv.preview_to_trajectory(self.trajectory.preview(k, DT, n).points, k * DT_NS,
-                                        DT_NS, frame)
+        return cv.preview_to_trajectory(self.trajectory.preview(k, DT, n), k * DT_NS, DT_NS,
+                                        frame)
 
     def odometry(self, k, stamp_ns=None):
         state = self.run_state(k)
@@ -66,8 +70,7 @@ class Bench:
                                     FRAME, 'base_link_frd')
 
     def run_state(self, k):
-        from dftc_ros.core.model import State
-        return State(tuple(self.run.position[k]), tuple(self.run.velocity[k]))
+        return State(self.run.position[k], self.run.velocity[k])
 
     def forces_at(self, stamp_ns):
         return [f for f in list(self.forces) if cv.from_time(f.header.stamp) == stamp_ns]

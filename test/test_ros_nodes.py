@@ -14,7 +14,9 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from dftc_ros.config import load_params, with_overrides
-from dftc_ros.core.factory import law_from, trajectory_from
+from dftc_ros.core.laws import law_from
+from dftc_ros.core.timing import dt_nanoseconds, sample_index
+from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
 
 pytestmark = pytest.mark.ros
@@ -59,8 +61,9 @@ def call(request, timeout=15.0, attempts=3):
 def expected_force(settings, odom, dt):
     law = law_from(settings)
     traj = trajectory_from(load_params(PAPER)['trajectory_publisher'])
-    k = cv.stamp_index(cv.from_time(odom.header.stamp), cv.dt_nanoseconds(dt))
-    return law.force(cv.odometry_to_state(odom), traj.preview(k, dt, 3)).force
+    k = sample_index(cv.from_time(odom.header.stamp), dt_nanoseconds(dt))
+    state = cv.odometry_to_state(odom)
+    return law.force(state.position, state.velocity, traj.preview(k, dt, 3)).force
 
 
 def test_gain_change_mid_run_shapes_the_next_force(launch, probe):
@@ -78,7 +81,7 @@ def test_gain_change_mid_run_shapes_the_next_force(launch, probe):
     k_set = max(by_stamp(forces))
     wait_until(lambda: max(by_stamp(forces)) > k_set + 30 * 10_000_000, 30, 'more forces')
     settings = load_params(PAPER)['fts_controller']
-    new = dict(settings, beta=0.05)
+    new = settings.changed({'beta': 0.05})
     odom_by, force_by = by_stamp(odoms), by_stamp(forces)
     later = sorted(s for s in force_by if s > k_set + 10 * 10_000_000 and s in odom_by)
     assert later, (k_set, sorted(force_by)[-5:], sorted(odom_by)[-5:])
@@ -89,28 +92,34 @@ def test_gain_change_mid_run_shapes_the_next_force(launch, probe):
         assert got != pytest.approx(expected_force(settings, odom, 0.01), rel=1e-6)
 
 
-@pytest.mark.parametrize('name, value, reason', [
-    ('p', 2.5, r"\bp'? (=|out of range)"),
-    ('beta', -1.0, r"\bbeta'? (=|out of range)"),
-    ('kappa', 0.0, r"'kappa' = 0 is outside \(0"),
-    ('P', [1.0, 2.0], "'P' has 2 elements; it needs 1 or 3 or 9"),
-    ('P', [-4.0], 'positive definite'),
-    ('P', [1.0, 2.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], 'symmetric'),
-    ('mass', 5.0, 'read-only'),
-    ('dt', 0.02, 'read-only'),
-    ('scheme', 'pid', "'scheme'"),
-    ('beta', 'fast', "'beta' must be a number"),
-    ('max_tilt', 90.0, r"'max_tilt' = 90 is outside \[0, 90\)"),
-])
-def test_invalid_parameter_set_is_refused_with_a_reason(launch, probe, name, value, reason):
-    launch('fts_controller', '--params-file', PAPER)
+def test_parameter_service_refuses_with_reasons_and_takes_integers_as_doubles(
+        launch, probe, tmp_path):
+    # every refusal rule is tested without processes (test_parameters.py); here, that the
+    # node answers ``ros2 param set`` with them, and that declared types hold: an integer in
+    # the YAML or from ``ros2 param set`` is taken as the double parameter it is given for
+    shared = ('/**:\n  ros__parameters:\n    robot_name: x500\n'
+              '    qos_overrides:\n      /odom:\n        subscription:\n          depth: 5\n')
+    params = tmp_path / 'params.yaml'
+    params.write_text(shared + open(PAPER).read().replace('    beta: 0.01', '    beta: 1')
+                      .replace('    P: [4.0]', '    P: [4]'))
+    launch('fts_controller', '--params-file', str(params))
     client = AsyncParameterClient(probe.node, 'fts_controller')
     assert client.wait_for_services(15.0)
-    result = call(lambda: client.set_parameters([Parameter(name, value=value)])).results[0]
-    assert not result.successful
-    assert re.search(reason, result.reason), result.reason
+    beta, P = call(lambda: client.get_parameters(['beta', 'P'])).values
+    assert (beta.type, beta.double_value) == (Parameter.Type.DOUBLE.value, 1.0)
+    assert (P.type, list(P.double_array_value)) == (Parameter.Type.DOUBLE_ARRAY.value, [4.0])
+    for name, value, reason in [('p', 2.5, r"\bp'? (=|out of range)"),
+                                ('P', [-4.0], 'positive definite'),
+                                ('mass', 5.0, 'read-only'),
+                                ('scheme', 'pid', "'scheme'")]:
+        result = call(lambda: client.set_parameters([Parameter(name, value=value)])).results[0]
+        assert not result.successful, name
+        assert re.search(reason, result.reason), result.reason
+    result = call(lambda: client.set_parameters([Parameter('beta', value=2)])).results[0]
+    assert result.successful, result.reason
     current = call(lambda: client.get_parameters(['beta', 'p', 'mass'])).values
-    assert [v.double_value for v in current] == [0.01, 1.2, 4.0]
+    assert [(v.type, v.double_value) for v in current] == [
+        (Parameter.Type.DOUBLE.value, x) for x in (2.0, 1.2, 4.0)]
 
 
 def test_namespaced_vehicles_fly_their_own_trajectories(launch, probe):
@@ -120,10 +129,10 @@ def test_namespaced_vehicles_fly_their_own_trajectories(launch, probe):
     sub2, odom2 = probe.collect(Odometry, '/uav2/odom')
     probe.matched(sub1, sub2)
     wait_until(lambda: len(odom1) > 400 and len(odom2) > 400, 60, 'both vehicles to fly 4 s')
-    dt_ns = cv.dt_nanoseconds(0.01)
+    dt_ns = dt_nanoseconds(0.01)
     helix = trajectory_from(load_params(ENU)['trajectory_publisher'])
     last1 = max(list(odom1), key=lambda m: cv.from_time(m.header.stamp))
-    k1 = cv.stamp_index(cv.from_time(last1.header.stamp), dt_ns)
+    k1 = sample_index(cv.from_time(last1.header.stamp), dt_ns)
     b1 = cv.odometry_to_state(last1).position
     assert b1 == pytest.approx(helix.sample(k1 * 0.01).position, abs=1e-6)
     b2 = cv.odometry_to_state(list(odom2)[-1]).position
@@ -141,27 +150,41 @@ def test_node_stops_cleanly_on_signal(launch, probe, name, sig):
 
 
 @pytest.mark.parametrize('old, new, named', [
-    ('    beta: 0.01', '    betta: 0.02', "'betta'"),
-    ('    p: 1.2', '    p: 3.0', "'p'"),
+    ('    beta: 0.01', '    betta: 0.02', "unknown parameter 'betta'; did you mean 'beta'?"),
+    ('    p: 1.2', '    p: 3.0', "'p' = 3 is outside (1, 2)"),
     ('    P: [4.0]', '    P: [1.0, 2.0]', "'P'"),
     ('    scheme: discrete', '    scheme: pid', "'scheme'"),
-    ('    beta: 0.01', '    beta: fast', "'beta'"),
+    ('    beta: 0.01', '    beta: fast', "'beta' must be a number"),
+    (None, None, "parameters file 'missing.yaml' cannot be read"),
+    ('    beta: 0.01', '    beta: [1', 'is not valid YAML'),
+    ('    gravity: [0.0, 0.0, 9.81]', '    gravity: [0, 0, 9.81]', 'mixes types'),
 ])
-def test_bad_yaml_exits_at_start_up_naming_the_key(launch, tmp_path, old, new, named):
-    text = open(PAPER).read()
-    assert old in text
+def test_bad_yaml_exits_at_start_up_in_one_line_naming_the_key(launch, tmp_path, old, new,
+                                                                named):
+    # start-up needs no DDS, but the exit code and the output are a process's
     bad = tmp_path / 'bad.yaml'
-    bad.write_text(text.replace(old, new))
+    if old is None:
+        bad = 'missing.yaml'
+    else:
+        text = open(PAPER).read()
+        assert old in text
+        bad.write_text(text.replace(old, new))
     process = launch('fts_controller', '--params-file', str(bad))
     assert process.proc.wait(20) == 2
-    log = process.log_path.read_text()
-    assert named in log
-    assert 'Traceback' not in log
+    lines = process.log_path.read_text().strip().splitlines()
+    assert len(lines) == 1 and named in lines[0], lines
+
+
+def test_unknown_key_given_with_dash_p_exits_naming_the_closest(launch):
+    process = launch('fts_controller', '--params-file', PAPER, '-p', 'kapa:=0.1')
+    assert process.proc.wait(20) == 2
+    assert process.log_path.read_text().strip() == (
+        "fts_controller: unknown parameter 'kapa'; did you mean 'kappa'?")
 
 
 def test_override_params_reach_the_core(tmp_path):
     params = with_overrides(load_params(PAPER), {'beta': 0.5})
-    assert params['fts_controller']['beta'] == 0.5
+    assert params['fts_controller'].beta == 0.5
 
 
 def test_five_vehicles_one_controller_killed_the_others_fly_on(launch, probe, fault_matrix):
@@ -191,7 +214,7 @@ def test_five_vehicles_one_controller_killed_the_others_fly_on(launch, probe, fa
     helix = trajectory_from(load_params(ENU)['trajectory_publisher'])
     for ns in others:  # exactly as a vehicle alone would: converged to the helix
         last = max(list(subs[ns][1]), key=lambda m: cv.from_time(m.header.stamp))
-        k = cv.stamp_index(cv.from_time(last.header.stamp), cv.dt_nanoseconds(0.01))
+        k = sample_index(cv.from_time(last.header.stamp), dt_nanoseconds(0.01))
         assert cv.odometry_to_state(last).position == pytest.approx(
             helix.sample(k * 0.01).position, abs=1e-9), ns
     fault_matrix.add('process', 'kill -9 one controller of five namespaced lockstep vehicles',
@@ -213,7 +236,7 @@ def test_reference_windows_stay_ahead_of_a_decimated_clock(launch, probe, gap):
     clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
     wait_until(lambda: clock_pub.get_subscription_count() > 0, 20, 'the publisher to match')
     probe.matched(sub)
-    dt_ns = cv.dt_nanoseconds(0.01)
+    dt_ns = dt_nanoseconds(0.01)
     covered = set()
     for k in range(0, 200, gap):
         clock_pub.publish(cv.clock(k * dt_ns))
@@ -238,7 +261,7 @@ def test_tilt_limit_caps_every_force_the_controller_publishes(launch, probe):
     force_sub, forces = probe.collect(WrenchStamped, '/force_setpoint')
     probe.matched(odom_sub, force_sub)
     wait_until(lambda: len(by_stamp(forces)) > 40, 30, 'the closed loop to run')
-    settings = dict(load_params(PAPER)['fts_controller'], max_tilt=5.0)
+    settings = load_params(PAPER)['fts_controller'].changed({'max_tilt': 5.0})
     odom_by, force_by = by_stamp(odoms), by_stamp(forces)
     tilts = []
     for stamp in sorted(s for s in force_by if s in odom_by)[:40]:

@@ -9,20 +9,12 @@ import pytest
 from conftest import CONFIG
 from rosbags.rosbag2 import Reader
 
-from dftc_ros.config import load_params, with_overrides
-from dftc_ros.core.factory import law_from, plant_from, trajectory_from
-from dftc_ros.core.simulate import simulate
+from dftc_ros.config import load_params, scenario_of, with_overrides
+from dftc_ros.core.simulate import run_scenario
 from dftc_ros.sim.orchestrate import ros_run
 from dftc_ros.sim.recorder import header_stamp_ns
 
 pytestmark = pytest.mark.ros
-
-
-def offline(params):
-    plant, initial = plant_from(params['lgvi_plant'])
-    return simulate(law_from(params['fts_controller']), plant,
-                    trajectory_from(params['trajectory_publisher']), initial,
-                    params['lgvi_plant']['t_final'])
 
 
 @pytest.mark.parametrize('scheme', ['discrete', 'continuous'])
@@ -30,12 +22,16 @@ def test_ros_run_equals_offline_run(tmp_path, scheme):
     params = with_overrides(load_params(os.path.join(CONFIG, 'paper_dt0p05.yaml')),
                             {'scheme': scheme})
     ros = ros_run(params, tmp_path, quiet=True, timeout=90)
-    ref = offline(params)
+    ref = run_scenario(scenario_of(params))
     assert ros.t.shape == ref.t.shape == (201,)
     assert np.max(np.abs(ros.position - ref.position)) <= 1e-12
     assert np.max(np.abs(ros.force - ref.force)) <= 1e-9
     np.testing.assert_allclose(ros.lyapunov, ref.lyapunov, rtol=1e-12, atol=1e-300)
+    np.testing.assert_array_equal(ros.saturated, ref.saturated)
     summary = ros.summary()
+    # the recorder's figures of merit are the offline run's (the same metrics_of)
+    assert summary['samples'] == ref.summary()['samples'] == 201
+    assert summary['settling_time'] == ref.summary()['settling_time']
     if scheme == 'discrete':  # Table I targets hold over topics
         assert summary['dV_max'] <= 1e-20
         assert summary['final_position_error'] <= 1e-9
@@ -55,7 +51,7 @@ def test_bag_is_a_rosbag2_mcap_with_every_topic(tmp_path):
     for topic in ('/odom', '/force_setpoint', '/reference', '/certificate'):
         assert counts[topic] >= (1 if topic == '/reference' else 31), (topic, counts[topic])
     # /clock every clock_decimation = 10 steps, and at the last step
-    assert params['lgvi_plant']['clock_decimation'] == 10
+    assert params['lgvi_plant'].clock_decimation == 10
     with Reader(bag) as reader:
         ticks = {round(header_stamp_ns(raw) / 1e8) for c, _, raw in reader.messages()
                  if c.topic == '/clock'}

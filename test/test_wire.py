@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
 from hypothesis import given, settings
@@ -17,7 +18,8 @@ from dftc_ros.ros import conversions, wire
 DT_NS = 10_000_000
 finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
 vectors = st.tuples(finite, finite, finite)
-points = st.builds(ReferencePoint, vectors, vectors, vectors)
+arrays = vectors.map(np.array)
+points = st.builds(ReferencePoint, arrays, arrays, arrays)
 frames = st.text(st.characters(min_codepoint=33, max_codepoint=0x2FF), max_size=12)
 
 
@@ -40,8 +42,11 @@ def test_decoded_trajectory_gives_the_same_preview(window, k):
     ours = conversions.trajectory_to_preview(wire.decode(data, wire.TRAJECTORY), DT_NS, 1e7)
     theirs = conversions.trajectory_to_preview(
         deserialize_message(data, MultiDOFJointTrajectory), DT_NS, 1e7)
-    assert ours == theirs
-    assert sorted(ours) == list(range(k, k + len(window)))
+    assert sorted(ours) == sorted(theirs) == list(range(k, k + len(window)))
+    for j, sent in zip(sorted(ours), window):
+        for name in ('position', 'velocity', 'acceleration'):
+            assert np.array_equal(getattr(ours[j], name), getattr(theirs[j], name))
+            assert np.array_equal(getattr(ours[j], name), getattr(sent, name))
 
 
 unit = st.tuples(*(st.floats(-1.0, 1.0) for _ in range(4))).filter(
@@ -53,7 +58,8 @@ unit = st.tuples(*(st.floats(-1.0, 1.0) for _ in range(4))).filter(
        st.integers(0, 10**9))
 def test_decoded_odometry_gives_the_same_state(position, velocity, q, k):
     norm = math.sqrt(sum(c * c for c in q))
-    msg = conversions.state_to_odometry(State(position, velocity), k * DT_NS, 'odom', 'base')
+    msg = conversions.state_to_odometry(State(np.array(position), np.array(velocity)),
+                                        k * DT_NS, 'odom', 'base')
     o = msg.pose.pose.orientation
     o.x, o.y, o.z, o.w = (c / norm for c in q)
     data = serialize_message(msg)
@@ -70,7 +76,8 @@ def test_decoded_wrench_gives_the_same_force(force, k):
     data = serialize_message(conversions.force_to_wrench(force, k * DT_NS, 'odom'))
     ours, theirs = wire.decode(data, wire.WRENCH_STAMPED), deserialize_message(data,
                                                                                 WrenchStamped)
-    assert conversions.wrench_to_force(ours) == conversions.wrench_to_force(theirs) == force
+    assert np.array_equal(conversions.wrench_to_force(ours), force)
+    assert np.array_equal(conversions.wrench_to_force(theirs), force)
     assert conversions.from_time(ours.header.stamp) == k * DT_NS
 
 

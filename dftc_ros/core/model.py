@@ -1,54 +1,57 @@
-"""The vehicle model of eq. (4): mass, sampling period, gravity, and the gain matrices.
+"""The vehicle model of eq. (4): mass, sampling period, gravity; states and gain matrices.
 
 Force convention (docs/model.md): ``F`` is the world-frame control force on the vehicle,
 ``m v' = m g + F``. The paper writes ``m v' = m g e3 - φ``, i.e. ``F = -φ`` with gravity
 ``+g e3``; setting ``gravity = (0, 0, +9.81)`` gives the paper's form by parameters alone.
+
+Vectors are numpy arrays of shape (..., 3): one vehicle is shape (3,), N vehicles (N, 3),
+and every function of the core takes either.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
 from dftc_ros.core.params import DT, GRAVITY, MASS
 
-Vector = tuple[float, float, float]
-Matrix = tuple[float, float, float, float, float, float, float, float, float]
+#: A state component beyond this (m, m/s) is a vehicle lost, not a vehicle flying.
+STATE_LIMIT = 1e6
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VehicleModel:
     """Point-mass translational model shared by the laws and the LGVI plant.
 
     Attributes
     ----------
-    mass : float
-        m, kg, > 0.
+    mass : float or numpy.ndarray of shape (N,)
+        m, kg, > 0; an array gives each of N vehicles its own mass.
     dt : float
         Δt, s, > 0: the sampling period of eq. (4).
-    gravity : tuple of 3 float
+    gravity : numpy.ndarray, shape (3,)
         g, m/s², world frame. ENU (REP-103) default ``(0, 0, -9.81)``.
     """
 
     mass: float = MASS.default
     dt: float = DT.default
-    gravity: Vector = GRAVITY.default
+    gravity: np.ndarray = GRAVITY.default
 
     def __post_init__(self):
-        object.__setattr__(self, 'mass', MASS.check(self.mass))
+        object.__setattr__(self, 'mass', MASS.check_each(self.mass))
         object.__setattr__(self, 'dt', DT.check(self.dt))
-        object.__setattr__(self, 'gravity', GRAVITY.check(self.gravity))
+        object.__setattr__(self, 'gravity', np.array(GRAVITY.check(tuple(self.gravity))))
 
     @property
-    def hover_force(self) -> Vector:
-        """F that balances gravity, ``-m g``, N."""
-        m = self.mass
-        return (-m * self.gravity[0], -m * self.gravity[1], -m * self.gravity[2])
+    def hover_force(self) -> np.ndarray:
+        """F that balances gravity, ``-m g``, N, shape (..., 3)."""
+        return -np.asarray(self.mass)[..., None] * self.gravity
 
 
-def gain_matrix(name: str, value) -> Matrix:
-    """Turn a gain given as 1, 3 or 9 numbers (or a 3×3 nested list) into a row-major SPD matrix.
+def gain_matrix(name: str, value) -> np.ndarray:
+    """A gain given as 1, 3 or 9 numbers (or 3×3 nested) as an SPD matrix of shape (3, 3).
 
     Raises
     ------
@@ -56,54 +59,90 @@ def gain_matrix(name: str, value) -> Matrix:
         If the length is wrong, a value is not finite, or the matrix is not symmetric
         positive definite.
     """
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        value = (value,)
     try:
-        flat = [float(x) for row in value for x in (row if hasattr(row, '__len__') else (row,))]
+        flat = np.array(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         raise InvalidParameterError(f'gain {name} must be numbers, got {value!r}') from None
-    if not all(math.isfinite(x) for x in flat):
-        raise InvalidParameterError(f'gain {name} must be finite, got {flat}')
-    if len(flat) == 1:
-        flat = [flat[0], 0.0, 0.0, 0.0, flat[0], 0.0, 0.0, 0.0, flat[0]]
-    elif len(flat) == 3:
-        flat = [flat[0], 0.0, 0.0, 0.0, flat[1], 0.0, 0.0, 0.0, flat[2]]
-    elif len(flat) != 9:
+    if not np.isfinite(flat).all():
+        raise InvalidParameterError(f'gain {name} must be finite, got {flat.tolist()}')
+    if flat.size == 1:
+        matrix = np.diag(np.repeat(flat, 3))
+    elif flat.size == 3:
+        matrix = np.diag(flat)
+    elif flat.size == 9:
+        matrix = flat.reshape(3, 3)
+    else:
         raise InvalidParameterError(
-            f'gain {name} needs 1, 3 or 9 values (scalar, diagonal, 3x3), got {len(flat)}')
-    a, b, c, d, e, f, g, h, i = flat
-    scale = max(abs(x) for x in flat) or 1.0
-    if max(abs(b - d), abs(c - g), abs(f - h)) > 1e-12 * scale:
-        raise InvalidParameterError(f'gain {name} must be symmetric, got {flat}')
+            f'gain {name} needs 1, 3 or 9 values (scalar, diagonal, 3x3), got {flat.size}')
+    scale = float(np.abs(matrix).max()) or 1.0
+    entries = matrix.reshape(-1).tolist()
+    if float(np.abs(matrix - matrix.T).max()) > 1e-12 * scale:
+        raise InvalidParameterError(f'gain {name} must be symmetric, got {entries}')
     # Sylvester's criterion: all leading principal minors positive.
-    minors = (a, a * e - b * d, a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g))
+    minors = [float(np.linalg.det(matrix[:n, :n])) for n in (1, 2, 3)]
     if not all(m > 0.0 for m in minors):
         raise InvalidParameterError(
-            f'gain {name} must be positive definite, got {flat} '
+            f'gain {name} must be positive definite, got {entries} '
             f'(leading minors {", ".join(f"{m:g}" for m in minors)})')
-    return tuple(flat)
+    return matrix
 
 
-def check_vector(name: str, value, limit: float = 1e6) -> Vector:
-    """Return ``value`` as a 3-tuple of floats, or raise naming it if non-finite or absurd."""
+def check_vector(name: str, value, limit: float = STATE_LIMIT) -> np.ndarray:
+    """``value`` as a float array of shape (..., 3), or raise naming it if non-finite or absurd."""
     try:
-        x, y, z = (float(v) for v in value)
+        array = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise InvalidStateError(f'{name} must be 3 numbers, got {value!r}') from None
-    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-        raise InvalidStateError(f'{name} is not finite: ({x}, {y}, {z})')
-    if max(abs(x), abs(y), abs(z)) > limit:
-        raise InvalidStateError(f'{name} = ({x:g}, {y:g}, {z:g}) exceeds the limit {limit:g}')
-    return (x, y, z)
+    if array.shape[-1:] != (3,):
+        raise InvalidStateError(f'{name} must be 3 numbers, got {value!r}')
+    if not np.isfinite(array).all():
+        raise InvalidStateError(f'{name} is not finite: {_shown(array)}')
+    if np.abs(array).max() > limit:
+        raise InvalidStateError(f'{name} = {_shown(array, "g")} exceeds the limit {limit:g}')
+    return array
 
 
-@dataclass(frozen=True)
+def _shown(array: np.ndarray, spec: str = '') -> str:
+    """A vector as '(x, y, z)' (the first offending row of several)."""
+    if array.ndim > 1:
+        bad = ~np.isfinite(array).all(-1) | (np.abs(array) > STATE_LIMIT).any(-1)
+        array = array.reshape(-1, 3)[int(np.argmax(bad.reshape(-1)))]
+    return '(' + ', '.join(format(float(x), spec) if spec else repr(float(x))
+                           for x in array) + ')'
+
+
+@dataclass(frozen=True, eq=False)
 class State:
-    """Translational state at t_k: position b_k (m) and velocity v_k (m/s), world frame."""
+    """Translational state at t_k: position b_k (m) and velocity v_k (m/s), world frame.
 
-    position: Vector
-    velocity: Vector
+    Arrays of shape (3,) for one vehicle or (N, 3) for N, finite and within ``STATE_LIMIT``.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
 
     def __post_init__(self):
         object.__setattr__(self, 'position', check_vector('position', self.position))
         object.__setattr__(self, 'velocity', check_vector('velocity', self.velocity))
+
+    def __eq__(self, other) -> bool:
+        return (isinstance(other, State) and np.array_equal(self.position, other.position)
+                and np.array_equal(self.velocity, other.velocity))
+
+    __hash__ = None
+
+
+def norm(x: np.ndarray) -> np.ndarray:
+    """‖x‖ over the last axis, written out (same rounding for one vehicle and for N)."""
+    return np.sqrt(dot(x, x))
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """aᵀb over the last axis of two (..., 3) arrays, summed in the order x, y, z."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def matvec(M: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """M x for M of shape (..., 3, 3) and x of shape (..., 3), summed in the order x, y, z."""
+    return M[..., :, 0] * x[..., 0:1] + M[..., :, 1] * x[..., 1:2] + M[..., :, 2] * x[..., 2:3]
+

@@ -7,8 +7,11 @@ disagree. Every entry names its unit; ranges are closed unless ``open_min``/``op
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from dftc_ros.core.errors import InvalidParameterError
 
@@ -100,6 +103,22 @@ class ParamSpec:
             return numbers
         raise AssertionError(f'unknown parameter kind {self.kind!r}')  # pragma: no cover
 
+    def check_each(self, values) -> object:
+        """``values`` (a number or an array of one per vehicle) checked element by element.
+
+        Returns a float, or a float array of the same shape; the error names the first
+        vehicle that breaks the rule.
+        """
+        if np.ndim(values) == 0:
+            return self.check(values.item() if isinstance(values, np.generic) else values)
+        array = np.asarray(values, dtype=float)
+        for i, value in enumerate(array.reshape(-1)):
+            try:
+                self.check(float(value))
+            except InvalidParameterError as error:
+                raise InvalidParameterError(f'vehicle {i}: {error}') from None
+        return array
+
     def _check_range(self, number, where, lo, hi):
         low_bad = lo is not None and (number <= lo if self.open_min else number < lo)
         high_bad = hi is not None and (number >= hi if self.open_max else number > hi)
@@ -186,8 +205,11 @@ CONTROLLER = _table(
               'or 9 values as for P', lengths=(1, 3, 9), element_min=-_BIG, element_max=_BIG),
     ParamSpec('kappa_t', DOUBLE, 0.8, '1', 'gain κ_t of the sampled continuous law', 0.0, _BIG,
               open_min=True),
-    ParamSpec('max_thrust', DOUBLE, 0.0, 'N', 'clip ‖F‖ to this value; 0 means no limit',
-              0.0, _BIG),
+    ParamSpec('max_thrust', DOUBLE, 0.0, 'N', 'clip ‖F‖ to this value; 0: thrust_to_weight '
+              'sets the limit', 0.0, _BIG),
+    ParamSpec('thrust_to_weight', DOUBLE, 2.0, '1', 'with max_thrust 0, clip ‖F‖ to this '
+              'multiple of the hover thrust m‖g‖ (2: 78.5 N for the 4 kg of the paper, above '
+              'the 46-55 N its runs need); 0 with max_thrust 0 means no limit', 0.0, 100.0),
     ParamSpec('max_tilt', DOUBLE, 0.0, 'deg', 'limit of the angle between F and the direction '
               'opposite to gravity; 0 means no limit. Beyond it the part of F against gravity '
               'is kept and the rest shrunk; a force with no part against gravity becomes 0',
@@ -233,35 +255,16 @@ NODE_TABLES = {
 }
 
 
-def check_settings(node: str, given: dict) -> dict:
-    """Check a node's parameters against its table and fill in defaults.
+#: Parameters every rclpy node has, which no table declares.
+ROS_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
 
-    Parameters
-    ----------
-    node : str
-        One of ``lgvi_plant``, ``fts_controller``, ``trajectory_publisher``.
-    given : dict
-        Parameter name to value, as read from a ``ros__parameters`` section.
 
-    Raises
-    ------
-    InvalidParameterError
-        On an unknown node or key, or a value that breaks its rule.
-    """
-    if node not in NODE_TABLES:
-        raise InvalidParameterError(
-            f'unknown node {node!r}; expected one of {", ".join(NODE_TABLES)}')
+def unknown_parameter(node: str, name: str) -> InvalidParameterError:
+    """The error for a key that ``node``'s table does not know, with the closest known name."""
     table = NODE_TABLES[node]
-    unknown = sorted(set(given) - set(table) - {'use_sim_time'})
-    if unknown:
-        raise InvalidParameterError(
-            f'{node}: unknown parameter {unknown[0]!r}; known: {", ".join(sorted(table))}')
-    values = {name: spec.default for name, spec in table.items()}
-    for name, value in given.items():
-        if name == 'use_sim_time':
-            continue
-        values[name] = table[name].check(value)
-    return values
+    close = difflib.get_close_matches(name, table, n=1)
+    hint = f'; did you mean {close[0]!r}?' if close else f'; known: {", ".join(sorted(table))}'
+    return InvalidParameterError(f'{node}: unknown parameter {name!r}{hint}')
 
 
 def markdown_table(node: str) -> str:

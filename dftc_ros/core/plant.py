@@ -1,7 +1,8 @@
 """The translational LGVI plant: b_{k+1} = b_k + Δt v_k, m v_{k+1} = m v_k + Δt (m g + F_k).
 
 This is the discrete model of eq. (4) (refs. [11], [18] of the paper), with an optional
-disturbance force added to F_k: constant plus a sinusoid, world frame, N.
+disturbance force added to F_k: constant plus a sinusoid, world frame, N. States are arrays
+of shape (..., 3), one vehicle or N.
 """
 
 from __future__ import annotations
@@ -9,15 +10,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from dftc_ros.core.model import State, Vector, VehicleModel, check_vector
+import numpy as np
+
+from dftc_ros.core.model import State, VehicleModel, check_vector
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Disturbance:
     """d(t) = constant + amplitude · sin(2π·frequency·t), N, world frame."""
 
-    constant: Vector = (0.0, 0.0, 0.0)
-    amplitude: Vector = (0.0, 0.0, 0.0)
+    constant: np.ndarray = (0.0, 0.0, 0.0)
+    amplitude: np.ndarray = (0.0, 0.0, 0.0)
     frequency: float = 0.0
 
     def __post_init__(self):
@@ -25,28 +28,42 @@ class Disturbance:
         object.__setattr__(self, 'amplitude',
                            check_vector('disturbance_amplitude', self.amplitude))
 
-    def at(self, t: float) -> Vector:
+    @property
+    def acts(self) -> bool:
+        """False when d(t) is zero at every t."""
+        return bool(np.any(self.constant) or np.any(self.amplitude))
+
+    def at(self, t: float) -> np.ndarray:
         """The disturbance force at time t (s)."""
-        s = math.sin(2.0 * math.pi * self.frequency * t)
-        c, a = self.constant, self.amplitude
-        return (c[0] + a[0] * s, c[1] + a[1] * s, c[2] + a[2] * s)
+        return self.constant + self.amplitude * math.sin(2.0 * math.pi * self.frequency * t)
 
 
 class LGVIPlant:
-    """Steps the translational LGVI model; holds no state of its own."""
+    """Steps the translational LGVI model of eq. (4); holds no state of its own."""
 
     def __init__(self, model: VehicleModel, disturbance: Disturbance | None = None):
         self.model = model
         self.disturbance = disturbance or Disturbance()
+        self._m = np.asarray(model.mass)[..., None]
 
-    def step(self, state: State, force: Vector, t: float = 0.0) -> State:
-        """Return the state at t_{k+1} from the state at t_k = ``t`` and the force F_k (N)."""
-        dt, m, g = self.model.dt, self.model.mass, self.model.gravity
-        b, v = state.position, state.velocity
-        fx, fy, fz = force
-        d = self.disturbance.at(t)
-        fx, fy, fz = fx + d[0], fy + d[1], fz + d[2]
-        position = (b[0] + dt * v[0], b[1] + dt * v[1], b[2] + dt * v[2])
-        velocity = (v[0] + dt * (g[0] + fx / m), v[1] + dt * (g[1] + fy / m),
-                    v[2] + dt * (g[2] + fz / m))
-        return State(position, velocity)
+    def advance(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray,
+                t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """(b_{k+1}, v_{k+1}) from b_k, v_k and F_k (N) at t_k = ``t``, unchecked arrays."""
+        dt, g = self.model.dt, self.model.gravity
+        if self.disturbance.acts:
+            force = force + self.disturbance.at(t)
+        return position + dt * velocity, velocity + dt * (g + force / self._m)
+
+    def step(self, state: State, force, t: float = 0.0) -> State:
+        """The state at t_{k+1} from the state at t_k = ``t`` and F_k (N), checked."""
+        return State(*self.advance(state.position, state.velocity,
+                                   np.asarray(force, dtype=float), t))
+
+
+def plant_from(settings) -> tuple[LGVIPlant, State]:
+    """The LGVI plant and initial state of a ``PlantSettings``."""
+    disturbance = Disturbance(settings.disturbance_force, settings.disturbance_amplitude,
+                              settings.disturbance_frequency)
+    model = VehicleModel(settings.mass, settings.dt, settings.gravity)
+    return (LGVIPlant(model, disturbance),
+            State(settings.initial_position, settings.initial_velocity))

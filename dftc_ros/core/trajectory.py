@@ -1,4 +1,4 @@
-"""Desired trajectories b_d(t) sampled on the Δt grid, with the preview the discrete law needs.
+"""Desired trajectories b_d(t), their preview on the Δt grid, and the buffer of received points.
 
 Each trajectory gives position (m), velocity (m/s) and acceleration (m/s²) in the world frame
 at a time t (s). ``preview(k, dt, n)`` samples t_k, t_{k+1}, ..., t_{k+n-1} with
@@ -9,39 +9,27 @@ floats).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from dftc_ros.core.errors import InvalidParameterError, PreviewError
-from dftc_ros.core.model import Vector, check_vector
+import numpy as np
+
+from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.params import TRAJECTORY
 
+_ZERO = np.zeros(3)
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, eq=False)
 class ReferencePoint:
-    """b_d, v_d, a_d at one instant, world frame (m, m/s, m/s²)."""
+    """b_d, v_d, a_d at one instant, world frame (m, m/s, m/s²), arrays of shape (3,)."""
 
-    position: Vector
-    velocity: Vector
-    acceleration: Vector
+    position: np.ndarray
+    velocity: np.ndarray = field(default_factory=lambda: _ZERO)
+    acceleration: np.ndarray = field(default_factory=lambda: _ZERO)
 
 
-@dataclass(frozen=True)
-class Preview:
-    """Reference points at t_k, t_{k+1}, ... on the grid of step ``dt`` (s).
-
-    The discrete law needs three points (b^d_k, b^d_{k+1}, b^d_{k+2}); the sampled continuous
-    law needs one (b_d, v_d, a_d at t_k).
-    """
-
-    points: tuple[ReferencePoint, ...]
-    dt: float
-
-    def require(self, n: int) -> None:
-        """Raise :class:`PreviewError` unless at least ``n`` points are present."""
-        if len(self.points) < n:
-            raise PreviewError(
-                f'preview has {len(self.points)} points; this law needs {n} '
-                f'(t_k ... t_{{k+{n - 1}}})')
+#: b_d at t_k, t_{k+1}, ...: the reference points a law is given for sample k.
+Preview = tuple[ReferencePoint, ...]
 
 
 class Trajectory:
@@ -54,7 +42,7 @@ class Trajectory:
         """Sample the ``n`` grid points t_k ... t_{k+n-1}, t_j = j·dt."""
         if not dt > 0.0:
             raise InvalidParameterError(f'preview dt must be positive, got {dt!r}')
-        return Preview(tuple(self.sample((k + i) * dt) for i in range(n)), dt)
+        return tuple(self.sample((k + i) * dt) for i in range(n))
 
 
 @dataclass(frozen=True)
@@ -65,12 +53,11 @@ class Helix(Trajectory):
     radius_y: float = 0.6
     omega: float = math.pi
     climb_rate: float = 0.4
-    centre: Vector = (0.0, 0.0, 0.0)
+    centre: tuple = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        for name in ('radius_x', 'radius_y', 'omega', 'climb_rate'):
+        for name in ('radius_x', 'radius_y', 'omega', 'climb_rate', 'centre'):
             object.__setattr__(self, name, TRAJECTORY[name].check(getattr(self, name)))
-        object.__setattr__(self, 'centre', TRAJECTORY['centre'].check(self.centre))
 
     def sample(self, t: float) -> ReferencePoint:
         w = self.omega
@@ -78,13 +65,13 @@ class Helix(Trajectory):
         rx, ry, cz = self.radius_x, self.radius_y, self.climb_rate
         cx, cy, c0 = self.centre
         return ReferencePoint(
-            (cx + rx * s, cy + ry * c, c0 + cz * t),
-            (rx * w * c, -ry * w * s, cz),
-            (-rx * w * w * s, -ry * w * w * c, 0.0))
+            np.array((cx + rx * s, cy + ry * c, c0 + cz * t)),
+            np.array((rx * w * c, -ry * w * s, cz)),
+            np.array((-rx * w * w * s, -ry * w * w * c, 0.0)))
 
 
 def Circle(radius: float = 1.0, omega: float = 1.0,  # noqa: N802 - a trajectory constructor
-           centre: Vector = (0.0, 0.0, 0.0)) -> Helix:
+           centre: tuple = (0.0, 0.0, 0.0)) -> Helix:
     """Level circle of ``radius`` (m) about ``centre`` at ``omega`` (rad/s): a flat helix."""
     radius = TRAJECTORY['radius'].check(radius)
     return Helix(radius, radius, omega, 0.0, centre)
@@ -94,32 +81,59 @@ def Circle(radius: float = 1.0, omega: float = 1.0,  # noqa: N802 - a trajectory
 class Hover(Trajectory):
     """A fixed setpoint ``position`` (m): zero velocity and acceleration."""
 
-    position: Vector = (0.0, 0.0, 0.0)
+    position: tuple = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        object.__setattr__(self, 'position', check_vector('hover position', self.position))
+        object.__setattr__(self, 'position', TRAJECTORY['centre'].check(self.position))
 
     def sample(self, t: float) -> ReferencePoint:
-        return ReferencePoint(self.position, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        return ReferencePoint(np.array(self.position))
 
 
-def from_settings(values: dict) -> Trajectory:
-    """Build the trajectory that a ``trajectory_publisher`` parameter set describes."""
-    kind = TRAJECTORY['type'].check(values.get('type', 'helix'))
-    centre = values.get('centre', TRAJECTORY['centre'].default)
-    if kind == 'hover':
-        return Hover(tuple(centre))
-    omega = values.get('omega', TRAJECTORY['omega'].default)
-    if kind == 'circle':
-        return Circle(values.get('radius', TRAJECTORY['radius'].default), omega, centre)
-    return Helix(values.get('radius_x', TRAJECTORY['radius_x'].default),
-                 values.get('radius_y', TRAJECTORY['radius_y'].default), omega,
-                 values.get('climb_rate', TRAJECTORY['climb_rate'].default), centre)
+def trajectory_from(settings) -> Trajectory:
+    """The trajectory that a ``TrajectorySettings`` describes (``type`` picks it)."""
+    if settings.type == 'hover':
+        return Hover(settings.centre)
+    if settings.type == 'circle':
+        return Circle(settings.radius, settings.omega, settings.centre)
+    return Helix(settings.radius_x, settings.radius_y, settings.omega, settings.climb_rate,
+                 settings.centre)
 
 
-def grid_index(t: float, dt: float, tolerance: float = 1e-6) -> int:
-    """Return k with t = k·dt, or raise :class:`PreviewError` if t is off the grid."""
-    k = round(t / dt)
-    if abs(t - k * dt) > tolerance * dt:
-        raise PreviewError(f't = {t!r} s is not on the Δt = {dt!r} s grid')
-    return k
+class PreviewBuffer:
+    """The reference points a controller has received, by sample index k.
+
+    Points behind the loop are forgotten (:meth:`forget_before`); at most ``capacity``
+    points are held, the farthest ahead dropped first, so a huge reference cannot exhaust
+    the memory of the node.
+    """
+
+    def __init__(self, capacity: int = 10_000):
+        self.capacity = capacity
+        self.points: dict[int, ReferencePoint] = {}
+
+    def add(self, points: dict[int, ReferencePoint]) -> None:
+        """Hold ``points`` ({k: point}); a point for a k already held replaces it."""
+        self.points.update(points)
+        if len(self.points) > self.capacity:
+            for k in sorted(self.points)[self.capacity:]:
+                del self.points[k]
+
+    def window(self, k: int, n: int) -> Preview | None:
+        """The points at k ... k+n-1, or None while one of them is missing."""
+        try:
+            return tuple(self.points[j] for j in range(k, k + n))
+        except KeyError:
+            return None
+
+    def forget_before(self, k: int) -> None:
+        """Drop the points of samples before k."""
+        for j in [j for j in self.points if j < k]:
+            del self.points[j]
+
+    def last(self) -> int | None:
+        """The last k held, or None when empty."""
+        return max(self.points) if self.points else None
+
+    def clear(self) -> None:
+        self.points.clear()

@@ -18,11 +18,10 @@ flows, so that at 1 kHz it does not cost a wake-up per sample. A lost sample is 
 
 from __future__ import annotations
 
-import collections
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -32,48 +31,44 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dftc_ros.core.errors import DftcError
-from dftc_ros.core.factory import law_from
-from dftc_ros.core.params import CONTROLLER
-from dftc_ros.core.trajectory import Preview
+from dftc_ros.core.laws import law_from
+from dftc_ros.core.monitor import ERROR, OK, CertificateMonitor, Quantiles
+from dftc_ros.core.settings import ControllerSettings
+from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
+from dftc_ros.core.trajectory import PreviewBuffer
 from dftc_ros.ros import conversions, qos, wire
-from dftc_ros.ros.parameters import check_changes, declare_node_parameters
+from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
 
-#: 𝒱 may rise by this much from rounding alone: relative to 𝒱_k, or absolute (Table I's
-#: discrete runs rise by at most 4e-26; issue 2's target for "machine precision" is 1e-20).
-FLOAT_NOISE = 1e-9
-FLOAT_NOISE_ABSOLUTE = 1e-20
 DIAGNOSTICS_PERIOD = 1.0  # s, wall
-MAX_PENDING = 50
+MAX_PENDING = 50  # odometry samples held while their preview has not arrived
 LATENCY_WINDOW = 1000  # samples over which /diagnostics reports the latency quantiles
 WATCHDOG_DIVISIONS = 10  # the stale-odometry check runs every odom_timeout / 10
-OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
 
 class FTSControllerNode(Node):
-    """Thin adapter around DiscreteFTSLaw / SampledContinuousFTSLaw."""
+    """Thin adapter around the law that ``core.laws.law_from`` picks."""
 
-    def __init__(self):
+    def __init__(self, startup=None):
         super().__init__('fts_controller')
-        self.settings = declare_node_parameters(self, CONTROLLER)
+        self.settings = declare_settings(self, ControllerSettings, startup)
         self.law = law_from(self.settings)
-        self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
-        self.references = {}          # k -> ReferencePoint, from the reference topic
-        self.pending = {}             # k -> State waiting for its preview
-        self.last_k = None            # last answered sample
+        self.dt_ns = dt_nanoseconds(self.settings.dt)
+        self.preview = PreviewBuffer()  # k -> ReferencePoint, from the reference topic
+        self.pending = {}             # k -> (State, arrival ns) waiting for its preview
+        self.monitor = CertificateMonitor()  # 𝒱 between answered samples; last answered k
         self.last_state = None
-        self.last_lyapunov = None
         self.wrench = WrenchStamped()
         self.certificate = None
-        self.gaps = 0
         self.rejected = 0
-        self.latencies = collections.deque(maxlen=LATENCY_WINDOW)  # ns, odom in -> force out
-        self.processing = collections.deque(maxlen=LATENCY_WINDOW)  # ns, answer() -> force out
+        self.latency = Quantiles(LATENCY_WINDOW)     # ns, odom received -> force out
+        self.processing = Quantiles(LATENCY_WINDOW)  # ns, answer() -> force out
         self.status = (OK, 'waiting for odometry')
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_valid_odom = None   # node-clock time of the last valid odometry
         self.in_failsafe = False
         self.last_diagnostics = None
+        self.change = None            # (settings, law) checked by on_set_parameters
         self.force_pub = self.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
         self.certificate_pub = self.create_publisher(Float64MultiArray, 'certificate',
                                                      qos.CONTROL)
@@ -91,33 +86,34 @@ class FTSControllerNode(Node):
             event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
         self.watchdog = self.create_timer(self.watch_period(), self.on_watchdog,
                                           clock=self.wall)
+        self.add_pre_set_parameters_callback(self.on_pre_set_parameters)
         self.add_on_set_parameters_callback(self.on_set_parameters)
-        self.get_logger().info(f"{self.settings['scheme']} FTS law, dt = {self.settings['dt']} s")
+        self.add_post_set_parameters_callback(self.on_parameters_set)
+        self.get_logger().info(f'{self.settings.scheme} FTS law, dt = {self.settings.dt} s')
 
     # -- inputs -----------------------------------------------------------------------------
     def on_reference(self, data: bytes):
         """Store the preview points by grid index; serve odometry that waited for them."""
         try:
             msg = wire.decode(data, wire.TRAJECTORY)
-            if msg.header.frame_id != self.settings['world_frame']:
-                raise DftcError(f"frame_id {msg.header.frame_id!r} is not the world frame "
-                                f"{self.settings['world_frame']!r}")
+            self.check_frame(msg.header.frame_id)
             if len(msg.points) < self.law.preview_points:
-                raise DftcError(f'{len(msg.points)} points; the {self.settings["scheme"]} law '
+                raise DftcError(f'{len(msg.points)} points; the {self.settings.scheme} law '
                                 f'needs {self.law.preview_points} (t_k ... t_k+'
                                 f'{self.law.preview_points - 1})')
             points = conversions.trajectory_to_preview(msg, self.dt_ns,
-                                                       self.settings['position_limit'])
+                                                       self.settings.position_limit)
         except DftcError as error:
             self.reject(f'rejected reference: {error}')
             return
-        self.references.update(points)
-        if self.last_k is not None:  # forget what lies behind the loop
-            for k in [k for k in self.references if k < self.last_k - 2]:
-                del self.references[k]
+        self.preview.add(points)
+        if self.monitor.last_k is not None:  # forget what lies behind the loop
+            self.preview.forget_before(self.monitor.last_k - 2)
         for k in sorted(self.pending):
-            if self.preview_for(k) is not None:
-                self.answer(k, *self.pending.pop(k))
+            preview = self.preview.window(k, self.law.preview_points)
+            if preview is not None:
+                state, arrived = self.pending.pop(k)
+                self.answer(k, state, arrived, preview)
 
     def on_odometry(self, data: bytes, info: dict):
         """Screen odom_k; answer it with F_k, or keep it until the preview for k arrives."""
@@ -125,49 +121,49 @@ class FTSControllerNode(Node):
         arrived = info.get('received_timestamp') or time.time_ns()
         try:
             msg = wire.decode(data, wire.ODOMETRY)
-            k = conversions.stamp_index(conversions.from_time(msg.header.stamp), self.dt_ns)
-            if msg.header.frame_id != self.settings['world_frame']:
-                raise DftcError(f"frame_id {msg.header.frame_id!r} is not the world frame "
-                                f"{self.settings['world_frame']!r}")
-            state = conversions.odometry_to_state(msg, self.settings['position_limit'],
-                                                  self.settings['speed_limit'])
+            k = sample_index(conversions.from_time(msg.header.stamp), self.dt_ns)
+            self.check_frame(msg.header.frame_id)
+            state = conversions.odometry_to_state(msg, self.settings.position_limit,
+                                                  self.settings.speed_limit)
         except DftcError as error:
             self.reject(f'rejected odometry: {error}')
             return
-        if self.last_k is not None and k <= self.last_k:
-            if k == self.last_k and state == self.last_state and self.certificate is not None:
+        last_k = self.monitor.last_k
+        if last_k is not None and k <= last_k:
+            if k == last_k and state == self.last_state and self.certificate is not None:
                 # a re-sent sample (the lockstep plant does this): repeat the same answer
                 self.last_valid_odom = self.get_clock().now()
                 self.force_pub.publish(self.wrench)
                 self.certificate_pub.publish(self.certificate)
                 return
-            what = 'repeats with another state' if k == self.last_k else 'went backwards'
-            self.reject(f'rejected odometry: stamp {k * self.dt_ns * 1e-9:.6f} s {what} '
-                        f'(last {self.last_k * self.dt_ns * 1e-9:.6f} s)')
+            what = 'repeats with another state' if k == last_k else 'went backwards'
+            self.reject(f'rejected odometry: stamp {self.seconds(k):.6f} s {what} '
+                        f'(last {self.seconds(last_k):.6f} s)')
             return
         self.last_valid_odom = self.get_clock().now()
-        if self.preview_for(k) is None:
+        preview = self.preview.window(k, self.law.preview_points)
+        if preview is None:
             self.pending[k] = (state, arrived)
             while len(self.pending) > MAX_PENDING:
                 del self.pending[min(self.pending)]
             return
-        self.answer(k, state, arrived)
+        self.answer(k, state, arrived, preview)
 
     def on_liveliness(self, event):
         if event.alive_count == 0 and self.last_valid_odom is not None:
             self.report(ERROR, 'odometry publisher lost (liveliness)')
 
-    def preview_for(self, k: int):
-        points = []
-        for j in range(k, k + self.law.preview_points):
-            point = self.references.get(j)
-            if point is None:
-                return None
-            points.append(point)
-        return Preview(tuple(points), self.settings['dt'])
+    def check_frame(self, frame_id: str):
+        if frame_id != self.settings.world_frame:
+            raise DftcError(f'frame_id {frame_id!r} is not the world frame '
+                            f'{self.settings.world_frame!r}')
+
+    def seconds(self, k: int) -> float:
+        """t_k, s, for messages."""
+        return sample_stamp(k, self.dt_ns) * 1e-9
 
     # -- the law ----------------------------------------------------------------------------
-    def answer(self, k: int, state, arrived: int):
+    def answer(self, k: int, state, arrived: int, preview):
         """Compute and publish F_k and the certificate; report.
 
         ``arrived`` is the time (system clock, ns) at which the middleware received odom_k:
@@ -178,41 +174,28 @@ class FTSControllerNode(Node):
         """
         started = time.time_ns()
         try:
-            command = self.law.force(state, self.preview_for(k))
+            out = self.law.force(state.position, state.velocity, preview)
         except DftcError as error:
-            self.reject(f'no force for t_k = {k * self.dt_ns * 1e-9:.6f} s: {error}')
+            self.reject(f'no force for t_k = {self.seconds(k):.6f} s: {error}')
             return
-        ns = k * self.dt_ns
+        ns = sample_stamp(k, self.dt_ns)
         self.force_pub.publish(conversions.force_to_wrench(
-            command.force, ns, self.settings['world_frame'], self.wrench))
+            out.force, ns, self.settings.world_frame, self.wrench))
         published = time.time_ns()
-        self.latencies.append(published - arrived)
-        self.processing.append(published - started)
-        lyapunov = command.certificate.lyapunov
-        consecutive = self.last_k is not None and k == self.last_k + 1
-        gap = self.last_k is not None and k > self.last_k + 1
-        self.gaps += gap
-        delta = lyapunov - self.last_lyapunov if consecutive and self.last_lyapunov is not None \
-            else 0.0
-        self.certificate = conversions.certificate_message(command, ns, delta)
+        self.latency.add(published - arrived)
+        self.processing.add(published - started)
+        recovering = self.status[0] == ERROR or self.in_failsafe
+        verdict = self.monitor.judge(k, float(out.lyapunov), bool(out.saturated), ns * 1e-9,
+                                     recovering)
+        self.certificate = conversions.certificate_message(out, ns, verdict.rise)
         self.certificate_pub.publish(self.certificate)
-        recovered = self.status[0] == ERROR or self.in_failsafe
-        self.last_k, self.last_state, self.last_lyapunov = k, state, lyapunov
+        self.last_state = state
         if self.in_failsafe:
             self.in_failsafe = False
             self.watchdog.timer_period_ns = round(self.watch_period() * 1e9)
-        values = {'t': ns * 1e-9, 'V': lyapunov, 'gaps': self.gaps, 'rejected': self.rejected}
-        if command.certificate.saturated:
-            self.report(WARN, 'force clipped at max_thrust or max_tilt: the FTS certificate '
-                              'does not hold while clipped, so a rise of V is expected', values)
-        elif gap and not recovered:
-            self.report(WARN, f'sample gap before t = {ns * 1e-9:.6f} s: the law restarts '
-                              'from this sample', values)
-        elif delta > max(FLOAT_NOISE * lyapunov, FLOAT_NOISE_ABSOLUTE):
-            self.report(WARN, f'Lyapunov value increased by {delta:.3e} at t = '
-                              f'{ns * 1e-9:.6f} s', values)
-        else:
-            self.report(OK, 'recovered: tracking' if recovered else 'tracking', values)
+        self.report(verdict.level, verdict.message,
+                    {'t': ns * 1e-9, 'V': float(out.lyapunov), 'gaps': self.monitor.gaps,
+                     'rejected': self.rejected})
 
     def on_watchdog(self):
         """Stale odometry: publish the failsafe output every Δt until odometry returns.
@@ -225,66 +208,64 @@ class FTSControllerNode(Node):
             return
         now = self.get_clock().now()
         age = (now - self.last_valid_odom).nanoseconds * 1e-9
-        if age <= self.settings['odom_timeout']:
+        if age <= self.settings.odom_timeout:
             return
         if not self.in_failsafe:
             self.in_failsafe = True
-            self.watchdog.timer_period_ns = round(self.settings['dt'] * 1e9)
-        self.last_lyapunov = None  # the recursion restarts from the next valid sample
-        force = (self.law.model.hover_force if self.settings['failsafe'] == 'hold'
-                 else (0.0, 0.0, 0.0))
-        stamp = now.nanoseconds
+            self.watchdog.timer_period_ns = self.dt_ns
+        self.monitor.restart()  # the recursion restarts from the next valid sample
+        hold = self.settings.failsafe == 'hold'
+        force = self.law.model.hover_force if hold else (0.0, 0.0, 0.0)
         self.force_pub.publish(conversions.force_to_wrench(
-            force, stamp, self.settings['world_frame'], WrenchStamped()))
+            force, now.nanoseconds, self.settings.world_frame, WrenchStamped()))
         self.report(ERROR, f'stale odometry: none valid for {age:.2f} s '
-                           f"(odom_timeout {self.settings['odom_timeout']} s); failsafe "
-                           f"{self.settings['failsafe']}")
+                           f'(odom_timeout {self.settings.odom_timeout} s); failsafe '
+                           f'{self.settings.failsafe}')
 
     def watch_period(self) -> float:
         """Period of the stale-odometry check while odometry flows, s (wall)."""
-        return max(self.settings['dt'], self.settings['odom_timeout'] / WATCHDOG_DIVISIONS)
+        return max(self.settings.dt, self.settings.odom_timeout / WATCHDOG_DIVISIONS)
 
     # -- parameters and diagnostics ---------------------------------------------------------
+    def on_pre_set_parameters(self, params):
+        return as_declared_types(ControllerSettings.table, params)
+
     def on_set_parameters(self, params):
-        result, values = check_changes(CONTROLLER, self.settings, params, law_from)
-        if values is not None:
-            self.settings = values
-            self.law = law_from(values)
-            self.watchdog.timer_period_ns = round(
-                (values['dt'] if self.in_failsafe else self.watch_period()) * 1e9)
-            self.get_logger().info('parameters changed: ' + ', '.join(
-                f'{p.name} = {p.value}' for p in params))
+        """Check a change as a whole, building its law once; refuse it with the reason."""
+        result, self.change = changed_settings(self.settings, params, law_from)
         return result
+
+    def on_parameters_set(self, params):
+        """Apply the change that :meth:`on_set_parameters` checked."""
+        if self.change is None:
+            return
+        (self.settings, self.law), self.change = self.change, None
+        self.watchdog.timer_period_ns = (self.dt_ns if self.in_failsafe
+                                         else round(self.watch_period() * 1e9))
+        self.get_logger().info('parameters changed: ' + ', '.join(
+            f'{p.name} = {p.value}' for p in params))
 
     def reject(self, reason: str):
         self.rejected += 1
         self.report(ERROR, reason, {'rejected': self.rejected})
 
-    def report(self, level, message: str, values: dict | None = None):
+    def report(self, level: int, message: str, values: dict | None = None):
         """Publish /diagnostics on a change of level or message, or once a period."""
         now = self.wall.now()
         changed = (level, message) != self.status
         due = (self.last_diagnostics is None
                or (now - self.last_diagnostics).nanoseconds * 1e-9 >= DIAGNOSTICS_PERIOD)
-        if level == ERROR and (level, message) != self.status:
+        if level == ERROR and changed:
             self.get_logger().error(message, throttle_duration_sec=1.0)
         self.status = (level, message)
         if not (changed or due):
             return
         self.last_diagnostics = now
-        status = DiagnosticStatus(level=level, name=f'{self.get_fully_qualified_name()}: FTS law',
-                                  message=message, hardware_id=self.get_namespace())
-        values = dict(values or {})
-        for name, samples in (('latency', self.latencies), ('processing', self.processing)):
-            if samples:
-                ordered = sorted(samples)
-                values[f'{name}_p50_us'] = round(ordered[len(ordered) // 2] * 1e-3, 1)
-                values[f'{name}_p99_us'] = round(
-                    ordered[int(0.99 * (len(ordered) - 1))] * 1e-3, 1)
-        status.values = [KeyValue(key=k, value=repr(v)) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics_pub.publish(array)
+        values = {**(values or {}), **self.latency.report('latency'),
+                  **self.processing.report('processing')}
+        self.diagnostics_pub.publish(conversions.diagnostics(
+            f'{self.get_fully_qualified_name()}: FTS law', level, message, self.get_namespace(),
+            values, self.get_clock().now().to_msg()))
 
 
 def main(args=None):

@@ -23,26 +23,30 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dftc_ros.core.errors import DftcError
-from dftc_ros.core.factory import trajectory_from
-from dftc_ros.core.params import TRAJECTORY
+from dftc_ros.core.settings import TrajectorySettings
+from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
+from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions, qos, wire
-from dftc_ros.ros.parameters import check_changes, declare_node_parameters
+from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
 
 
 class TrajectoryPublisherNode(Node):
     """Samples a core Trajectory on the Δt grid and publishes the preview window."""
 
-    def __init__(self):
+    def __init__(self, startup=None):
         super().__init__('trajectory_publisher')
-        self.settings = declare_node_parameters(self, TRAJECTORY)
+        self.settings = declare_settings(self, TrajectorySettings, startup)
         self.trajectory = trajectory_from(self.settings)
-        self.dt_ns = conversions.dt_nanoseconds(self.settings['dt'])
+        self.dt_ns = dt_nanoseconds(self.settings.dt)
+        self.change = None            # (settings, trajectory) checked by on_set_parameters
         self.last_k = None
         self.gap = 1                  # steps between the last two ticks
         self.window = None            # (first k, one past the last k) of the last window
         self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference', qos.CONTROL)
+        self.add_pre_set_parameters_callback(self.on_pre_set_parameters)
         self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.add_post_set_parameters_callback(self.on_parameters_set)
         if self.get_parameter('use_sim_time').value:
             self.clock_sub = self.create_subscription(ClockMsg, '/clock', self.on_clock,
                                                       qos.CLOCK)
@@ -50,13 +54,13 @@ class TrajectoryPublisherNode(Node):
             wall = Clock(clock_type=ClockType.STEADY_TIME)
             self.start = wall.now()
             self.wall = wall
-            self.timer = self.create_timer(self.settings['dt'], self.on_timer, clock=wall)
-        self.get_logger().info(f"{self.settings['type']} trajectory, "
-                               f"{self.settings['preview_points']} preview points")
+            self.timer = self.create_timer(self.settings.dt, self.on_timer, clock=wall)
+        self.get_logger().info(f'{self.settings.type} trajectory, '
+                               f'{self.settings.preview_points} preview points')
 
     def on_clock(self, msg: ClockMsg):
         try:
-            k = conversions.stamp_index(conversions.from_time(msg.clock), self.dt_ns)
+            k = sample_index(conversions.from_time(msg.clock), self.dt_ns)
         except DftcError as error:
             self.get_logger().warn(f'ignored /clock: {error}', throttle_duration_sec=1.0)
             return
@@ -64,11 +68,11 @@ class TrajectoryPublisherNode(Node):
 
     def on_timer(self):
         elapsed = (self.wall.now() - self.start).nanoseconds
-        self.tick(elapsed // self.dt_ns)
+        self.tick(elapsed // self.dt_ns)  # the sample due by now: wall time is off the grid
 
     def tick(self, k: int):
         """Publish a window from k if k repeats or the last window is half used up."""
-        n = self.settings['preview_points']
+        n = self.settings.preview_points
         if self.last_k is not None and k > self.last_k:
             self.gap = k - self.last_k
             if self.gap + 3 > n:
@@ -83,21 +87,29 @@ class TrajectoryPublisherNode(Node):
 
     def publish_from(self, k: int):
         """Publish the window t_k ... t_{k+n-1}."""
-        preview = self.trajectory.preview(k, self.settings['dt'], self.settings['preview_points'])
+        n = self.settings.preview_points
+        preview = self.trajectory.preview(k, self.settings.dt, n)
         # the CDR bytes, built by dftc_ros.ros.wire at a third of rclpy's cost
         self.pub.publish(wire.preview_to_trajectory_cdr(
-            preview.points, k * self.dt_ns, self.dt_ns, self.settings['world_frame']))
-        self.window = (k, k + self.settings['preview_points'])
+            preview, sample_stamp(k, self.dt_ns), self.dt_ns, self.settings.world_frame))
+        self.window = (k, k + n)
+
+    def on_pre_set_parameters(self, params):
+        return as_declared_types(TrajectorySettings.table, params)
 
     def on_set_parameters(self, params):
-        result, values = check_changes(TRAJECTORY, self.settings, params, trajectory_from)
-        if values is not None:
-            self.settings = values
-            self.trajectory = trajectory_from(values)
-            self.get_logger().info(f"switched to a {values['type']} trajectory")
-            if self.last_k is not None:
-                self.publish_from(self.last_k)
+        """Check a change as a whole, building its trajectory once; refuse it with the reason."""
+        result, self.change = changed_settings(self.settings, params, trajectory_from)
         return result
+
+    def on_parameters_set(self, params):
+        """Switch to the trajectory :meth:`on_set_parameters` checked, from the current k."""
+        if self.change is None:
+            return
+        (self.settings, self.trajectory), self.change = self.change, None
+        self.get_logger().info(f'switched to a {self.settings.type} trajectory')
+        if self.last_k is not None:
+            self.publish_from(self.last_k)
 
 
 def main(args=None):

@@ -1,27 +1,31 @@
 """The only place where ROS message types and core types meet.
 
 Times travel as integer nanoseconds: sample k of a loop with period Δt has the stamp
-k·Δt_ns, Δt_ns = round(Δt·1e9), and every node maps a stamp back to k with
-:func:`stamp_index`, so the floats t_k = k·Δt that the core sees are the same in every
-process and in the offline path. Frames follow REP-103/105: pose in ``header.frame_id``
-(the world frame), twist in ``child_frame_id`` (the body frame), as nav_msgs/Odometry says.
+k·Δt_ns, and every node maps a stamp back to k with ``core.timing.sample_index``, so the
+floats t_k = k·Δt that the core sees are the same in every process and in the offline path.
+Frames follow REP-103/105: pose in ``header.frame_id`` (the world frame), twist in
+``child_frame_id`` (the body frame), as nav_msgs/Odometry says. Core values are numpy arrays;
+messages get Python floats (``tolist``/``float``), so nothing is rounded on the way.
 """
 
 from __future__ import annotations
 
-import math
-
+import numpy as np
 from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Transform, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from dftc_ros.core.certificate import ForceCommand
 from dftc_ros.core.errors import InvalidStateError, PreviewError
-from dftc_ros.core.model import State, Vector, check_vector
+from dftc_ros.core.laws import LawOutput
+from dftc_ros.core.model import State, check_vector
+from dftc_ros.core.timing import NANOSECONDS, dt_nanoseconds, sample_index
 from dftc_ros.core.trajectory import ReferencePoint
+
+__all__ = ['dt_nanoseconds']  # re-exported: the one rule lives in core.timing
 
 CERTIFICATE_FIELDS = (
     't', 'ex', 'ey', 'ez', 'evx', 'evy', 'evz', 'lx', 'ly', 'lz',
@@ -29,54 +33,37 @@ CERTIFICATE_FIELDS = (
 """Labels of the ``certificate`` Float64MultiArray, in order (also in its layout)."""
 
 
-def dt_nanoseconds(dt: float) -> int:
-    """Δt in integer nanoseconds, the grid step of every stamp."""
-    return int(round(dt * 1e9))
-
-
 def to_time(ns: int) -> Time:
     """builtin_interfaces/Time from integer nanoseconds."""
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return Time(sec=ns // NANOSECONDS, nanosec=ns % NANOSECONDS)
 
 
 def from_time(stamp) -> int:
     """Integer nanoseconds of a builtin_interfaces/Time."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+    return stamp.sec * NANOSECONDS + stamp.nanosec
 
 
-def stamp_index(ns: int, dt_ns: int) -> int:
-    """K with ns = k·Δt_ns; raise PreviewError if the stamp is off the Δt grid."""
-    k, rest = divmod(ns, dt_ns)
-    if rest > dt_ns // 2:
-        k, rest = k + 1, rest - dt_ns
-    if abs(rest) > max(1, dt_ns // 1000):
-        raise PreviewError(f'stamp {ns * 1e-9:.9f} s is not on the Δt = {dt_ns * 1e-9:g} s grid')
-    return k
-
-
-def _xyz(v) -> Vector:
+def _xyz(v) -> tuple[float, float, float]:
     return (v.x, v.y, v.z)
 
 
-def rotate(q, v: Vector) -> Vector:
-    """Rotate v by the unit quaternion q (x, y, z, w): R(q) v.
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate v by the unit quaternion q = (x, y, z, w): R(q) v.
 
-    Uses v' = v + 2w (u × v) + 2 u × (u × v) with u = (x, y, z), so the identity
-    quaternion returns v bit for bit.
+    Uses v' = v + w t + u × t with u = (x, y, z), t = 2 u × v, so the identity quaternion
+    returns v bit for bit.
     """
-    x, y, z, w = q
-    vx, vy, vz = v
-    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
-    return (vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz),
-            vz + w * tz + (x * ty - y * tx))
+    u, w = q[:3], q[3]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
 
 
-def unit_quaternion(orientation) -> tuple[float, float, float, float]:
+def unit_quaternion(orientation) -> np.ndarray:
     """(x, y, z, w) of a geometry_msgs/Quaternion, checked to be finite and of unit norm."""
-    q = (orientation.x, orientation.y, orientation.z, orientation.w)
-    norm = math.sqrt(sum(c * c for c in q))
-    if not math.isfinite(norm) or abs(norm - 1.0) > 1e-3:
-        raise InvalidStateError(f'odometry orientation {q} is not a unit quaternion')
+    q = np.array((orientation.x, orientation.y, orientation.z, orientation.w))
+    norm = float(np.sqrt(q @ q))
+    if not np.isfinite(norm) or abs(norm - 1.0) > 1e-3:
+        raise InvalidStateError(f'odometry orientation {q.tolist()} is not a unit quaternion')
     return q
 
 
@@ -104,25 +91,25 @@ def state_to_odometry(state: State, ns: int, world_frame: str, body_frame: str,
     msg.header.frame_id = world_frame
     msg.child_frame_id = body_frame
     p = msg.pose.pose.position
-    p.x, p.y, p.z = state.position
+    p.x, p.y, p.z = state.position.tolist()
     msg.pose.pose.orientation.w = 1.0
     t = msg.twist.twist.linear  # body frame = world frame for the identity attitude
-    t.x, t.y, t.z = state.velocity
+    t.x, t.y, t.z = state.velocity.tolist()
     return msg
 
 
-def force_to_wrench(force: Vector, ns: int, frame: str,
+def force_to_wrench(force, ns: int, frame: str,
                     msg: WrenchStamped | None = None) -> WrenchStamped:
-    """geometry_msgs/WrenchStamped of a world-frame force (N), stamped ``ns``."""
+    """geometry_msgs/WrenchStamped of a world-frame force (N, shape (3,)), stamped ``ns``."""
     msg = msg or WrenchStamped()
     msg.header.stamp = to_time(ns)
     msg.header.frame_id = frame
     f = msg.wrench.force
-    f.x, f.y, f.z = force
+    f.x, f.y, f.z = np.asarray(force, dtype=float).tolist()
     return msg
 
 
-def wrench_to_force(msg: WrenchStamped) -> Vector:
+def wrench_to_force(msg: WrenchStamped) -> np.ndarray:
     """The world-frame force (N) of a WrenchStamped, checked finite."""
     return check_vector('force setpoint', _xyz(msg.wrench.force))
 
@@ -142,16 +129,18 @@ def preview_to_trajectory(points, start_ns: int, dt_ns: int, frame: str,
     for i, ref in enumerate(points):
         point = MultiDOFJointTrajectoryPoint()
         transform = Transform()
-        transform.translation.x, transform.translation.y, transform.translation.z = ref.position
+        t = transform.translation
+        t.x, t.y, t.z = np.asarray(ref.position, dtype=float).tolist()
         transform.rotation.w = 1.0
         velocity, acceleration = Twist(), Twist()
-        velocity.linear.x, velocity.linear.y, velocity.linear.z = ref.velocity
-        acceleration.linear.x, acceleration.linear.y, acceleration.linear.z = ref.acceleration
-        point.transforms, point.velocities, point.accelerations = [transform], [velocity], [
-            acceleration]
+        v, a = velocity.linear, acceleration.linear
+        v.x, v.y, v.z = np.asarray(ref.velocity, dtype=float).tolist()
+        a.x, a.y, a.z = np.asarray(ref.acceleration, dtype=float).tolist()
+        point.transforms, point.velocities, point.accelerations = (
+            [transform], [velocity], [acceleration])
         offset = i * dt_ns
-        point.time_from_start = Duration(sec=offset // 1_000_000_000,
-                                         nanosec=offset % 1_000_000_000)
+        point.time_from_start = Duration(sec=offset // NANOSECONDS,
+                                         nanosec=offset % NANOSECONDS)
         msg.points.append(point)
     return msg
 
@@ -163,7 +152,7 @@ def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
     Raises
     ------
     PreviewError
-        If a point is off the grid or lacks velocity/acceleration.
+        If a point is off the grid or has no transform.
     InvalidStateError
         If a value is not finite or absurd.
     """
@@ -172,31 +161,45 @@ def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
     for i, point in enumerate(msg.points):
         if not point.transforms:
             raise PreviewError(f'reference point {i} has no transform')
-        offset = point.time_from_start.sec * 1_000_000_000 + point.time_from_start.nanosec
-        k = stamp_index(start + offset, dt_ns)
+        k = sample_index(start + from_time(point.time_from_start), dt_ns)
         position = check_vector(f'reference point {i} position',
                                 _xyz(point.transforms[0].translation), position_limit)
         velocity = (check_vector(f'reference point {i} velocity',
                                  _xyz(point.velocities[0].linear))
-                    if point.velocities else (0.0, 0.0, 0.0))
+                    if point.velocities else np.zeros(3))
         acceleration = (check_vector(f'reference point {i} acceleration',
                                      _xyz(point.accelerations[0].linear))
-                        if point.accelerations else (0.0, 0.0, 0.0))
+                        if point.accelerations else np.zeros(3))
         result[k] = ReferencePoint(position, velocity, acceleration)
     return result
 
 
-def certificate_message(command: ForceCommand, ns: int,
-                        delta_lyapunov: float) -> Float64MultiArray:
+def certificate_message(out: LawOutput, ns: int, rise: float) -> Float64MultiArray:
     """std_msgs/Float64MultiArray of the certificate at t_k = ``ns`` (``CERTIFICATE_FIELDS``).
 
-    ``dV`` is 𝒱_k - 𝒱_{k-1}, 0 when sample k-1 was not answered.
+    ``rise`` (``dV``) is 𝒱_k - 𝒱_{k-1}, 0 when sample k-1 was not answered.
     """
-    c = command.certificate
-    data = [ns * 1e-9, *c.position_error, *c.velocity_error, *c.surface, c.position_lyapunov,
-            c.lyapunov, c.lyapunov_next, delta_lyapunov, 1.0 if c.saturated else 0.0]
+    data = [ns * 1e-9, *out.position_error.tolist(), *out.velocity_error.tolist(),
+            *out.surface.tolist(), float(out.position_lyapunov), float(out.lyapunov),
+            float(out.lyapunov_next), float(rise), 1.0 if out.saturated else 0.0]
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label=','.join(CERTIFICATE_FIELDS),
                                           size=len(data), stride=len(data))]
     msg.data = data
     return msg
+
+
+def diagnostics(name: str, level: int, message: str, hardware_id: str, values: dict,
+                stamp) -> DiagnosticArray:
+    """diagnostic_msgs/DiagnosticArray of one status; ``level`` is OK, WARN or ERROR.
+
+    Each value goes out as its ``repr`` (``KeyValue`` holds strings).
+    """
+    status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
+                              hardware_id=hardware_id)
+    status.values = [KeyValue(key=key, value=repr(value.item() if isinstance(value, np.generic)
+                                                   else value))
+                     for key, value in values.items()]
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = stamp
+    return array

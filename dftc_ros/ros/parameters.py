@@ -1,7 +1,31 @@
-"""Declare a node's parameters from the core's table and check every change against it."""
+"""A node's parameters the Jazzy way: declared from the table, one settings object, checked once.
+
+A node calls :func:`declare_settings` once: every entry of its table is declared with its
+:func:`descriptor`, the declared values become the node's settings object
+(``core.settings``), and start-up keys that its table does not know stop it. At run time the
+node validates a change in its on-set callback with :func:`changed_settings` and applies the
+result in its post-set callback; :func:`as_declared_types` (a pre-set callback) lets an
+integer stand for a double, as ``ros2 param set /fts_controller beta 1`` sends it.
+
+Start-up keys are read from the node's own command line by :func:`startup_values`, not from
+rclpy's private state. Which sections of a ``--params-file`` apply to a node named ``name`` in
+namespace ``ns``:
+
+- ``/**`` or ``**``: every node (a *wildcard* section);
+- ``name``, ``/**/name``, ``<ns>/name`` (``/name`` in the root namespace): this node (its
+  *own* section), as are ``-p key:=value`` and ``-p name:key:=value``.
+
+Sections for other nodes, and nested ``ns: name: ros__parameters`` forms, are not read here
+(rclpy still applies what they hold). In its own section or ``-p`` a key its table does not
+know stops the node, naming the closest known key; in a wildcard section it is left to ROS,
+which accepts such keys (``robot_name``, ``qos_overrides.*``).
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
+import yaml
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -10,26 +34,36 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.exceptions import ParameterException
+from rclpy.parameter import Parameter
 
 from dftc_ros.core.errors import DftcError, InvalidParameterError
-from dftc_ros.core.params import BOOL, DOUBLE, DOUBLE_ARRAY, INTEGER, STRING, ParamSpec
+from dftc_ros.core.params import (
+    BOOL,
+    DOUBLE,
+    DOUBLE_ARRAY,
+    INTEGER,
+    ROS_PARAMETERS,
+    STRING,
+    ParamSpec,
+    unknown_parameter,
+)
 
 _TYPES = {DOUBLE: ParameterType.PARAMETER_DOUBLE,
           DOUBLE_ARRAY: ParameterType.PARAMETER_DOUBLE_ARRAY,
           STRING: ParameterType.PARAMETER_STRING,
           BOOL: ParameterType.PARAMETER_BOOL,
           INTEGER: ParameterType.PARAMETER_INTEGER}
+WILDCARDS = ('/**', '**')
+#: ROS arguments that take a value, besides -p/--param, -r/--remap and --params-file.
+_WITH_VALUE = ('-e', '--enclave', '--log-level', '--log-file-name', '--log-config-file')
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """ParameterDescriptor of a table entry: description with unit, range, read-only flag."""
+    """ParameterDescriptor of a table entry: type, description with unit, range, read-only."""
     unit = f' [{spec.unit}]' if spec.unit else ''
     desc = ParameterDescriptor(
         name=spec.name, type=_TYPES[spec.kind], description=spec.description + unit,
-        additional_constraints=spec.range_text(), read_only=spec.read_only,
-        # Integers in a YAML for a double parameter (``t_final: 5``) are accepted and
-        # converted by the table's check rather than refused for their type.
-        dynamic_typing=spec.kind in (DOUBLE, DOUBLE_ARRAY))
+        additional_constraints=spec.range_text(), read_only=spec.read_only)
     if spec.kind == DOUBLE and spec.minimum is not None and spec.maximum is not None:
         # ROS ranges are closed; open ends are enforced by the table's check.
         desc.floating_point_range = [FloatingPointRange(
@@ -40,73 +74,194 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return desc
 
 
-def declare_table(node, table: dict[str, ParamSpec]) -> dict:
-    """Declare every parameter of ``table`` on ``node``; return the checked values.
+@dataclass(frozen=True)
+class StartupValues:
+    """The start-up parameters a node's command line gives it: {name: value} by scope."""
 
-    Raises
-    ------
-    DftcError
-        Naming the first parameter whose start-up value (from a YAML or ``-p``) is invalid.
-    """
-    values = {}
-    for name, spec in table.items():
-        default = list(spec.default) if isinstance(spec.default, tuple) else spec.default
-        try:
-            param = node.declare_parameter(name, default, descriptor(spec))
-        except ParameterException as error:
-            # rclpy refused the start-up value (type or range): say it in the table's words.
-            given = node._parameter_overrides.get(name)
-            if given is not None:
-                spec.check(given.value)
-            raise InvalidParameterError(f"parameter '{name}': {error}") from None
-        values[name] = spec.check(param.value)
-    return values
+    own: dict = field(default_factory=dict)
+    """From the node's own sections and ``-p``; a later one wins."""
+    shared: dict = field(default_factory=dict)
+    """From wildcard (``/**``) sections."""
 
 
-def declare_node_parameters(node, table: dict[str, ParamSpec]) -> dict:
-    """Refuse start-up values the table does not know, then :func:`declare_table`.
+def startup_values(argv, name: str) -> StartupValues:
+    """The start-up parameters that ``argv`` gives a node whose default name is ``name``.
+
+    Reads every ``--ros-args`` block: ``--params-file F`` (YAML), ``-p``/``--param
+    key:=value`` (the value read as YAML, as rcl does) and the ``__node``/``__ns`` remaps
+    that decide which sections are the node's own (module docstring).
 
     Raises
     ------
     InvalidParameterError
-        Naming the first unknown key (from a YAML or ``-p``) or invalid value.
+        In one line, if a parameters file is missing, unreadable or malformed, or a ``-p``
+        is not ``key:=value``.
     """
-    unknown = undeclared_overrides(node, table)
-    if unknown:
-        raise InvalidParameterError(f'unknown parameter {unknown[0]!r} for {node.get_name()}')
-    return declare_table(node, table)
+    params, files, remaps = [], [], []
+    inside, i, argv = False, 0, list(argv or [])
+    while i < len(argv):
+        arg = argv[i]
+        if arg == '--ros-args':
+            inside = True
+        elif arg == '--':
+            inside = False
+        elif inside and arg in ('-p', '--param', '--params-file', '-r', '--remap', *_WITH_VALUE):
+            if i + 1 >= len(argv):
+                raise InvalidParameterError(f'{arg} needs a value')
+            value = argv[i + 1]
+            if arg == '--params-file':
+                files.append(value)
+            elif arg in ('-p', '--param'):
+                params.append(value)
+            elif arg in ('-r', '--remap'):
+                remaps.append(value)
+            i += 1
+        i += 1
+    node, namespace = name, '/'
+    for rule in remaps:
+        target, _, to = rule.rpartition(':=')
+        scope, _, key = target.rpartition(':')
+        if scope in ('', name):
+            if key == '__node':
+                node = to
+            elif key == '__ns':
+                namespace = '/' + to.strip('/')
+    fqn = namespace.rstrip('/') + '/' + node
+    own_keys = {node, '/**/' + node, fqn, fqn.lstrip('/')}
+    own, shared = {}, {}
+    for path in files:
+        for key, values in _sections(path):
+            if key in WILDCARDS:
+                shared.update(values)
+            elif key in own_keys:
+                own.update(values)
+    for rule in params:
+        target, sep, text = rule.partition(':=')
+        scope, _, key = target.rpartition(':')
+        if not sep or not key:
+            raise InvalidParameterError(f'-p {rule!r}: expected name:=value')
+        if scope in ('', node, fqn):
+            own[key] = _yaml_value(text, f'-p {rule!r}')
+    return StartupValues(own, shared)
 
 
-def undeclared_overrides(node, table: dict[str, ParamSpec]) -> list[str]:
-    """Names given to the node at start-up (YAML, ``-p``) that its table does not know."""
-    known = set(table) | {'use_sim_time', 'start_type_description_service'}
-    return sorted(name for name in node._parameter_overrides if name not in known)
-
-
-def check_changes(table: dict[str, ParamSpec], current: dict, params, build) -> tuple:
-    """Check a ``ros2 param set`` batch; return (SetParametersResult, new values or None).
-
-    ``build(values)`` must raise a DftcError when the combination is invalid (for example a
-    non-SPD P); its message becomes the refusal's reason.
-    """
-    values = dict(current)
-    for param in params:
-        if param.name == 'use_sim_time':
-            continue
-        spec = table.get(param.name)
-        if spec is None:
-            return SetParametersResult(successful=False,
-                                       reason=f'unknown parameter {param.name!r}'), None
-        if spec.read_only:
-            return SetParametersResult(
-                successful=False, reason=f"parameter '{param.name}' is read-only while "
-                                         'running; restart the node to change it'), None
-        try:
-            values[param.name] = spec.check(param.value)
-        except DftcError as error:
-            return SetParametersResult(successful=False, reason=str(error)), None
+def _sections(path: str):
+    """(key, flat {name: value}) of each section of a parameters file that has parameters."""
     try:
-        build(values)
+        with open(path, encoding='utf-8') as stream:
+            document = yaml.safe_load(stream)
+    except OSError as error:
+        raise InvalidParameterError(
+            f'parameters file {path!r} cannot be read: {error.strerror}') from None
+    except (yaml.YAMLError, UnicodeDecodeError) as error:
+        raise InvalidParameterError(f'parameters file {path!r} is not valid YAML: '
+                                    + ' '.join(str(error).split())) from None
+    if not isinstance(document, dict):
+        raise InvalidParameterError(
+            f'parameters file {path!r}: expected "node_name: ros__parameters: ..."')
+    for key, body in document.items():
+        if isinstance(body, dict) and isinstance(body.get('ros__parameters'), dict):
+            values = _flat(body['ros__parameters'])
+            for name, value in values.items():
+                if isinstance(value, list) and len({type(v) for v in value}) > 1:
+                    raise InvalidParameterError(
+                        f'parameters file {path!r}: {key}: {name} = {value} mixes types; '
+                        'ROS needs one type per list (write 0.0, not 0)')
+            yield str(key), values
+
+
+def _flat(values: dict, prefix: str = '') -> dict:
+    """Nested parameter mappings as ROS names them: ``a: {b: 1}`` is ``a.b``."""
+    flat = {}
+    for key, value in values.items():
+        if isinstance(value, dict):
+            flat.update(_flat(value, f'{prefix}{key}.'))
+        else:
+            flat[f'{prefix}{key}'] = value
+    return flat
+
+
+def _yaml_value(text: str, where: str):
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise InvalidParameterError(f'{where}: not a YAML value: '
+                                    + ' '.join(str(error).split())) from None
+
+
+def declare_settings(node, settings_class, startup: StartupValues | None = None):
+    """Declare every parameter of ``settings_class.table`` on ``node``; return its settings.
+
+    ``startup`` (:func:`startup_values` of the node's command line) is checked first: a key
+    of the node's own sections or ``-p`` that the table does not know is refused with the
+    closest known name. An integer given for a double parameter is taken as that double.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming the first unknown key or invalid start-up value, in the table's words.
+    """
+    startup = startup or StartupValues()
+    table = settings_class.table
+    for key in startup.own:
+        if key not in table and key not in ROS_PARAMETERS:
+            raise unknown_parameter(settings_class.node, key)
+    given = {**startup.shared, **startup.own}
+    values = {}
+    for name, spec in table.items():
+        default = _ros_value(spec, spec.default)
+        try:
+            param = node.declare_parameter(name, default, descriptor(spec))
+        except ParameterException:
+            # rclpy refused the start-up value for its type or range: say why in the table's
+            # words; if the table accepts it (an integer for a double), declare it converted.
+            if name not in given:
+                raise
+            param = node.declare_parameter(name, _ros_value(spec, spec.check(given[name])),
+                                           descriptor(spec), ignore_override=True)
+        values[name] = param.value
+    return settings_class.from_parameters(values)
+
+
+def _ros_value(spec: ParamSpec, value):
+    """``value`` as rclpy declares a parameter of ``spec``'s type."""
+    if spec.kind == DOUBLE_ARRAY:
+        return [float(v) for v in value]
+    if spec.kind == DOUBLE:
+        return float(value)
+    return value
+
+
+def as_declared_types(table: dict[str, ParamSpec], params: list) -> list:
+    """Pre-set callback: integers sent for double parameters become those doubles.
+
+    ``ros2 param set /fts_controller beta 1`` sends an integer; the declared type is double,
+    which rclpy would refuse with "Wrong parameter type".
+    """
+    converted = []
+    for param in params:
+        spec = table.get(param.name)
+        if spec is not None and spec.kind == DOUBLE and param.type_ == Parameter.Type.INTEGER:
+            param = Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+        elif (spec is not None and spec.kind == DOUBLE_ARRAY
+              and param.type_ == Parameter.Type.INTEGER_ARRAY):
+            param = Parameter(param.name, Parameter.Type.DOUBLE_ARRAY,
+                              [float(v) for v in param.value])
+        converted.append(param)
+    return converted
+
+
+def changed_settings(settings, params, build=None):
+    """On-set validation: (SetParametersResult, (new settings, build(new)) or None).
+
+    ``params`` are rclpy Parameters; ROS's own (``use_sim_time``) are left to rclpy.
+    ``build(new)`` (e.g. ``law_from``) is called once, so a combination it refuses is refused
+    with its reason, and what it built is kept for the post-set callback.
+    """
+    changes = {p.name: p.value for p in params if p.name not in ROS_PARAMETERS}
+    try:
+        new = settings.changed(changes)
+        built = build(new) if build is not None else None
     except DftcError as error:
         return SetParametersResult(successful=False, reason=str(error)), None
-    return SetParametersResult(successful=True), values
+    return SetParametersResult(successful=True), (new, built)

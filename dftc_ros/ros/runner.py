@@ -12,27 +12,37 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.task import Future
 
 from dftc_ros.core.errors import DftcError
+from dftc_ros.ros.parameters import startup_values
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
 MAX_DROPPED = 1000  # messages rclpy failed to take before the node gives up
 
 
 def run_node(node_class, name: str, args=None) -> int:
-    """Build ``node_class()`` and spin it until Ctrl-C, SIGTERM or its ``finished`` future.
+    """Build ``node_class(startup)`` and spin it until Ctrl-C, SIGTERM or its ``finished`` future.
 
-    A node sets ``self.finished`` (a Future) to an exit code to stop itself, e.g. the plant on
-    a force time-out. A bad parameter at start-up ends the process with exit code 2 and one
-    line naming the parameter, never a traceback.
+    ``startup`` is :func:`~dftc_ros.ros.parameters.startup_values` of the command line
+    (``args``, else ``sys.argv``), read before ``rclpy.init``. A node sets ``self.finished``
+    (a Future) to an exit code to stop itself, e.g. the plant on a force time-out. A bad
+    parameter or parameters file at start-up ends the process with exit code 2 and one line
+    naming it, never a traceback.
     """
+    try:
+        startup = startup_values(sys.argv if args is None else args, name)
+    except DftcError as error:
+        return _bad_parameters(name, error)
     # Ctrl-C: rclpy's own handler shuts the context down and wakes the wait, which ends the
     # loop below; Python's default handler would in addition raise KeyboardInterrupt wherever
     # the main thread happens to be, once inside the constructor of an rclpy Task, whose
     # __del__ then printed a traceback at exit (seen with 15 nodes stopped together).
     signal.signal(signal.SIGINT, lambda signum, frame: None)
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RuntimeError as error:  # rcl's RCLError: arguments it cannot parse (a params file)
+        return _bad_parameters(name, str(error).splitlines()[0])
     node, code = None, EXIT_OK
     try:
-        node = node_class()
+        node = node_class(startup)
         # Everything built so far (rclpy, numpy, the node) lives as long as the process: move
         # it out of the collector's reach, so that a full collection in the loop scans only
         # what the loop made (a few ms less of pause each time).
@@ -68,8 +78,7 @@ def run_node(node_class, name: str, args=None) -> int:
         else:
             code = finished.result()
     except (DftcError, ParameterException) as error:
-        print(f'{name}: error: {error}', file=sys.stderr, flush=True)
-        code = EXIT_BAD_PARAMETERS
+        code = _bad_parameters(name, error)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
@@ -81,3 +90,11 @@ def run_node(node_class, name: str, args=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _bad_parameters(name: str, error) -> int:
+    """Print one line for a bad start-up parameter; return its exit code."""
+    text = ' '.join(str(error).split())
+    print(text if text.startswith(f'{name}:') else f'{name}: error: {text}', file=sys.stderr,
+          flush=True)
+    return EXIT_BAD_PARAMETERS

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import struct
 
+import numpy as np
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
@@ -70,9 +71,9 @@ def preview_to_trajectory_cdr(points, start_ns: int, dt_ns: int, frame: str,
     """
     msg_points = []
     for i, ref in enumerate(points):
-        px, py, pz = ref.position
-        vx, vy, vz = ref.velocity
-        ax, ay, az = ref.acceleration
+        px, py, pz = np.asarray(ref.position, dtype=float).tolist()
+        vx, vy, vz = np.asarray(ref.velocity, dtype=float).tolist()
+        ax, ay, az = np.asarray(ref.acceleration, dtype=float).tolist()
         offset = i * dt_ns
         msg_points.append(_Point(
             transforms=[_Transform(translation=_Vector3(x=px, y=py, z=pz), rotation=_IDENTITY)],

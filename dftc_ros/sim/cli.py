@@ -13,102 +13,75 @@ from __future__ import annotations
 import argparse
 import faulthandler
 import json
+import math
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from dftc_ros.config import load_params, with_overrides
+from dftc_ros.config import scenario_of
 from dftc_ros.core.errors import DftcError
-from dftc_ros.core.factory import law_from, plant_from, trajectory_from
-from dftc_ros.core.simulate import Run, simulate
-from dftc_ros.sim import RunFailedError, plots
-from dftc_ros.sim.outputs import read_run_csv, write_run, write_table1
-
-PAPER_CASES = (('paper_dt0p01.yaml', 0.01, 5.0), ('paper_dt0p05.yaml', 0.05, 10.0),
-               ('paper_dt0p1.yaml', 0.1, 30.0))
-SCHEMES = ('discrete', 'continuous')
-SWEEP_STEPS = tuple(float(x) for x in np.round(np.geomspace(0.005, 0.2, 24), 6))
-
-
-class UsageError(Exception):
-    """A mistake on the command line or in a file: reported in one line, exit code 2."""
-
-
-def config_dir() -> Path:
-    """The folder holding the bundled configs: the source tree's or the installed share/."""
-    here = Path(__file__).resolve()
-    share = Path('share') / 'dftc_ros' / 'config'
-    candidates = [here.parents[2] / 'config', Path(sys.prefix) / share]  # source, pip
-    candidates += [parent / share for parent in here.parents]          # colcon install/
-    for candidate in candidates:
-        if (candidate / PAPER_CASES[0][0]).exists():
-            return candidate
-    raise UsageError('cannot find the bundled config/ folder; pass --params-file')
-
-
-def resolve_params_file(name) -> Path:
-    """A path as given, or a bundled config by file name (``paper_dt0p05.yaml``)."""
-    path = Path(name)
-    if path.exists() or path.is_absolute() or len(path.parts) > 1:
-        return path
-    return config_dir() / path
-
-
-def offline_run(params: dict, scheme: str) -> Run:
-    """One closed-loop run with the core only."""
-    law = law_from(params['fts_controller'])
-    plant, initial = plant_from(params['lgvi_plant'])
-    trajectory = trajectory_from(params['trajectory_publisher'])
-    return simulate(law, plant, trajectory, initial, params['lgvi_plant']['t_final'], scheme)
+from dftc_ros.core.laws import SCHEME_TITLES
+from dftc_ros.core.simulate import Run, run_scenario
+from dftc_ros.sim import RunFailedError, UsageError, plots
+from dftc_ros.sim.cases import PAPER_CASES, SCHEMES, SWEEP_STEPS, case_params
+from dftc_ros.sim.outputs import write_run, write_table1
 
 
 def scenario_params(args, params_file, dt=None, t_final=None, scheme=None) -> dict:
-    """Parameters of one scenario: the YAML, then the CLI overrides."""
-    params = load_params(resolve_params_file(params_file))
-    return with_overrides(params, {'dt': dt if dt is not None else args.dt,
-                                   't_final': t_final if t_final is not None else args.t_final,
-                                   'scheme': scheme or args.scheme})
+    """{node: settings} of one scenario: the YAML, then the CLI overrides."""
+    return case_params(params_file, dt=dt if dt is not None else args.dt,
+                       t_final=t_final if t_final is not None else args.t_final,
+                       scheme=scheme or args.scheme)
 
 
-def run_scenario(args, params: dict, out: Path, progress_label: str = '') -> dict:
-    """Run one scenario in the chosen mode; write run.csv, summary.json and the plot."""
-    scheme = params['fts_controller']['scheme']
+def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]:
+    """Run one scenario in the chosen mode; write run.csv, summary.json and the plot.
+
+    Returns the summary (as written to summary.json) and the :class:`Run`.
+
+    Raises
+    ------
+    UsageError
+        If ``t_final`` is 0 (a node's "run until stopped"; a dftc_sim run needs an end).
+    InvalidParameterError
+        If the three nodes' settings do not fit together (:class:`Scenario`).
+    RunFailedError
+        If the ROS run did not complete.
+    """
+    scenario = scenario_of(params)  # checked: one dt, at least one step, a reachable start
+    if not scenario.plant.t_final > 0.0:
+        raise UsageError('a dftc_sim run needs t_final > 0 s (0 runs the nodes until '
+                         'stopped); set it in the file or with --t-final')
+    mode = 'offline' if args.offline else 'ros'
     if args.offline:
-        run = offline_run(params, scheme)
+        run = run_scenario(scenario)
     else:
         from dftc_ros.sim.orchestrate import ros_run  # rclpy only on this path
-        run = ros_run(params, out, label=progress_label, timeout=args.timeout,
-                      quiet=args.quiet)
-    summary = write_run(run, out)
-    summary['mode'] = 'offline' if args.offline else 'ros'
-    (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+        run = ros_run(params, out, label=label, timeout=args.timeout, quiet=args.quiet)
+    summary = write_run(run, out, mode)
     if not args.no_plots:
-        title = (f'{plots.SCHEME_TITLES[scheme]}, Δt = {run.dt:g} s, t_f = {run.t_final:g} s'
-                 f' ({summary["mode"]})')
-        plots.plot_run(read_run_csv(out / 'run.csv'), title, out / 'errors_thrust.png')
-    return summary
+        plots.plot_run(run, f'{SCHEME_TITLES[run.scheme]}, Δt = {run.dt:g} s, '
+                       f't_f = {run.t_final:g} s ({mode})', out / 'errors_thrust.png')
+    return summary, run
 
 
 def table1(args, out: Path) -> list[dict]:
-    """The six runs of Table I, Figs. 1-4, and the Δt sweep figure."""
+    """The six runs of Table I and Figs. 1-4."""
     rows = []
     figures = plots.figure_paths(out)
     for index, (name, dt, t_final) in enumerate(PAPER_CASES):
         for scheme in SCHEMES:
             case = out / f'{scheme}_dt{dt:g}_tf{t_final:g}'
             params = scenario_params(args, name, scheme=scheme)
-            label = f'[{len(rows) + 1}/6] {scheme} Δt={dt:g}'
-            summary = run_scenario(args, params, case, label)
+            label = f'[{len(rows) + 1}/{len(PAPER_CASES) * len(SCHEMES)}] {scheme} Δt={dt:g}'
+            summary, run = run_case(args, params, case, label)
             rows.append(summary)
-            _say(args, f'{label}: ΔV_max = {summary["dV_max"]:.4e}, final ‖b̃‖ = '
-                 f'{summary["final_position_error"]:.3e} m, max ‖F‖ = '
-                 f'{summary["max_thrust"]:.2f} N')
+            _say(args, f'{label}: ΔV_max = {_e(summary["dV_max"])}, final ‖b̃‖ = '
+                 f'{_e(summary["final_position_error"])} m, max ‖F‖ = '
+                 f'{_e(summary["max_thrust"], ".2f")} N')
             if (scheme, dt) in figures and not args.no_plots:
                 mode = 'offline' if args.offline else 'over ROS 2 topics'
-                fig = index * 2 + SCHEMES.index(scheme) + 1
-                plots.plot_run(read_run_csv(case / 'run.csv'),
-                               f'Fig. {fig}: {plots.SCHEME_TITLES[scheme]}, Δt = {dt:g} s, '
+                fig = index * len(SCHEMES) + SCHEMES.index(scheme) + 1
+                plots.plot_run(run, f'Fig. {fig}: {SCHEME_TITLES[scheme]}, Δt = {dt:g} s, '
                                f't_f = {t_final:g} s ({mode})', figures[(scheme, dt)])
     write_table1(rows, out)
     return rows
@@ -123,13 +96,16 @@ def sweep(args, out: Path) -> dict:
         for dt in SWEEP_STEPS:
             params = scenario_params(args, args.params_file or PAPER_CASES[0][0], dt=dt,
                                      t_final=t_final, scheme=scheme)
-            run = offline_run(params, scheme)
-            rows.append(run.summary())
+            rows.append(run_scenario(scenario_of(params), record=False).summary())
         result[scheme] = rows
     out.mkdir(parents=True, exist_ok=True)
     (out / 'sweep.json').write_text(json.dumps(result, indent=2) + '\n')
     plots.plot_sweep(result, out / 'dv_max_vs_dt.png')
     return result
+
+
+def _e(value, spec='.4e') -> str:
+    return 'n/a' if value is None else format(value, spec)
 
 
 def _say(args, text):
@@ -172,6 +148,9 @@ def main(argv=None) -> int:
     args = parser().parse_args(argv)
     out = Path(args.out)
     try:
+        if not (math.isfinite(args.timeout) and args.timeout > 0.0):
+            raise UsageError(f'--timeout must be a finite number of seconds > 0, got '
+                             f'{args.timeout:g}')
         if args.table1:
             if args.params_file or args.dt or args.t_final:
                 raise UsageError('--table1 runs the bundled paper cases; it takes no '
@@ -185,15 +164,15 @@ def main(argv=None) -> int:
             sweep(args, out)
             _say(args, f'wrote {out / "dv_max_vs_dt.png"}')
         else:
-            params = scenario_params(args, args.params_file or PAPER_CASES[0][0])
-            summary = run_scenario(args, params, out)
+            summary, _ = run_case(args, scenario_params(args, args.params_file
+                                                        or PAPER_CASES[0][0]), out)
             _say(args, json.dumps(summary, indent=2))
             if summary.get('diverged'):
                 return 1
     except RunFailedError as error:
         print(f'dftc_sim: error: {error}', file=sys.stderr)
         return 1
-    except (DftcError, UsageError) as error:
+    except DftcError as error:
         print(f'dftc_sim: error: {error}', file=sys.stderr)
         return 2
     except OSError as error:  # e.g. --out names a file, or a folder we may not write

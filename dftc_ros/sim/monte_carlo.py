@@ -1,9 +1,9 @@
 """``dftc_monte_carlo``: settling-time and ΔV_max distributions over many random vehicles.
 
 Draws N vehicles around a parameter file's values (initial state, mass, gains), runs each of
-them with both laws at each Δt through the batch closed loop of ``dftc_ros.core.batch``
-(offline, core only), and writes the distributions of the settling time and of ΔV_max
-(eq. 35) as one figure, with their quantiles in JSON.
+them with both laws at each Δt through ``core.simulate.simulate`` with one array entry per
+vehicle (offline, core only; vehicle i is the one-vehicle run of its draw), and writes the
+distributions of the settling time and of ΔV_max (eq. 35) as one figure, quantiles in JSON.
 
 Examples
 --------
@@ -25,26 +25,26 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
-from dftc_ros.config import load_params
-from dftc_ros.core.batch import (
-    BatchInitial,
-    BatchRun,
-    ContinuousBatchGains,
-    DiscreteBatchGains,
-    simulate_batch,
-)
 from dftc_ros.core.errors import DftcError, InvalidParameterError
-from dftc_ros.core.factory import trajectory_from
-from dftc_ros.core.model import VehicleModel, gain_matrix
-from dftc_ros.core.plant import Disturbance
-from dftc_ros.sim.cli import resolve_params_file
+from dftc_ros.core.laws import (
+    SCHEME_TITLES,
+    ContinuousGains,
+    DiscreteFTSLaw,
+    DiscreteGains,
+    Limits,
+    SampledContinuousFTSLaw,
+)
+from dftc_ros.core.model import State, VehicleModel, gain_matrix
+from dftc_ros.core.plant import Disturbance, LGVIPlant
+from dftc_ros.core.settings import steps_for
+from dftc_ros.core.simulate import Run, simulate
+from dftc_ros.core.trajectory import trajectory_from
+from dftc_ros.sim.cases import SCHEMES, case_params
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-SCHEMES = ('discrete', 'continuous')
 COLOURS = {'discrete': 'tab:blue', 'continuous': 'tab:red'}
-TITLES = {'discrete': 'discrete-time FTS', 'continuous': 'sampled continuous FTS'}
 # A ΔV_max above this is a rise of 𝒱, not float noise (Table I: ~1e-38 vs 1e-6 ... 1e-2).
 RISE = 1e-12
 # ΔV_max above 10**OVERFLOW (a diverging vehicle's jump) share one bar at the right.
@@ -62,8 +62,9 @@ class Spread:
     velocity : float
         v_0 = file value + U(-s, s) per axis, m/s.
     gain : float
-        Each of P (per diagonal entry), β, κ, P_r, κ_t is the file value times a log-uniform
-        factor in [1/(1+s), 1+s].
+        Each of β, κ, κ_t is the file value times a log-uniform factor in [1/(1+s), 1+s];
+        P and P_r are D^½ P D^½ with D = diag(f_x, f_y, f_z) of three such factors (the
+        diagonal entries times f_i, a full SPD matrix stays SPD).
     mass : float
         m = file value · U(1-s, 1+s), kg.
     p : tuple of 2 float
@@ -89,42 +90,51 @@ class Spread:
 
 @dataclass
 class Draw:
-    """The random inputs of one Monte Carlo run, shared by every scheme and Δt."""
+    """The random inputs of one Monte Carlo run, shared by every scheme and Δt.
 
-    initial: BatchInitial
+    Arrays with one entry per vehicle: the initial state (N, 3), the mass (N,) and the gains
+    of both laws (P and P_r as (N, 3, 3) matrices).
+    """
+
+    initial: State
     mass: np.ndarray
-    discrete: DiscreteBatchGains
-    continuous: ContinuousBatchGains
+    discrete: DiscreteGains
+    continuous: ContinuousGains
+
+    @property
+    def vehicles(self) -> int:
+        """N."""
+        return int(self.mass.size)
 
 
-def diagonal(name: str, matrix) -> np.ndarray:
-    """The diagonal of a 9-tuple gain, which the batch loop needs to be diagonal."""
-    m = np.asarray(matrix, dtype=float).reshape(3, 3)
-    if np.any(m != np.diag(np.diag(m))):
-        raise InvalidParameterError(f'{name} must be diagonal for the batch loop, got {m}')
-    return np.diag(m).copy()
+def scaled(name: str, matrix, factors: np.ndarray) -> np.ndarray:
+    """D^½ M D^½ for each row of ``factors`` (N, 3): M_ab·√(f_a f_b), shape (N, 3, 3).
+
+    Symmetric by construction and SPD when M is; its diagonal is M_aa·f_a exactly.
+    """
+    m = gain_matrix(name, matrix)
+    return m * np.sqrt(factors[:, :, None] * factors[:, None, :])
 
 
 def draw(params: dict, n: int, spread: Spread, rng: np.random.Generator) -> Draw:
-    """N vehicles around the values of a parameter set (``load_params`` output)."""
+    """N vehicles around the values of a parameter set ({node: settings})."""
     plant, control = params['lgvi_plant'], params['fts_controller']
 
     def factor(*shape):
         top = math.log1p(spread.gain)
         return np.exp(rng.uniform(-top, top, shape))
 
-    position = np.asarray(plant['initial_position']) + rng.uniform(
+    position = np.asarray(plant.initial_position) + rng.uniform(
         -spread.position, spread.position, (n, 3))
-    velocity = np.asarray(plant['initial_velocity']) + rng.uniform(
+    velocity = np.asarray(plant.initial_velocity) + rng.uniform(
         -spread.velocity, spread.velocity, (n, 3))
-    mass = plant['mass'] * rng.uniform(1.0 - spread.mass, 1.0 + spread.mass, n)
+    mass = plant.mass * rng.uniform(1.0 - spread.mass, 1.0 + spread.mass, n)
     p = rng.uniform(*spread.p, n)
-    P = diagonal('P', gain_matrix('P', control['P'])) * factor(n, 3)
-    P_r = diagonal('P_r', gain_matrix('P_r', control['P_r'])) * factor(n, 3)
-    return Draw(BatchInitial(position, velocity), mass,
-                DiscreteBatchGains(P, control['beta'] * factor(n), control['kappa'] * factor(n),
-                                   p),
-                ContinuousBatchGains(P_r, control['kappa_t'] * factor(n), p))
+    P = scaled('P', control.P, factor(n, 3))
+    P_r = scaled('P_r', control.P_r, factor(n, 3))
+    return Draw(State(position, velocity), mass,
+                DiscreteGains(P, control.beta * factor(n), control.kappa * factor(n), p),
+                ContinuousGains(P_r, control.kappa_t * factor(n), p))
 
 
 def quantiles(values: np.ndarray) -> dict:
@@ -137,48 +147,62 @@ def quantiles(values: np.ndarray) -> dict:
             'max': float(values.max())}
 
 
-def summarise(run: BatchRun, seconds: float) -> dict:
+def summarise(run: Run, seconds: float) -> dict:
     """The figures of one (scheme, Δt) group."""
+    m = run.metrics
+    n = run.diverged.size
     ok = ~run.diverged
     settled = ok & np.isfinite(run.settling_time)
-    n = run.vehicles
     return {
         'scheme': run.scheme, 'dt': run.dt, 't_final': run.t_final, 'vehicles': n,
         'diverged': int(run.diverged.sum()),
         'settled_fraction': float(settled.sum() / n),
-        'settling_tolerance': run.settling_tolerance,
+        'settling_tolerance': m.tolerance,
         'settling_time': quantiles(run.settling_time[settled]),
         # over every vehicle: a diverged one's ΔV_max covers the samples before it stopped
-        'dV_max': quantiles(run.dv_max),
-        'dV_max_zero_fraction': float((run.dv_max == 0.0).sum() / n),
-        'dV_max_rise_fraction': float((run.dv_max > RISE).sum() / n),
-        'final_position_error': quantiles(run.final_position_error[ok]),
-        'max_thrust': quantiles(run.max_thrust[ok]),
+        'dV_max': quantiles(m.dv_max),
+        'dV_max_zero_fraction': float((m.dv_max == 0.0).sum() / n),
+        'dV_max_rise_fraction': float((m.dv_max > RISE).sum() / n),
+        'final_position_error': quantiles(m.final_position_error[ok]),
+        'max_thrust': quantiles(m.max_thrust[ok]),
         'seconds': seconds,
-        'vehicle_steps_per_second': n * (run.steps + 1) / seconds,
+        'vehicle_steps_per_second': n * (steps_for(run.t_final, run.dt) + 1) / seconds,
     }
+
+
+def group_law(scheme: str, model: VehicleModel, draw_: Draw, limits: Limits):
+    """The law of ``scheme`` with the drawn per-vehicle gains."""
+    if scheme == 'discrete':
+        return DiscreteFTSLaw(model, draw_.discrete, limits)
+    return SampledContinuousFTSLaw(model, draw_.continuous, limits)
 
 
 def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
             tolerance: float) -> dict:
-    """Run every (scheme, Δt) group; return {(scheme, dt): (BatchRun, summary)}."""
+    """Run every (scheme, Δt) group; return {(scheme, dt): (Run, summary)}.
+
+    Every vehicle has the file's gravity, disturbance, trajectory and limits (``max_thrust``
+    or ``thrust_to_weight``, ``max_tilt``) and its own drawn mass, gains and initial state.
+    """
     plant, control = params['lgvi_plant'], params['fts_controller']
-    if control['max_tilt']:
-        raise InvalidParameterError('max_tilt is not supported by the batch loop (only '
-                                    'max_thrust); set it to 0 for dftc_monte_carlo')
     trajectory = trajectory_from(params['trajectory_publisher'])
-    disturbance = Disturbance(plant['disturbance_force'], plant['disturbance_amplitude'],
-                              plant['disturbance_frequency'])
+    disturbance = Disturbance(plant.disturbance_force, plant.disturbance_amplitude,
+                              plant.disturbance_frequency)
+    # the rule of law_from (laws.max_thrust_of), per vehicle: max_thrust, else
+    # thrust_to_weight times the vehicle's own m‖g‖ (0 and 0: no limit)
+    weight = float(np.sqrt(sum(g * g for g in control.gravity)))
+    limits = Limits(control.max_thrust or control.thrust_to_weight * draw_.mass * weight,
+                    control.max_tilt)
     results = {}
     for scheme in schemes:
-        gains = draw_.discrete if scheme == 'discrete' else draw_.continuous
         for dt in dts:
-            model = VehicleModel(plant['mass'], dt, plant['gravity'])
+            # the controller's model of the vehicle and the plant's, each from its node
+            law = group_law(scheme, VehicleModel(draw_.mass, dt, control.gravity), draw_,
+                            limits)
+            plant_model = VehicleModel(draw_.mass, dt, plant.gravity)
             start = time.perf_counter()
-            run = simulate_batch(gains, trajectory, draw_.initial, t_final, model,
-                                 mass=draw_.mass, disturbance=disturbance,
-                                 max_thrust=control['max_thrust'],
-                                 settling_tolerance=tolerance)
+            run = simulate(law, LGVIPlant(plant_model, disturbance), trajectory, draw_.initial,
+                           t_final, record=False, tolerance=tolerance)
             results[(scheme, dt)] = (run, summarise(run, time.perf_counter() - start))
     return results
 
@@ -199,7 +223,8 @@ def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> 
     """
     schemes = sorted({scheme for scheme, _ in results}, key=SCHEMES.index)
     fig, axes = plt.subplots(2, len(dts), figsize=(4.6 * len(dts) + 0.6, 8.4), squeeze=False)
-    positive = np.concatenate([r.dv_max[r.dv_max > 0.0] for r, _ in results.values()]
+    positive = np.concatenate([r.metrics.dv_max[r.metrics.dv_max > 0.0]
+                               for r, _ in results.values()]
                               + [np.array([1e-30, 1.0])])
     lo = math.floor(math.log10(positive.min())) - 1
     hi = min(math.ceil(math.log10(positive.max())) + 1, OVERFLOW)
@@ -214,24 +239,24 @@ def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> 
             run, summary = results[(scheme, dt)]
             ok = ~run.diverged
             colour = COLOURS[scheme]
-            weight = 100.0 / run.vehicles
+            weight = 100.0 / summary['vehicles']
             settled = run.settling_time[ok & np.isfinite(run.settling_time)]
-            label = f'{TITLES[scheme]}: {percent(summary["settled_fraction"])} settle'
+            label = f'{SCHEME_TITLES[scheme]}: {percent(summary["settled_fraction"])} settle'
             if settled.size:
                 label += f', median {np.median(settled):.2f} s'
             if summary['diverged']:
                 label += (f'\n    {summary["diverged"]} diverged '
-                          f'({percent(summary["diverged"] / run.vehicles)})')
+                          f'({percent(summary["diverged"] / summary["vehicles"])})')
             top.hist(settled, bins=np.linspace(0.0, span, 41), histtype='stepfilled',
                      alpha=0.35, color=colour, edgecolor=colour, linewidth=1.2,
                      weights=np.full(settled.size, weight), label=label)
-            dv = run.dv_max
+            dv = run.metrics.dv_max
             logs = np.log10(dv[dv > 0.0])
             over = int((logs > hi).sum())
             logs = logs[logs <= hi]
             bottom.hist(logs, bins=edges, histtype='stepfilled', alpha=0.35, color=colour,
                         edgecolor=colour, linewidth=1.2, weights=np.full(logs.size, weight),
-                        label=f'{TITLES[scheme]}: '
+                        label=f'{SCHEME_TITLES[scheme]}: '
                               f'{percent(summary["dV_max_rise_fraction"])} rise > {RISE:g}')
             zeros = int((dv == 0.0).sum())
             for at, count in ((zero_at, zeros), (over_at, over)):
@@ -266,21 +291,27 @@ def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> 
 
 
 def write_csv(results: dict, draw_: Draw, path) -> None:
-    """One row per vehicle and group: inputs and metrics."""
+    """One row per vehicle and group: inputs and metrics.
+
+    P1, P2, P3 are the diagonal of the vehicle's P (discrete) or P_r (continuous).
+    """
     columns = ['scheme', 'dt', 'vehicle', 'x0', 'y0', 'z0', 'vx0', 'vy0', 'vz0', 'mass', 'p',
                'P1', 'P2', 'P3', 'beta_or_kappa_t', 'kappa', 'dV_max', 'settling_time',
                'final_position_error', 'max_thrust', 'diverged']
+    n = draw_.vehicles
     with open(path, 'w') as out:
         out.write(','.join(columns) + '\n')
         for (scheme, dt), (run, _) in results.items():
             g = draw_.discrete if scheme == 'discrete' else draw_.continuous
-            diag = g.P if scheme == 'discrete' else g.P_r
+            matrix = g.P if scheme == 'discrete' else g.P_r
             first = g.beta if scheme == 'discrete' else g.kappa_t
-            second = g.kappa if scheme == 'discrete' else np.full(run.vehicles, np.nan)
+            second = g.kappa if scheme == 'discrete' else np.full(n, np.nan)
+            m = run.metrics
             table = np.column_stack([
-                np.arange(run.vehicles), draw_.initial.position, draw_.initial.velocity,
-                draw_.mass, g.p, diag, first, second, run.dv_max, run.settling_time,
-                run.final_position_error, run.max_thrust, run.diverged])
+                np.arange(n), draw_.initial.position, draw_.initial.velocity,
+                draw_.mass, g.p, np.diagonal(matrix, axis1=1, axis2=2), first, second,
+                m.dv_max, run.settling_time, m.final_position_error, m.max_thrust,
+                run.diverged])
             for row in table:
                 out.write(f'{scheme},{dt:g},' + ','.join(f'{x:.17g}' for x in row) + '\n')
 
@@ -293,7 +324,7 @@ def parser() -> argparse.ArgumentParser:
         epilog='\n'.join(__doc__.split('\n')[6:]))
     ap.add_argument('--params-file', metavar='YAML', default='paper_dt0p01.yaml',
                     help='the values the vehicles are drawn around (default: the bundled '
-                         'paper_dt0p01.yaml); P and P_r must be diagonal')
+                         'paper_dt0p01.yaml)')
     ap.add_argument('--vehicles', type=int, default=10000, metavar='N',
                     help='vehicles per law and Δt (default 10000)')
     ap.add_argument('--dt', type=float, nargs='+', default=[0.01, 0.05, 0.1], metavar='S',
@@ -331,7 +362,9 @@ def main(argv=None) -> int:
             raise InvalidParameterError(f'--vehicles must be >= 1, got {args.vehicles}')
         if not args.t_final > 0.0:
             raise InvalidParameterError(f'--t-final must be > 0 s, got {args.t_final}')
-        params = load_params(resolve_params_file(args.params_file))
+        if not all(math.isfinite(dt) and dt > 0.0 for dt in args.dt):
+            raise InvalidParameterError(f'--dt must be > 0 s, got {args.dt}')
+        params = case_params(args.params_file)
         spread = Spread(args.position_spread, args.velocity_spread, args.gain_spread,
                         args.mass_spread, tuple(args.p_range))
         vehicles = draw(params, args.vehicles, spread, np.random.default_rng(args.seed))

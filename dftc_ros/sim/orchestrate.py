@@ -19,21 +19,20 @@ import threading
 import time
 from pathlib import Path
 
-from dftc_ros.config import write_params
-from dftc_ros.core.simulate import Run, steps_for
-from dftc_ros.sim import RunFailedError
+from dftc_ros.config import NODES, scenario_of, write_params
+from dftc_ros.core.settings import steps_for
+from dftc_ros.core.simulate import Run
+from dftc_ros.core.timing import dt_nanoseconds, sample_stamp
+from dftc_ros.sim import RunFailedError, UsageError
+from dftc_ros.sim.cases import config_dir
 
-NODES = ('lgvi_plant', 'fts_controller', 'trajectory_publisher')
 RUN_POLL = 0.05        # s between supervision checks
 STOP_GRACE = (4.0, 2.0)  # s to wait after SIGINT, then after SIGTERM, before SIGKILL
-
-
 
 
 def dds_environment() -> None:
     """Set the Fast DDS discovery profile of a run, unless one is already chosen."""
     if 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ:
-        from dftc_ros.sim.cli import config_dir
         profile = config_dir() / 'fastdds_discovery.xml'
         if profile.exists():
             os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
@@ -162,11 +161,16 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             namespace: str = '', quiet: bool = False) -> Run:
     """Run one scenario through the three node processes and return it as read from the bag.
 
-    Writes ``out/params.yaml`` (what the nodes were given), ``out/logs/<node>.log`` and the
-    bag ``out/bag`` (rosbag2, MCAP).
+    ``params`` is {node: settings} (``dftc_ros.config.load_params``). Writes
+    ``out/params.yaml`` (what the nodes were given), ``out/logs/<node>.log`` and the bag
+    ``out/bag`` (rosbag2, MCAP).
 
     Raises
     ------
+    InvalidParameterError
+        If the settings do not fit together (``core.simulate.Scenario``).
+    UsageError
+        If ``t_final`` is 0: the nodes would run until stopped.
     RunFailedError
         If a node exits early, the run exceeds ``timeout`` s, or the bag lacks a sample.
     """
@@ -178,7 +182,6 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     from std_srvs.srv import Trigger
 
     from dftc_ros.ros import qos as qos_profiles
-    from dftc_ros.ros.conversions import dt_nanoseconds
     from dftc_ros.sim.recorder import BagRecorder, header_stamp_ns, run_from_bag, spin_recording
 
     out = Path(out)
@@ -186,12 +189,13 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     bag_path = out / 'bag'
     if bag_path.exists():
         shutil.rmtree(bag_path)
-    plant = params['lgvi_plant']
-    dt, t_final = plant['dt'], plant['t_final']
-    if t_final <= 0:
-        raise RunFailedError('a dftc_sim run needs t_final > 0')
+    plant = scenario_of(params).plant  # checked: one dt, at least one step
+    dt, t_final = plant.dt, plant.t_final
+    if not t_final > 0.0:
+        raise UsageError('a dftc_sim run needs t_final > 0 s (0 runs the nodes until stopped)')
     steps = steps_for(t_final, dt)
-    last_ns = steps * dt_nanoseconds(dt)
+    dt_ns = dt_nanoseconds(dt)
+    last_ns = sample_stamp(steps, dt_ns)
     params_file = out / 'params.yaml'
     write_params(params, params_file, sim_time={'lgvi_plant': False})
     ns = namespace.rstrip('/')
@@ -206,7 +210,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         # The run is complete when the last force AND its certificate are in the bag.
         if topic == force_topic:
             stamp = header_stamp_ns(data)
-            state['k'] = max(state['k'], stamp // max(dt_nanoseconds(dt), 1))
+            state['k'] = max(state['k'], stamp // dt_ns)  # progress only: no grid check
             last_seen[topic] = last_seen[topic] or stamp >= last_ns
         elif topic == certificate_topic:
             state['certificate'] = data  # they come in order: the latest has the largest t
@@ -294,7 +298,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         if threading.current_thread() is threading.main_thread():
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
-    return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller']['scheme'])
+    return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller'].scheme)
 
 
 def stale_shared_memory(directory='/dev/shm') -> list[Path]:
@@ -349,6 +353,6 @@ def _check(processes, deadline, doing):
         code = process.exited()
         if code is not None:
             raise RunFailedError(f'node {process.name} exited with code {code} while {doing}; '
-                            f'its last log lines:\n{process.tail()}')
+                                 f'its last log lines:\n{process.tail()}')
     if time.monotonic() > deadline:
         raise RunFailedError(f'timed out while {doing}')

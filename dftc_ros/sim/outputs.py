@@ -8,27 +8,25 @@ from pathlib import Path
 
 import numpy as np
 
+from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.simulate import CSV_COLUMNS, Run
 
 TABLE1_KEYS = ('scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust')
 
 
-def write_run(run: Run, directory) -> dict:
-    """Write ``run.csv`` and ``summary.json`` into ``directory``; return the summary."""
+def write_run(run: Run, directory, mode: str) -> dict:
+    """Write ``run.csv`` and ``summary.json`` into ``directory``; return the summary.
+
+    The summary is ``run.summary()`` with ``mode`` (``offline`` or ``ros``) added; run.csv
+    holds the recorded samples at full precision (%.17g), columns ``CSV_COLUMNS``.
+    """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    np.savetxt(directory / 'run.csv', run.rows(), delimiter=',', header=','.join(CSV_COLUMNS),
+    np.savetxt(directory / 'run.csv', run.table(), delimiter=',', header=','.join(CSV_COLUMNS),
                comments='', fmt='%.17g')
-    summary = run.summary()
+    summary = run.summary() | {'mode': mode}
     (directory / 'summary.json').write_text(json.dumps(_json_safe(summary), indent=2) + '\n')
     return summary
-
-
-def read_run_csv(path) -> dict:
-    """Read a run.csv back as {column: array}."""
-    data = np.loadtxt(path, delimiter=',', skiprows=1, ndmin=2)
-    header = Path(path).read_text().split('\n', 1)[0].split(',')
-    return {name: data[:, i] for i, name in enumerate(header)}
 
 
 def write_table1(rows: list[dict], directory) -> None:
@@ -38,13 +36,12 @@ def write_table1(rows: list[dict], directory) -> None:
     table = [{key: row[key] for key in TABLE1_KEYS} | {'diverged': row.get('diverged', False)}
              for row in rows]
     (directory / 'table1.json').write_text(json.dumps(_json_safe(table), indent=2) + '\n')
-    names = {'discrete': 'Discrete-time FTS', 'continuous': 'Sampled continuous FTS'}
     lines = ['| Tracking control scheme | Δt (s) | t_f (s) | ΔV_max | final ‖b̃‖ (m) '
              '| max ‖F‖ (N) |', '|---|---|---|---|---|---|']
     for row in table:
         note = ' (diverged)' if row['diverged'] else ''
         lines.append(
-            f"| {names.get(row['scheme'], row['scheme'])}{note} | {row['dt']:g} "
+            f"| {SCHEME_TITLES.get(row['scheme'], row['scheme'])}{note} | {row['dt']:g} "
             f"| {row['t_final']:g} | {_fmt(row['dV_max'])} | {_fmt(row['final_position_error'])} "
             f"| {_fmt(row['max_thrust'], '.2f')} |")
     (directory / 'table1.md').write_text('\n'.join(lines) + '\n')
@@ -61,8 +58,8 @@ def _json_safe(value):
         return {k: _json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
         return None
-    if isinstance(value, np.generic):
-        return value.item()
     return value

@@ -7,34 +7,41 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
+from dftc_ros.core.laws import SCHEME_TITLES
+from dftc_ros.core.model import norm
+from dftc_ros.core.simulate import Run
+
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-SCHEME_TITLES = {'discrete': 'discrete-time FTS', 'continuous': 'sampled continuous FTS'}
+COMPONENTS = (('x', 'tab:blue'), ('y', 'tab:orange'), ('z', 'tab:green'))
 
 
-def plot_run(columns: dict, title: str, path) -> None:
-    """Position errors, velocity errors and thrust over time from run.csv columns."""
-    t = columns['t']
+def plot_run(run: Run, title: str, path) -> None:
+    """Position errors, velocity errors, ‖b̃‖ and 𝒱 (log), and thrust over time of a run.
+
+    ``run`` is a one-vehicle :class:`Run` with its series recorded.
+    """
+    t = run.t
     fig, axes = plt.subplots(4, 1, figsize=(7.5, 10.0), sharex=True)
-    for axis, prefix, label in ((axes[0], 'e', 'position error b̃ (m)'),
-                                (axes[1], 'ev', 'velocity error ṽ (m/s)')):
-        for comp, colour in zip('xyz', ('tab:blue', 'tab:orange', 'tab:green')):
-            axis.plot(t, columns[prefix + comp], color=colour, label=comp)
+    for axis, signal, label in ((axes[0], run.position_error, 'position error b̃ (m)'),
+                                (axes[1], run.velocity_error, 'velocity error ṽ (m/s)')):
+        for i, (comp, colour) in enumerate(COMPONENTS):
+            axis.plot(t, signal[:, i], color=colour, label=comp)
         axis.set_ylabel(label)
         axis.grid(True, alpha=0.3)
         axis.legend(loc='upper right', ncol=3)
-    norm = np.sqrt(columns['ex'] ** 2 + columns['ey'] ** 2 + columns['ez'] ** 2)
+    error, lyapunov = norm(run.position_error), run.lyapunov
     floor = 1e-300  # exact zeros drawn at the bottom of the log axis
-    axes[2].semilogy(t, np.maximum(norm, floor), color='tab:purple', label='‖b̃‖ (m)')
-    axes[2].semilogy(t, np.maximum(columns['V'], floor), color='tab:gray',
+    axes[2].semilogy(t, np.maximum(error, floor), color='tab:purple', label='‖b̃‖ (m)')
+    axes[2].semilogy(t, np.maximum(lyapunov, floor), color='tab:gray',
                      label=r'$\mathcal{V}_k$')
-    positive = np.concatenate([norm[norm > 0], columns['V'][columns['V'] > 0]])
+    positive = np.concatenate([error[error > 0], lyapunov[lyapunov > 0]])
     axes[2].set_ylim(bottom=max(1e-40, min(positive.min(initial=1.0), 1e-3) / 10))
     axes[2].set_ylabel('log scale')
     axes[2].grid(True, which='both', alpha=0.3)
     axes[2].legend(loc='upper right', ncol=2)
-    axes[3].plot(t, columns['thrust'], color='tab:red')
+    axes[3].plot(t, norm(run.force), color='tab:red')
     axes[3].set_ylabel('thrust ‖F‖ (N)')
     axes[3].set_xlabel('t (s)')
     axes[3].grid(True, alpha=0.3)
@@ -53,13 +60,14 @@ def plot_sweep(sweep: dict, path) -> None:
             if not r['diverged'] and r['dV_max']]
     top = max(tops) * 30 if tops else 1.0
     for scheme, rows in sweep.items():
+        name = SCHEME_TITLES.get(scheme, scheme)
         ok = [r for r in rows if not r['diverged']]
         axis.loglog([r['dt'] for r in ok], [max(r['dV_max'], floor) for r in ok],
-                      marker=markers.get(scheme, 'o'), label=SCHEME_TITLES.get(scheme, scheme))
+                    marker=markers.get(scheme, 'o'), label=name)
         bad = [r for r in rows if r['diverged']]
         if bad:
             axis.loglog([r['dt'] for r in bad], [top] * len(bad), 'x', color='red',
-                          markersize=9, label=f'{SCHEME_TITLES.get(scheme, scheme)}: diverged')
+                        markersize=9, label=f'{name}: diverged')
     axis.axhline(floor, color='grey', lw=0.8, ls=':')
     axis.text(0.005, floor * 3,
               r'no increase of $\mathcal{V}$ at all ($\Delta\mathcal{V}_{max}$ = 0) is drawn here',

@@ -23,7 +23,10 @@ from pathlib import Path
 import numpy as np
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
-from dftc_ros.core.simulate import Run
+from dftc_ros.core.errors import PreviewError
+from dftc_ros.core.settings import steps_for
+from dftc_ros.core.simulate import Run, metrics_of
+from dftc_ros.core.timing import NANOSECONDS, dt_nanoseconds, sample_index
 from dftc_ros.ros import wire
 from dftc_ros.sim import RunFailedError
 
@@ -42,7 +45,7 @@ class Topic:
 def header_stamp_ns(data) -> int:
     """Stamp (ns) of a serialized message that starts with std_msgs/Header (CDR, 4-byte head)."""
     sec, nanosec = struct.unpack_from('<iI', data, 4)
-    return sec * 1_000_000_000 + nanosec
+    return sec * NANOSECONDS + nanosec
 
 
 class BagRecorder:
@@ -112,64 +115,85 @@ class BagRecorder:
 def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -> Run:
     """Rebuild a :class:`Run` from the messages of a bag, so run.csv shows the wire.
 
-    It reads odom, force_setpoint, reference and certificate.
+    It reads odom, force_setpoint, reference and certificate; a stamp becomes the sample
+    index k by ``core.timing.sample_index``, the rule of the nodes, and the figures of merit
+    come from ``core.simulate.metrics_of``, as an offline run accumulates them. The
+    certificate is read by the labels of its own layout (``t``, ``evx`` ..., ``V``,
+    ``V_position``, ``saturated``).
 
     Raises
     ------
     RunFailedError
-        If a sample k = 0 ... N is missing for any of those topics.
+        If a sample k = 0 ... N is missing for any of those topics, or a stamp is off the
+        Δt grid.
     """
-    from dftc_ros.core.simulate import steps_for
-    from dftc_ros.ros.conversions import CERTIFICATE_FIELDS, dt_nanoseconds
-
     dt_ns = dt_nanoseconds(dt)
     n = steps_for(t_final, dt)
     prefix = namespace.rstrip('/')
+    topics = {f'{prefix}/{name}': name
+              for name in ('odom', 'force_setpoint', 'reference', 'certificate')}
     odom, force, cert, desired = {}, {}, {}, {}
     with Reader(path) as reader:
         for connection, _, raw in reader.messages():
-            name = connection.topic
-            if name not in (f'{prefix}/odom', f'{prefix}/force_setpoint', f'{prefix}/reference',
-                            f'{prefix}/certificate'):
+            name = topics.get(connection.topic)
+            if name is None:
                 continue
             msg = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
-            if name.endswith('/odom'):
-                k = _index(msg.header.stamp, dt_ns)
-                p, v = msg.pose.pose.position, msg.twist.twist.linear
-                odom.setdefault(k, ((p.x, p.y, p.z), (v.x, v.y, v.z)))
-            elif name.endswith('/force_setpoint'):
-                f = msg.wrench.force
-                force.setdefault(_index(msg.header.stamp, dt_ns), (f.x, f.y, f.z))
-            elif name.endswith('/certificate'):
-                values = dict(zip(CERTIFICATE_FIELDS, msg.data))
-                cert.setdefault(int(round(values['t'] / dt)), values)
-            else:
-                start = _index(msg.header.stamp, dt_ns)
-                for i, point in enumerate(msg.points):
-                    tr = point.transforms[0].translation
-                    desired.setdefault(start + i, (tr.x, tr.y, tr.z))
+            try:
+                if name == 'odom':
+                    p, v = msg.pose.pose.position, msg.twist.twist.linear
+                    odom.setdefault(_index(msg.header.stamp, dt_ns),
+                                    ((p.x, p.y, p.z), (v.x, v.y, v.z)))
+                elif name == 'force_setpoint':
+                    f = msg.wrench.force
+                    force.setdefault(_index(msg.header.stamp, dt_ns), (f.x, f.y, f.z))
+                elif name == 'certificate':
+                    labels = msg.layout.dim[0].label.split(',') if msg.layout.dim else []
+                    values = dict(zip(labels, np.asarray(msg.data, dtype=float).tolist()))
+                    cert.setdefault(sample_index(round(values['t'] * NANOSECONDS), dt_ns),
+                                    values)
+                else:  # point i is at header.stamp + time_from_start, as the nodes read it
+                    start = _ns(msg.header.stamp)
+                    for point in msg.points:
+                        tr = point.transforms[0].translation
+                        k = sample_index(start + _ns(point.time_from_start), dt_ns)
+                        desired.setdefault(k, (tr.x, tr.y, tr.z))
+            except PreviewError as error:
+                raise RunFailedError(f'the bag {path}: {connection.topic}: {error}') from None
+            except (KeyError, IndexError) as error:
+                raise RunFailedError(f'the bag {path}: {connection.topic}: a message without '
+                                     f'{error}') from None
     missing = [(label, k) for label, table in (('odom', odom), ('force_setpoint', force),
                                                ('reference', desired), ('certificate', cert))
                for k in range(n + 1) if k not in table]
     if missing:
         label, k = missing[0]
         raise RunFailedError(f'the bag {path} lacks {label} for sample k = {k} '
-                        f'({len(missing)} samples missing in all)')
+                             f'({len(missing)} samples missing in all)')
     ks = range(n + 1)
+    t = np.array([k * dt for k in ks])
     position = np.array([odom[k][0] for k in ks])
-    velocity = np.array([odom[k][1] for k in ks])
-    bd = np.array([desired[k] for k in ks])
+    desired_position = np.array([desired[k] for k in ks])
     c = [cert[k] for k in ks]
-    return Run(scheme, dt, t_final, np.array([k * dt for k in ks]), position, velocity, bd,
-               np.array([force[k] for k in ks]), position - bd,
-               np.array([(r['evx'], r['evy'], r['evz']) for r in c]),
-               np.array([r['V'] for r in c]), np.array([r['V_position'] for r in c]),
-               np.array([r['saturated'] > 0.5 for r in c]))
+    series = {'t': t, 'position': position, 'velocity': np.array([odom[k][1] for k in ks]),
+              'desired': desired_position, 'force': np.array([force[k] for k in ks]),
+              'position_error': position - desired_position,
+              'velocity_error': np.array([(r['evx'], r['evy'], r['evz']) for r in c]),
+              'lyapunov': np.array([r['V'] for r in c]),
+              'position_lyapunov': np.array([r['V_position'] for r in c]),
+              'saturated': np.array([r['saturated'] > 0.5 for r in c])}
+    metrics, settling = metrics_of(t, series['lyapunov'], series['position_error'],
+                                   series['force'])
+    return Run(scheme, dt, t_final, metrics, settling, np.zeros((), dtype=bool), '', series)
 
 
-def _index(stamp, dt_ns):
-    ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-    return int(round(ns / dt_ns))
+def _ns(stamp) -> int:
+    """Integer ns of a builtin_interfaces Time or Duration."""
+    return stamp.sec * NANOSECONDS + stamp.nanosec
+
+
+def _index(stamp, dt_ns: int) -> int:
+    return sample_index(_ns(stamp), dt_ns)
 
 
 def spin_recording(executor, recorder: BagRecorder, stop: threading.Event,

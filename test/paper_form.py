@@ -1,15 +1,14 @@
-"""The paper's equations in plain numpy, in their original form: the cross-check of the laws.
+"""The test oracle: the paper's equations as printed, and the hypothesis strategies of the tests.
 
-``dftc_ros.core.discrete`` evaluates eq. (27) in a rearranged form on plain floats, for speed
-and so that it stays finite at l_k = 0. This module writes the same law the way the paper
-prints it, eq. by eq., on numpy arrays, with no rearrangement and no guard. The tests hold
-the fast laws against it (test/test_core_identities.py) and the benchmarks use it as the
-baseline.
+``dftc_ros.core.laws`` evaluates eq. (27) in a rearranged form that stays finite at l_k = 0.
+This module writes the same law the way the paper prints it, eq. by eq., on numpy arrays,
+with no rearrangement and no guard: the second copy that STYLE habit 11 allows, as the
+oracle, in test/ only. test_core_identities.py holds the laws against it.
 
 Because it is the paper's form, it is undefined where the paper's is: at b̃_k = 0, b̃_{k+1} = 0
 or l_k = 0 a denominator vanishes and the result is ``inf`` or ``nan`` (numpy's warnings are
-silenced). Use the laws of ``discrete`` and ``continuous`` for control; use this module to
-check them where the equations are regular. It does not clip the thrust.
+silenced). Use ``dftc_ros.core.laws`` for control; use this module to check it where the
+equations are regular. It does not clip the thrust.
 
 Conventions as in the rest of the core (docs/model.md): vectors are world-frame 3-vectors;
 ``g`` is the gravity vector, so the paper's ``g e3`` is ``g = (0, 0, +9.81)``; the control force
@@ -19,11 +18,11 @@ is ``F = -φ`` with ``m v' = m g + F``.
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import assume
+from hypothesis import strategies as st
 
-from dftc_ros.core.continuous import ContinuousGains
-from dftc_ros.core.discrete import DiscreteGains
-from dftc_ros.core.model import State, VehicleModel
-from dftc_ros.core.trajectory import Preview
+from dftc_ros.core.laws import ContinuousGains, DiscreteGains
+from dftc_ros.core.model import VehicleModel
 
 
 def gain_array(P) -> np.ndarray:
@@ -229,43 +228,36 @@ def continuous_force(model: VehicleModel, gains: ContinuousGains, b, v, bd, vd, 
         return m * (s_dot - sigma_dot + np.asarray(ad, dtype=float) - g)
 
 
-class ReferenceDiscreteLaw:
-    """:func:`discrete_force` behind the interface of ``DiscreteFTSLaw`` (numpy result)."""
+# -- hypothesis strategies shared by the tests of the identities ------------------------------
 
-    preview_points = 3
-
-    def __init__(self, model: VehicleModel, gains: DiscreteGains):
-        self.model = model
-        self.gains = gains
-
-    def force(self, state: State, preview: Preview) -> np.ndarray:
-        """F_k from (b_k, v_k) and b^d at t_k, t_{k+1}, t_{k+2}, N."""
-        preview.require(3)
-        p0, p1, p2 = preview.points[:3]
-        return self.force_from(state.position, state.velocity,
-                               p0.position, p1.position, p2.position)
-
-    def force_from(self, b, v, d0, d1, d2) -> np.ndarray:
-        """F_k on plain 3-sequences, N."""
-        return discrete_force(self.model, self.gains, b, v, d0, d1, d2)
+def log_uniform(lo: float, hi: float):
+    """Floats spread evenly over the decades between lo and hi."""
+    return st.floats(np.log10(lo), np.log10(hi)).map(lambda u: float(10.0 ** u))
 
 
-class ReferenceContinuousLaw:
-    """:func:`continuous_force` behind the interface of ``SampledContinuousFTSLaw``."""
+@st.composite
+def vectors(draw, lo: float = 1e-3, hi: float = 10.0):
+    """A 3-vector whose norm is log-uniform in [lo, hi] and whose direction is random."""
+    direction = np.array(draw(st.tuples(*[st.floats(-1.0, 1.0)] * 3)))
+    assume(np.linalg.norm(direction) > 0.1)
+    return direction / np.linalg.norm(direction) * draw(log_uniform(lo, hi))
 
-    preview_points = 1
 
-    def __init__(self, model: VehicleModel, gains: ContinuousGains):
-        self.model = model
-        self.gains = gains
+@st.composite
+def spd_matrices(draw):
+    """A symmetric positive definite 3×3 gain, condition ≤ ~1e3."""
+    a = np.array(draw(st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9))).reshape(3, 3)
+    scale = draw(log_uniform(0.1, 10.0))
+    matrix = scale * (a @ a.T + draw(st.floats(0.05, 2.0)) * np.eye(3))
+    return 0.5 * (matrix + matrix.T)
 
-    def force(self, state: State, preview: Preview) -> np.ndarray:
-        """F_k from (b_k, v_k) and b_d, v_d, a_d at t_k, N."""
-        preview.require(1)
-        p0 = preview.points[0]
-        return self.force_from(state.position, state.velocity,
-                               p0.position, p0.velocity, p0.acceleration)
 
-    def force_from(self, b, v, bd, vd, ad) -> np.ndarray:
-        """F_k on plain 3-sequences, N."""
-        return continuous_force(self.model, self.gains, b, v, bd, vd, ad)
+exponents = st.floats(1.05, 1.95)
+gains_scale = log_uniform(1e-3, 1.0)
+steps = log_uniform(1e-3, 0.3)
+models = st.builds(VehicleModel, mass=st.floats(0.1, 50.0), dt=steps,
+                   gravity=st.tuples(*[st.floats(-15.0, 15.0)] * 3))
+discrete_gains = st.builds(DiscreteGains, P=spd_matrices(), beta=gains_scale, kappa=gains_scale,
+                           p=exponents)
+continuous_gains = st.builds(ContinuousGains, P_r=spd_matrices(), kappa_t=gains_scale,
+                             p=exponents)

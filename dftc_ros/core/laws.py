@@ -1,0 +1,352 @@
+"""The two position tracking laws: the paper's discrete FTS law and the sampled continuous one.
+
+Each law is written once, in numpy over arrays of shape (..., 3): the state of one vehicle
+is shape (3,), of N vehicles (N, 3), and the gains may be one value or one per vehicle, so
+the controller node and a Monte Carlo batch run the same arithmetic. Both return a
+:class:`LawOutput`: the force F_k (world frame, N, ``m v' = m g + F``) and the quantities of
+the stability proof at sample k (the certificate).
+
+The discrete law (Sec. III) closes l_{k+1} = 𝓛 l_k (eqs. 29-30) on the LGVI model of eq. (4)
+to rounding, so 𝒱_k = ½ l_kᵀl_k never increases beyond float noise, whatever Δt is. That
+holds only when the desired velocity is the discrete one, v^d_k = (b^d_{k+1} - b^d_k)/Δt,
+which is why it takes positions at t_k, t_{k+1}, t_{k+2} and no analytic velocity.
+
+The sampled continuous law (Sec. IV) is the reconstruction of docs/model.md: ref. [9]'s
+eq. (17) is not given in the paper. It takes b_d, v_d, a_d at t_k and is held over the step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from dftc_ros.core.errors import InvalidParameterError, InvalidStateError, PreviewError
+from dftc_ros.core.model import VehicleModel, dot, gain_matrix, matvec, norm
+from dftc_ros.core.params import CONTROLLER
+from dftc_ros.core.trajectory import Preview
+
+# A denominator (b̃ᵀPb̃)^{1-1/p} is floored here; it only matters when b̃_k is exactly zero,
+# where eq. (16) is singular (docs/model.md, "Singular points").
+DENOMINATOR_FLOOR = 1e-100
+
+
+class LawOutput(NamedTuple):
+    """F_k and the certificate of sample k; arrays of shape (...) or (..., 3).
+
+    Attributes
+    ----------
+    force : numpy.ndarray
+        F_k, N, world frame, after ``max_tilt`` and ``max_thrust``.
+    position_error : numpy.ndarray
+        b̃_k = b_k - b^d_k, m (eq. 3).
+    velocity_error : numpy.ndarray
+        ṽ_k, m/s: (b̃_{k+1} - b̃_k)/Δt for the discrete law (Lemma 3.2), v_k - v_d(t_k) for
+        the sampled continuous one.
+    surface : numpy.ndarray
+        l_k of eq. (16) (m) for the discrete law; s_k (m/s) for the continuous one.
+    position_lyapunov : numpy.ndarray
+        V_k = ½ b̃_kᵀ P b̃_k (eq. 5).
+    lyapunov : numpy.ndarray
+        𝒱_k = ½ l_kᵀ l_k (eq. 25), or ½ s_kᵀ s_k for the continuous law.
+    lyapunov_next : numpy.ndarray
+        The law's prediction of 𝒱_{k+1}: 𝓛² 𝒱_k by eqs. (29)-(30) for the discrete law, the
+        first-order 𝒱 + Δt·d𝒱/dt for the continuous one.
+    saturated : numpy.ndarray of bool
+        True where a limit changed the force; the certificate does not hold there.
+    """
+
+    force: np.ndarray
+    position_error: np.ndarray
+    velocity_error: np.ndarray
+    surface: np.ndarray
+    position_lyapunov: np.ndarray
+    lyapunov: np.ndarray
+    lyapunov_next: np.ndarray
+    saturated: np.ndarray
+
+    @property
+    def thrust(self) -> np.ndarray:
+        """f_k = ‖F_k‖, N."""
+        return norm(self.force)
+
+
+def _gain(name: str, value) -> np.ndarray:
+    """A matrix gain as (3, 3), or one per vehicle as (N, 3, 3); each checked SPD.
+
+    One per vehicle is given as (N, 3) diagonals or (N, 3, 3) matrices.
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return gain_matrix(name, value)       # which names what is wrong
+    if array.ndim == 2 and array.shape[1] == 3 and array.shape[0] != 3 or array.ndim == 3:
+        rows = array if array.ndim == 3 else [np.diag(d) for d in array]
+        return np.stack([gain_matrix(f'{name} of vehicle {i}', m) for i, m in enumerate(rows)])
+    return gain_matrix(name, value)
+
+
+def _product(P: np.ndarray):
+    """The map x ↦ P x of a gain of shape (..., 3, 3); for a diagonal one, one product.
+
+    The diagonal form drops only products with P's zeros, which add exact zeros, so the two
+    forms give the same numbers; it is 5-10 times cheaper over a batch.
+    """
+    diagonal = np.diagonal(P, axis1=-2, axis2=-1)
+    if np.array_equal(P, diagonal[..., None] * np.eye(3)):
+        return lambda x: diagonal * x
+    return lambda x: matvec(P, x)
+
+
+def _positive_power(x: np.ndarray, r) -> np.ndarray:
+    # np.power, not CPython's **: one vehicle and a batch go through the same (SIMD) loop, so
+    # they round alike, and it is 5 times faster than np.float_power (libm's pow) over a batch.
+    return np.power(x, r)
+
+
+@dataclass(frozen=True, eq=False)
+class Limits:
+    """Output limits: ``max_thrust`` (N) on ‖F‖ and ``max_tilt`` (deg) on its angle from up.
+
+    0 means no limit; each may be one value or one per vehicle.
+    """
+
+    max_thrust: float | np.ndarray = 0.0
+    max_tilt: float | np.ndarray = 0.0
+
+    def __post_init__(self):
+        for name in ('max_thrust', 'max_tilt'):
+            object.__setattr__(self, name, CONTROLLER[name].check_each(getattr(self, name)))
+
+    def apply(self, force: np.ndarray, gravity: np.ndarray):
+        """F limited: tilt first, then thrust; returns (F, saturated).
+
+        The tilt is the angle between F and u = -g/‖g‖ (up, against gravity). Beyond
+        ``max_tilt`` the component of F along u is kept and the rest shrunk to tan(max_tilt)
+        times it (altitude before the horizontal, as multirotor position controllers do); a
+        force with no component along u cannot be flown within the tilt cone and becomes 0.
+        Then ‖F‖ is scaled to ``max_thrust``, which keeps its tilt.
+        """
+        saturated = np.zeros(force.shape[:-1], dtype=bool)
+        tilt = np.asarray(self.max_tilt)
+        if np.any(tilt > 0.0):
+            up_axis = -gravity / np.sqrt(dot(gravity, gravity))
+            up = dot(force, up_axis)                       # the component against gravity
+            horizontal = force - up[..., None] * up_axis
+            h = norm(horizontal)
+            cap = up * np.tan(np.radians(tilt))
+            on = tilt > 0.0
+            drop = on & (up <= 0.0) & np.any(force != 0.0, axis=-1)
+            shrink = on & (up > 0.0) & (h > cap)
+            with np.errstate(divide='ignore', invalid='ignore'):
+                shrunk = up[..., None] * up_axis + (cap / h)[..., None] * horizontal
+            force = np.where(drop[..., None], 0.0, np.where(shrink[..., None], shrunk, force))
+            saturated = drop | shrink
+        thrust_limit = np.asarray(self.max_thrust)
+        if np.any(thrust_limit > 0.0):
+            f = norm(force)
+            over = (thrust_limit > 0.0) & (f > thrust_limit)
+            with np.errstate(divide='ignore', invalid='ignore'):
+                scaled = force * (thrust_limit / f)[..., None]
+            force = np.where(over[..., None], scaled, force)
+            saturated = saturated | over
+        return force, saturated
+
+
+class _Law:
+    """What both laws share: the model, the gains, the limits and the checked entry point."""
+
+    preview_points = 0
+    scheme = ''
+
+    def __init__(self, model: VehicleModel, gains, limits: Limits | None = None):
+        self.model, self.gains, self.limits = model, gains, limits or Limits()
+        # the model's constants, shaped for (..., 3) arrays: m, m/Δt, m g
+        self._m = np.asarray(model.mass)[..., None]
+        self._m_dt = self._m / model.dt
+        self._mg = self._m * model.gravity
+        if np.any(np.asarray(self.limits.max_tilt) > 0.0) and not np.any(model.gravity):
+            raise InvalidParameterError('max_tilt needs a nonzero gravity: the tilt is '
+                                        'measured from the direction opposite to it')
+
+    def force(self, position, velocity, preview: Preview) -> LawOutput:
+        """F_k and the certificate from b_k (m), v_k (m/s) and the preview from t_k.
+
+        Raises
+        ------
+        PreviewError
+            If the preview has fewer points than the law needs.
+        InvalidStateError
+            If the force is not finite (a state far outside any flight envelope).
+        """
+        if len(preview) < self.preview_points:
+            raise PreviewError(f'preview has {len(preview)} points; the {self.scheme} law '
+                               f'needs {self.preview_points} (t_k ... '
+                               f't_k+{self.preview_points - 1})')
+        out = self.step(np.asarray(position, dtype=float), np.asarray(velocity, dtype=float),
+                        preview)
+        if not np.isfinite(out.force).all():
+            raise InvalidStateError(f'{self.scheme} law gave a non-finite force '
+                                    f'{out.force.tolist()} for position '
+                                    f'{np.asarray(position).tolist()}, velocity '
+                                    f'{np.asarray(velocity).tolist()}')
+        return out
+
+    def step(self, b: np.ndarray, v: np.ndarray, preview: Preview) -> LawOutput:
+        """The law on arrays, unchecked: non-finite forces are returned as they come."""
+        raise NotImplementedError  # pragma: no cover - interface
+
+    def _limited(self, force, *certificate) -> LawOutput:
+        with np.errstate(invalid='ignore'):   # a non-finite force is refused by force()
+            force, saturated = self.limits.apply(force, self.model.gravity)
+        return LawOutput(force, *certificate, saturated)
+
+
+@dataclass(frozen=True, eq=False)
+class DiscreteGains:
+    """Gains of the discrete law: P (SPD, eq. 5), β > 0, κ > 0, p ∈ (1, 2).
+
+    ``P`` is 1, 3 or 9 numbers (scalar, diagonal, row-major), stored as a (3, 3) matrix; or
+    one per vehicle, (N, 3) diagonals or (N, 3, 3). β, κ, p: a number or one per vehicle.
+    """
+
+    P: np.ndarray = CONTROLLER['P'].default
+    beta: float | np.ndarray = CONTROLLER['beta'].default
+    kappa: float | np.ndarray = CONTROLLER['kappa'].default
+    p: float | np.ndarray = CONTROLLER['p'].default
+
+    def __post_init__(self):
+        object.__setattr__(self, 'P', _gain('P', self.P))
+        object.__setattr__(self, 'times_P', _product(self.P))     # x ↦ P x
+        for name in ('beta', 'kappa', 'p'):
+            object.__setattr__(self, name, CONTROLLER[name].check_each(getattr(self, name)))
+
+
+class DiscreteFTSLaw(_Law):
+    """φ_k of Theorem 3.1, returned as the world-frame force F_k = -φ_k (docs/model.md).
+
+    Parameters
+    ----------
+    model : VehicleModel
+        m (kg), Δt (s), gravity (m/s²).
+    gains : DiscreteGains
+        P, β, κ, p.
+    limits : Limits, optional
+        ``max_thrust``, ``max_tilt``; a limited force is flagged in the certificate.
+    """
+
+    preview_points = 3
+    scheme = 'discrete'
+
+    def step(self, b, v, preview):
+        dt = self.model.dt
+        P, beta, kappa = self.gains.times_P, self.gains.beta, self.gains.kappa
+        r = 1.0 - 1.0 / self.gains.p
+        d0, d1, d2 = preview[0].position, preview[1].position, preview[2].position
+        with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+            e0 = b - d0                                          # b̃_k, eq. (3)
+            # eq. (4): b_{k+1} = b_k + Δt v_k is known at k, hence b̃_{k+1} = b_{k+1} - b^d_{k+1}
+            e1 = b + dt * v - d1
+            w = e1 - e0                                          # ṽ_k Δt (Lemma 3.2)
+            V = 0.5 * dot(e0, P(e0))                             # V_k, eq. (5)
+            s0 = _positive_power(2.0 * V, r)                     # (b̃_kᵀPb̃_k)^{1-1/p}
+            s1 = _positive_power(dot(e1, P(e1)), r)              # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
+            # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}. At b̃_k = 0 the
+            # β-term is taken as 0, its value on the l = 0 manifold (docs/model.md, "Singular
+            # points"); l_{k+1} = 𝓛 l_k holds for any l_k, so the certificate is unaffected.
+            c0 = np.where(s0 > 0.0, beta / np.maximum(s0, DENOMINATOR_FLOOR), 0.0)
+            l_k = w + c0[..., None] * (e1 + e0)
+            ll = dot(l_k, l_k)
+            sl = _positive_power(ll, r)                          # (l_kᵀl_k)^{1-1/p}
+            L = (sl - kappa) / (sl + kappa)                      # 𝓛, eq. (30)
+            # eq. (27), numerator and denominator divided by (1 + κ/(lᵀl)^{1-1/p}) and
+            # multiplied by (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}:
+            #   ṽ_{k+1}Δt = (s1 𝓛 l_k - 2β b̃_{k+1}) / (s1 + β).
+            # The two forms are equal; this one is finite at l_k = 0 and b̃_{k+1} = 0.
+            den = s1 + beta
+            u = (s1 * L / den)[..., None] * l_k - (2.0 * beta / den)[..., None] * e1
+            # v_{k+1} = ṽ_{k+1} + v^d_{k+1}, v^d_{k+1} = (b^d_{k+2} - b^d_{k+1})/Δt
+            v_next = (u + d2 - d1) / dt
+            # eq. (26) with F = -φ: m v_{k+1} = m v_k + Δt (m g + F_k)
+            force = self._m_dt * (v_next - v) - self._mg
+            lyapunov = 0.5 * ll                                  # 𝒱_k, eq. (25)
+            lyapunov_next = L * L * lyapunov                     # 𝓛² 𝒱_k, eqs. (29)-(30)
+        return self._limited(force, e0, w * (1.0 / dt), l_k, V, lyapunov, lyapunov_next)
+
+
+@dataclass(frozen=True, eq=False)
+class ContinuousGains:
+    """Gains of the sampled continuous law: P_r (SPD), κ_t > 0, p ∈ (1, 2); as DiscreteGains."""
+
+    P_r: np.ndarray = CONTROLLER['P_r'].default
+    kappa_t: float | np.ndarray = CONTROLLER['kappa_t'].default
+    p: float | np.ndarray = CONTROLLER['p'].default
+
+    def __post_init__(self):
+        object.__setattr__(self, 'P_r', _gain('P_r', self.P_r))
+        object.__setattr__(self, 'times_P_r', _product(self.P_r))  # x ↦ P_r x
+        for name in ('kappa_t', 'p'):
+            object.__setattr__(self, name, CONTROLLER[name].check_each(getattr(self, name)))
+
+
+class SampledContinuousFTSLaw(_Law):
+    """The continuous FTS law sampled at t_k and held for Δt (docs/model.md).
+
+        s = ṽ + P_r b̃ / (b̃ᵀP_r b̃)^{1-1/p}          (sliding vector)
+        ṡ = -κ_t s / (sᵀs)^{1-1/p}                   (its FTS dynamics)
+
+    solved for the force of the continuous model m ṽ' = m g + F - m a_d (eq. 2 with
+    F = -φ), with the analytic v_d(t_k), a_d(t_k). Its Lyapunov value is 𝒱_k = ½ s_kᵀs_k.
+    Parameters as :class:`DiscreteFTSLaw`, with :class:`ContinuousGains`.
+    """
+
+    preview_points = 1
+    scheme = 'continuous'
+
+    def step(self, b, v, preview):
+        dt, g = self.model.dt, self.model.gravity
+        P, kappa_t = self.gains.times_P_r, self.gains.kappa_t
+        r = 1.0 - 1.0 / self.gains.p
+        point = preview[0]
+        with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+            e = b - point.position                               # b̃
+            w = v - point.velocity                               # ṽ
+            Pe, Pw = P(e), P(w)
+            W = dot(e, Pe)                                       # b̃ᵀP_r b̃
+            # (b̃ᵀP_r b̃)^{-(1-1/p)}, and 2r b̃ᵀP_r ṽ / w; both 0 at b̃ = 0 (σ = 0 there)
+            wr = np.where(W > DENOMINATOR_FLOOR, _positive_power(W, -r),
+                          np.where(W > 0.0, _positive_power(DENOMINATOR_FLOOR, -r), 0.0))
+            cross = np.where(W > 0.0, 2.0 * r * dot(e, Pw) / W, 0.0)
+            s = w + Pe * wr[..., None]                           # s = ṽ + σ
+            # σ' = P_r ṽ w^{-r} - 2r w^{-r-1} (b̃ᵀP_r ṽ) P_r b̃
+            sigma_rate = wr[..., None] * (Pw - cross[..., None] * Pe)
+            ss = dot(s, s)
+            rate = np.where(ss > 0.0, -(kappa_t * _positive_power(ss, -r)), -0.0)  # ṡ = rate·s
+            # ṽ' = ṡ - σ' ; v' = ṽ' + a_d ; F = m (v' - g)
+            force = self._m * (rate[..., None] * s - sigma_rate + point.acceleration - g)
+            lyapunov = 0.5 * ss
+            lyapunov_next = lyapunov + dt * rate * ss
+        return self._limited(force, e, w, s, 0.5 * W, lyapunov, lyapunov_next)
+
+
+LAWS = {law.scheme: law for law in (DiscreteFTSLaw, SampledContinuousFTSLaw)}
+#: Figure titles of the schemes.
+SCHEME_TITLES = {'discrete': 'Discrete-time FTS', 'continuous': 'Sampled continuous FTS'}
+
+
+def max_thrust_of(settings) -> float:
+    """The thrust limit, N, that ``thrust_to_weight`` gives: that multiple of m‖g‖."""
+    return settings.thrust_to_weight * settings.mass * float(np.sqrt(sum(
+        g * g for g in settings.gravity)))
+
+
+def law_from(settings) -> DiscreteFTSLaw | SampledContinuousFTSLaw:
+    """The law that a ``ControllerSettings`` selects: ``scheme`` picks it, here only."""
+    model = VehicleModel(settings.mass, settings.dt, settings.gravity)
+    limits = Limits(settings.max_thrust or max_thrust_of(settings), settings.max_tilt)
+    if settings.scheme == 'continuous':
+        return SampledContinuousFTSLaw(
+            model, ContinuousGains(settings.P_r, settings.kappa_t, settings.p), limits)
+    return DiscreteFTSLaw(model, DiscreteGains(settings.P, settings.beta, settings.kappa,
+                                               settings.p), limits)

@@ -1,0 +1,83 @@
+"""Where the certificate is judged: each answered sample becomes a level and a reason.
+
+The controller node reports what :class:`CertificateMonitor` says on /diagnostics: OK while
+𝒱 does not rise beyond float noise between consecutive samples, WARN when it does, when a
+sample was lost (𝒱_k - 𝒱_{k-1} is only formed from consecutive samples) or when the force
+was limited (the certificate does not hold while clipped).
+"""
+
+from __future__ import annotations
+
+import collections
+from dataclasses import dataclass
+
+#: Levels, the bytes of diagnostic_msgs/DiagnosticStatus.
+OK, WARN, ERROR = 0, 1, 2
+
+#: 𝒱 may rise by this much from rounding alone: relative to 𝒱_k, or absolute (Table I's
+#: discrete runs rise by at most 4e-26; "machine precision" is taken as 1e-20).
+FLOAT_NOISE = 1e-9
+FLOAT_NOISE_ABSOLUTE = 1e-20
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What one sample says about the certificate: a level, a reason and 𝒱_k - 𝒱_{k-1}."""
+
+    level: int
+    message: str
+    rise: float
+
+
+class CertificateMonitor:
+    """Judges the certificate sample by sample; :meth:`restart` after a failsafe or a reset."""
+
+    def __init__(self):
+        self.last_k: int | None = None
+        self.last_lyapunov: float | None = None
+        self.gaps = 0
+
+    def restart(self) -> None:
+        """Forget 𝒱_{k-1}: the recursion restarts from the next sample."""
+        self.last_lyapunov = None
+
+    def judge(self, k: int, lyapunov: float, saturated: bool, t: float,
+              recovering: bool = False) -> Verdict:
+        """The verdict on sample k (at t s) with 𝒱_k = ``lyapunov``.
+
+        ``recovering`` says the sample ends an ERROR or a failsafe, whose gap is no news.
+        """
+        consecutive = self.last_k is not None and k == self.last_k + 1
+        gap = self.last_k is not None and k > self.last_k + 1
+        self.gaps += gap
+        rise = (lyapunov - self.last_lyapunov
+                if consecutive and self.last_lyapunov is not None else 0.0)
+        self.last_k, self.last_lyapunov = k, lyapunov
+        if saturated:
+            return Verdict(WARN, 'force clipped at max_thrust or max_tilt: the FTS certificate '
+                                 'does not hold while clipped, so a rise of V is expected', rise)
+        if gap and not recovering:
+            return Verdict(WARN, f'sample gap before t = {t:.6f} s: the law restarts from this '
+                                 'sample', rise)
+        if rise > max(FLOAT_NOISE * lyapunov, FLOAT_NOISE_ABSOLUTE):
+            return Verdict(WARN, f'Lyapunov value increased by {rise:.3e} at t = {t:.6f} s',
+                           rise)
+        return Verdict(OK, 'recovered: tracking' if recovering else 'tracking', rise)
+
+
+class Quantiles:
+    """p50 and p99 of the last ``window`` durations (ns), in µs."""
+
+    def __init__(self, window: int = 1000):
+        self.samples = collections.deque(maxlen=window)
+
+    def add(self, ns: int) -> None:
+        self.samples.append(ns)
+
+    def report(self, name: str) -> dict:
+        """{name_p50_us, name_p99_us}, or {} before the first sample."""
+        if not self.samples:
+            return {}
+        ordered = sorted(self.samples)
+        return {f'{name}_p50_us': round(ordered[len(ordered) // 2] * 1e-3, 1),
+                f'{name}_p99_us': round(ordered[int(0.99 * (len(ordered) - 1))] * 1e-3, 1)}
