@@ -281,3 +281,20 @@ def markdown_table(node: str) -> str:
 if __name__ == '__main__':  # python -m dftc_ros.core.params: the README's parameter tables
     for _node in NODE_TABLES:
         print(f'#### `{_node}`\n\n{markdown_table(_node)}\n')
+
+
+def wildcard_typo(name: str) -> str | None:
+    """The warning for a ``/**`` key that looks like a typo of one of our parameters, or None.
+
+    ROS accepts unknown keys in a wildcard section (``robot_name`` or ``qos_overrides.*`` are
+    meant for others), so they are never refused; a key close to one that some node of ours
+    declares is most likely a typo, and worth a warning.
+    """
+    known = {key for table in NODE_TABLES.values() for key in table}
+    if name in known or name in ROS_PARAMETERS:
+        return None
+    close = difflib.get_close_matches(name, known, n=1, cutoff=0.75)
+    if not close:
+        return None
+    return (f'wildcard section: no node of dftc_ros has a parameter {name!r}; did you mean '
+            f'{close[0]!r}? (ignored, as ROS ignores unknown keys there)')
