@@ -23,25 +23,55 @@ def test_identity_rotation_is_exact():
     assert np.array_equal(cv.rotate(np.array((0.0, 0.0, 0.0, 1.0)), v), v)
 
 
+def odometry(child_frame_id='base_link'):
+    msg = Odometry()
+    msg.header.frame_id, msg.child_frame_id = 'odom', child_frame_id
+    return msg
+
+
 def test_body_twist_is_rotated_into_the_world_frame():
     # yaw of +90 degrees: body x is world y (REP-103, z up)
     s = math.sqrt(0.5)
-    msg = Odometry()
+    msg = odometry()
     msg.pose.pose.orientation = Quaternion(x=0.0, y=0.0, z=s, w=s)
     msg.twist.twist.linear.x = 2.0
     state = cv.odometry_to_state(msg)
     np.testing.assert_allclose(state.velocity, (0.0, 2.0, 0.0), atol=1e-15)
 
 
+def test_a_twist_in_the_world_frame_is_not_rotated():
+    s = math.sqrt(0.5)
+    msg = odometry(child_frame_id='odom')
+    msg.pose.pose.orientation = Quaternion(x=0.0, y=0.0, z=s, w=s)
+    msg.twist.twist.linear.x = 2.0
+    np.testing.assert_array_equal(cv.odometry_to_state(msg).velocity, (2.0, 0.0, 0.0))
+
+
+def test_an_empty_child_frame_id_is_rejected():
+    msg = odometry(child_frame_id='')
+    msg.pose.pose.orientation.w = 1.0
+    with pytest.raises(InvalidStateError, match='child_frame_id is empty'):
+        cv.odometry_to_state(msg)
+
+
+def test_reference_times_must_increase():
+    from dftc_ros.core.errors import PreviewError
+    from dftc_ros.core.trajectory import Helix
+    msg = cv.preview_to_trajectory(Helix().preview(0, 0.01, 4), 0, 10_000_000, 'odom')
+    msg.points[3].time_from_start = msg.points[1].time_from_start
+    with pytest.raises(PreviewError, match='point 3 at t = 0.010000 s is before point 2'):
+        cv.trajectory_to_preview(msg, 10_000_000)
+
+
 def test_non_unit_quaternion_is_rejected():
-    msg = Odometry()
+    msg = odometry()
     msg.pose.pose.orientation = Quaternion(x=0.0, y=0.0, z=0.0, w=0.0)
     with pytest.raises(InvalidStateError, match='unit quaternion'):
         cv.odometry_to_state(msg)
 
 
 def test_nan_in_odometry_is_rejected():
-    msg = Odometry()
+    msg = odometry()
     msg.pose.pose.orientation.w = 1.0
     msg.pose.pose.position.y = float('nan')
     with pytest.raises(InvalidStateError, match='position'):

@@ -324,3 +324,206 @@ def test_stale_odometry_enters_the_failsafe_and_recovers(bench, fault_matrix):
     fault_matrix.add('timing', 'odometry stops (stale, odom_timeout 0.5 s)', detected,
                      'ERROR "stale odometry"; failsafe hold = -m g every Δt; recovered on the '
                      'next valid sample')
+
+
+# -- streams and time (issue 10, A): the controller never falls silent ------------------------
+
+def failsafe_forces(bench, count):
+    hover = (0.0, 0.0, -4.0 * 9.81)
+    wait_until(lambda: len(bench.forces) > count + 3, 5.0, 'failsafe forces')
+    return all(cv.wrench_to_force(f).tolist() == pytest.approx(hover)
+               for f in list(bench.forces)[count + 1:])
+
+
+def test_reference_loss_enters_the_failsafe_and_recovers(bench, fault_matrix):
+    bench.step()
+    seen, count = len(bench.statuses()), len(bench.forces)
+    stopped = time.monotonic()
+    for _ in range(80):             # odometry goes on, the reference does not (0.8 s)
+        bench.odom_pub.publish(bench.odometry(bench.k + 5))
+        bench.k += 1
+        time.sleep(0.01)
+        if bench.statuses()[seen:] and bench.statuses()[-1].level == DiagnosticStatus.ERROR:
+            break
+    status = bench.wait_status(DiagnosticStatus.ERROR, 'no reference for t_k', seen)
+    detected = time.monotonic() - stopped
+    assert 'reference_timeout 0.5 s' in status.message and 'failsafe hold' in status.message
+    assert failsafe_forces(bench, count)
+    seen = len(bench.statuses())
+    bench.k += 5
+    bench.step()
+    bench.wait_status(DiagnosticStatus.OK, 'recovered', seen)
+    fault_matrix.add('stream', 'reference stops while odometry flows (trajectory publisher '
+                     'killed)', detected, 'ERROR "no reference for t_k ... (reference_timeout '
+                     '0.5 s)"; failsafe hold = -m g every Δt; recovered on the next window')
+
+
+def test_a_single_far_future_stamp_is_refused_without_poisoning_the_stream(bench, fault_matrix):
+    bench.step()
+    seen = len(bench.statuses())
+    sent = time.monotonic()
+    k = bench.k
+    bench.odom_pub.publish(bench.odometry(k, stamp_ns=(k + 10**8) * DT_NS))   # 1e6 s ahead
+    bench.wait_status(DiagnosticStatus.ERROR, 's ahead of the stream', seen)
+    detected = time.monotonic() - sent
+    seen = len(bench.statuses())
+    assert bench.step() == k          # the very next valid sample is answered
+    bench.wait_status(DiagnosticStatus.OK, 'tracking', seen)
+    assert not bench.forces_at((k + 10**8) * DT_NS)
+    fault_matrix.add('timing', 'one odometry stamped 1e6 s ahead', detected,
+                     'rejected, ERROR "... s ahead of the stream"; the next valid sample is '
+                     'answered at once (no failsafe, no restart)')
+
+
+def test_a_reset_of_the_clock_restarts_the_recursion(bench, fault_matrix):
+    bench.step()
+    seen = len(bench.statuses())
+    sent = time.monotonic()
+    bench.k = 0
+    bench.ref_pub.publish(bench.reference(0))
+    bench.odom_pub.publish(bench.odometry(0))       # refused: far behind the stream
+    bench.wait_status(DiagnosticStatus.ERROR, 'went backwards', seen)
+    bench.odom_pub.publish(bench.odometry(0))       # re-sent, as the lockstep plant does
+    bench.wait_status(DiagnosticStatus.WARN, 'time jumped back', seen)
+    detected = time.monotonic() - sent
+    bench.step()                                    # k = 0: its window comes again
+    seen = len(bench.statuses())
+    bench.step()
+    bench.step()
+    bench.wait_status(DiagnosticStatus.OK, 'tracking', seen)
+    fault_matrix.add('timing', 'simulator reset: stamps go back to 0', detected,
+                     'first sample refused, the next one continues it: WARN "time jumped '
+                     'back", the recursion restarts at t = 0 and tracks again')
+
+
+def test_duplicate_reference_times_are_refused(bench, fault_matrix):
+    bench.step()
+    seen = len(bench.statuses())
+    msg = bench.reference(bench.k)
+    msg.points[2].time_from_start = msg.points[1].time_from_start
+    msg.points[2].transforms[0].translation.x += 50.0
+    sent = time.monotonic()
+    bench.ref_pub.publish(msg)
+    bench.wait_status(DiagnosticStatus.ERROR, 'is a duplicate of point 1', seen)
+    detected = time.monotonic() - sent
+    bench.step()
+    fault_matrix.add('input', 'reference with two points for one t (the second 50 m off)',
+                     detected, 'rejected, ERROR "reference point 2 ... is a duplicate of point '
+                     '1: the times of a trajectory must increase"')
+
+
+def test_a_reference_beyond_the_thrust_limit_is_reported(bench, fault_matrix):
+    bench.step()
+    seen = len(bench.statuses())
+    k = bench.k
+    msg = bench.reference(k, 8)
+    for point in msg.points:              # 60 m/s² sideways: m‖a_d - g‖ ≈ 243 N > 100 N
+        point.accelerations[0].linear.x = 60.0
+    sent = time.monotonic()
+    bench.ref_pub.publish(msg)
+    bench.odom_pub.publish(bench.odometry(k))
+    status = bench.wait_status(DiagnosticStatus.WARN, 'the reference demands up to', seen)
+    detected = time.monotonic() - sent
+    assert 'above the thrust limit 100.0 N' in status.message
+    bench.k += 1
+    for _ in range(8):
+        bench.step()
+    fault_matrix.add('input', 'reference demanding 243 N of a 100 N vehicle', detected,
+                     'WARN "the reference demands up to 243.0 N ... above the thrust limit '
+                     '100.0 N"; forces clipped to max_thrust')
+
+
+def test_a_tracking_error_beyond_its_limit_is_an_error(bench, fault_matrix):
+    bench.step()
+    seen = len(bench.statuses())
+    k = bench.k
+    msg = bench.odometry(k)
+    msg.pose.pose.position.x += 8.0       # max_position_error 5 m
+    bench.ref_pub.publish(bench.reference(k))
+    sent = time.monotonic()
+    bench.odom_pub.publish(msg)
+    status = bench.wait_status(DiagnosticStatus.ERROR, 'exceeds max_position_error 5 m', seen)
+    detected = time.monotonic() - sent
+    assert 'the vehicle is being lost' in status.message
+    bench.k += 1
+    fault_matrix.add('divergence', 'the vehicle 8 m off its reference', detected,
+                     'ERROR "tracking error 8 m exceeds max_position_error 5 m"; the law keeps '
+                     'commanding')
+    bench.k += 60                         # away from that state: a clean restart
+    seen = len(bench.statuses())
+    for _ in range(3):
+        bench.step()
+    bench.wait_status(DiagnosticStatus.OK, 'tracking', seen)
+
+
+def test_child_frame_id_says_which_frame_the_twist_is_in(bench, fault_matrix):
+    bench.step()
+    seen = len(bench.statuses())
+    k = bench.k
+    msg = bench.odometry(k)
+    msg.child_frame_id = ''
+    bench.ref_pub.publish(bench.reference(k))
+    bench.odom_pub.publish(msg)
+    bench.wait_status(DiagnosticStatus.ERROR, 'child_frame_id is empty', seen)
+    fault_matrix.add('input', 'odometry with an empty child_frame_id', None,
+                     'rejected, ERROR "the frame of its twist is unknown"')
+    # a twist given in the world frame is taken as it is: a yawed vehicle flies the same
+    bench.k += 1
+    k = bench.k
+    msg = bench.odometry(k)
+    msg.child_frame_id = FRAME
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(0.5), math.cos(0.5)
+    bench.ref_pub.publish(bench.reference(k))
+    bench.odom_pub.publish(msg)
+    wait_until(lambda: bench.forces_at(k * DT_NS), 10, 'the force of a world-frame twist')
+    bench.k += 1
+    bench.step()       # and the stream goes on with body-frame twists
+
+
+def test_diagnostics_stay_a_few_per_second_at_ten_times_the_rate(bench):
+    bench.step()
+    start = len(bench.diags)
+    began = time.monotonic()
+    for _ in range(300):                 # 300 samples as fast as they go, gaps included
+        bench.ref_pub.publish(bench.reference(bench.k))
+        bench.odom_pub.publish(bench.odometry(bench.k))
+        bench.k += 2
+    bench.step()
+    elapsed = time.monotonic() - began
+    sent = len(bench.diags) - start
+    assert sent <= 12 * elapsed + 3, f'{sent} /diagnostics in {elapsed:.2f} s'
+
+
+def test_a_clock_that_does_not_move_cannot_hide_lost_odometry(launch, probe, fault_matrix):
+    # use_sim_time with no /clock at all: the node clock stays at 0
+    ns = '/nosim'
+    launch('fts_controller', '--params-file', PAPER, '-r', f'__ns:={ns}',
+           '-p', 'use_sim_time:=true')
+    node = probe.node
+    odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
+    ref_pub = node.create_publisher(MultiDOFJointTrajectory, f'{ns}/reference', qos.CONTROL)
+    force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
+    wait_until(lambda: odom_pub.get_subscription_count() and ref_pub.get_subscription_count(),
+               20, 'the controller to match')
+    probe.matched(force_sub, diag_sub)
+    params = load_params(PAPER)
+    trajectory = trajectory_from(params['trajectory_publisher'])
+    _, initial = plant_from(params['lgvi_plant'])
+    ref_pub.publish(cv.preview_to_trajectory(trajectory.preview(0, DT, 50), 0, DT_NS, FRAME))
+    for k in range(3):
+        odom_pub.publish(cv.state_to_odometry(initial, k * DT_NS, FRAME, 'base_link_frd'))
+        wait_until(lambda: any(cv.from_time(f.header.stamp) == k * DT_NS for f in list(forces)),
+                   10, f'the force for k = {k}')
+    stopped = time.monotonic()
+
+    def stale():
+        return [s for a in list(diags) for s in a.status
+                if ns in s.name and 'stale odometry' in s.message]
+    status = wait_until(stale, 5.0, 'a stale-odometry ERROR')[0]
+    detected = time.monotonic() - stopped
+    assert status.level == DiagnosticStatus.ERROR
+    assert 'on the steady clock' in status.message and 'has not moved' in status.message
+    fault_matrix.add('timing', 'odometry stops, use_sim_time true and no /clock (the node '
+                     'clock never moves)', detected, 'ERROR "stale odometry ... on the steady '
+                     'clock ... the node clock has not moved since"; failsafe hold')

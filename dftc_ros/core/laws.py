@@ -330,6 +330,11 @@ class SampledContinuousFTSLaw(_Law):
         return self._limited(force, e, w, s, 0.5 * W, lyapunov, lyapunov_next)
 
 
+def feedforward_thrust(model: VehicleModel, acceleration) -> np.ndarray:
+    """m‖a_d − g‖, N: the thrust that flying a_d takes with no tracking error (eq. 2)."""
+    return norm(np.asarray(model.mass)[..., None] * (np.asarray(acceleration) - model.gravity))
+
+
 LAWS = {law.scheme: law for law in (DiscreteFTSLaw, SampledContinuousFTSLaw)}
 #: Figure titles of the schemes.
 SCHEME_TITLES = {'discrete': 'Discrete-time FTS', 'continuous': 'Sampled continuous FTS'}

@@ -215,11 +215,19 @@ CONTROLLER = _table(
               'is kept and the rest shrunk; a force with no part against gravity becomes 0',
               0.0, 90.0, open_max=True),
     ParamSpec('world_frame', STRING, 'odom', '', 'frame the odometry pose must be given in'),
-    ParamSpec('odom_timeout', DOUBLE, 0.5, 's', 'time (node clock: sim time with use_sim_time) '
-              'without valid odometry after which the controller enters its failsafe',
+    ParamSpec('odom_timeout', DOUBLE, 0.5, 's', 'time without valid odometry, on the node clock '
+              '(sim time with use_sim_time) or on the steady clock, after which the controller '
+              'enters its failsafe',
               0.0, 60.0, open_min=True),
-    ParamSpec('failsafe', STRING, 'hold', '', 'output while odometry is stale: hold = the '
-              'hover force -m g, zero = no force', choices=('hold', 'zero')),
+    ParamSpec('reference_timeout', DOUBLE, 0.5, 's', 'steady (wall) time that odometry may '
+              'wait for its reference points before the controller enters its failsafe',
+              0.0, 60.0, open_min=True),
+    ParamSpec('failsafe', STRING, 'hold', '', 'output while odometry is stale or the '
+              'reference is missing: hold = the hover force -m g, zero = no force',
+              choices=('hold', 'zero')),
+    ParamSpec('max_position_error', DOUBLE, 5.0, 'm', 'a tracking error ‖b̃‖ beyond this is '
+              'reported as ERROR (the vehicle is being lost); the law keeps commanding',
+              0.0, _BIG, open_min=True),
     ParamSpec('position_limit', DOUBLE, 1e4, 'm', 'odometry or reference positions beyond '
               'this magnitude are rejected as absurd', 0.0, _BIG, open_min=True),
     ParamSpec('speed_limit', DOUBLE, 1e3, 'm/s', 'odometry velocities beyond this magnitude '

@@ -2,22 +2,37 @@
 
 For each valid odometry sample (stamp t_k) it publishes one geometry_msgs/WrenchStamped
 stamped t_k in the world frame, the certificate (std_msgs/Float64MultiArray labelled by
-``conversions.CERTIFICATE_FIELDS``) and /diagnostics (on every change of level or message,
-else once a second). All maths is in ``dftc_ros.core``; this node screens inputs, keeps the
-preview, and reports.
+``conversions.CERTIFICATE_FIELDS``) and /diagnostics (at once when the level changes, else
+at most every 0.1 s on a change of message, and once a second). All maths is in
+``dftc_ros.core``; this node screens inputs, keeps the preview, and reports.
 
-Faults (docs/reliability.md): an invalid odometry or reference (non-finite, absurd, wrong
-frame, off the Δt grid, a stamp that goes backwards or repeats with another state, a preview
-too short) is rejected: no force is computed from it, ERROR goes to /diagnostics, and the
-actuator keeps the last command. Odometry older than ``odom_timeout`` (node clock: sim time
-under ``use_sim_time``) switches to the ``failsafe`` output, published every Δt, until valid
-odometry returns; the watchdog looks every odom_timeout/10 (at most every Δt) while odometry
-flows, so that at 1 kHz it does not cost a wake-up per sample. A lost sample is noticed:
-𝒱_k - 𝒱_{k-1} is only formed from consecutive samples.
+Faults (docs/reliability.md):
+
+- An invalid odometry or reference (non-finite, absurd, wrong frame, off the Δt grid, a
+  reference whose times do not increase, a preview too short) is rejected: no force is
+  computed from it, ERROR goes to /diagnostics, the actuator keeps the last command.
+- Time that jumps (``core.timing.Timeline``): a sample far behind or ahead of the stream is
+  refused; if the next one continues it, the stream has moved (a simulator reset, a clock
+  jump) and the recursion restarts there, reported WARN. One outlier never poisons it.
+- Odometry older than ``odom_timeout`` on the node clock (sim time under ``use_sim_time``)
+  **or** on the steady clock (so a clock that does not move, as with ``use_sim_time`` and no
+  /clock, cannot hide a lost stream), or odometry that waited longer than
+  ``reference_timeout`` (steady) for its reference points, switches to the ``failsafe``
+  output, published every Δt, with ERROR and the reason, until both are back. A paused
+  lockstep simulation is not stale: the plant re-sends the sample it waits on every 0.25 s,
+  so its stream stays alive; a stream that stops is. The watchdog needs two looks in a row
+  (odom_timeout/10 apart) before it acts, so a machine that stalls for a moment does not
+  trip it before the odometry queued meanwhile is read.
+- A tracking error beyond ``max_position_error`` is ERROR; a reference that demands more
+  thrust than the limit (m‖a_d − g‖) is WARN; answers later than Δt after reception are
+  counted (``late``) and WARN when more than 5 % of the last 1000 are.
+- A lost sample is noticed: 𝒱_k - 𝒱_{k-1} is only formed from consecutive samples.
 """
 
 from __future__ import annotations
 
+import collections
+import math
 import sys
 import time
 
@@ -31,17 +46,21 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dftc_ros.core.errors import DftcError
-from dftc_ros.core.laws import law_from
-from dftc_ros.core.monitor import ERROR, OK, CertificateMonitor, Quantiles
+from dftc_ros.core.laws import feedforward_thrust, law_from
+from dftc_ros.core.model import norm
+from dftc_ros.core.monitor import ERROR, OK, WARN, CertificateMonitor, Quantiles
 from dftc_ros.core.settings import ControllerSettings
-from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
+from dftc_ros.core.timing import Timeline, dt_nanoseconds, sample_index, sample_stamp
 from dftc_ros.core.trajectory import PreviewBuffer
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
 
-DIAGNOSTICS_PERIOD = 1.0  # s, wall
+DIAGNOSTICS_PERIOD = 1.0  # s, wall: /diagnostics at least this often
+DIAGNOSTICS_MIN_PERIOD = 0.1  # s, wall: a change of message at the same level, at most this often
 MAX_PENDING = 50  # odometry samples held while their preview has not arrived
+MAX_JUMP = 10.0  # s, or 10 odom_timeout if longer: a stamp farther from the stream is a jump
+LATE_SHARE = 0.05  # WARN when more of the last LATENCY_WINDOW answers are later than Δt
 LATENCY_WINDOW = 1000  # samples over which /diagnostics reports the latency quantiles
 WATCHDOG_DIVISIONS = 10  # the stale-odometry check runs every odom_timeout / 10
 
@@ -65,8 +84,13 @@ class FTSControllerNode(Node):
         self.processing = Quantiles(LATENCY_WINDOW)  # ns, answer() -> force out
         self.status = (OK, 'waiting for odometry')
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.last_valid_odom = None   # node-clock time of the last valid odometry
+        self.last_valid_odom = None   # (node clock, steady clock) of the last valid odometry
+        self.waiting_since = None     # steady time since which a sample waits for its preview
+        self.timeline = Timeline(self.max_jump())
         self.in_failsafe = False
+        self.suspect = False          # the watchdog saw a fault once; it acts on the second
+        self.late = collections.deque(maxlen=LATENCY_WINDOW)  # answered later than Δt?
+        self.demanding = None         # (last k, message) of a reference beyond the limits
         self.last_diagnostics = None
         self.change = None            # (settings, law) checked by on_set_parameters
         self.force_pub = self.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
@@ -101,11 +125,15 @@ class FTSControllerNode(Node):
                 raise DftcError(f'{len(msg.points)} points; the {self.settings.scheme} law '
                                 f'needs {self.law.preview_points} (t_k ... t_k+'
                                 f'{self.law.preview_points - 1})')
+            if len(msg.points) > self.preview.capacity:
+                raise DftcError(f'{len(msg.points)} points; at most {self.preview.capacity} '
+                                'are held: send the reference in windows')
             points = conversions.trajectory_to_preview(msg, self.dt_ns,
                                                        self.settings.position_limit)
         except DftcError as error:
             self.reject(f'rejected reference: {error}')
             return
+        self.check_demand(points)
         self.preview.add(points)
         if self.monitor.last_k is not None:  # forget what lies behind the loop
             self.preview.forget_before(self.monitor.last_k - 2)
@@ -128,26 +156,68 @@ class FTSControllerNode(Node):
         except DftcError as error:
             self.reject(f'rejected odometry: {error}')
             return
-        last_k = self.monitor.last_k
-        if last_k is not None and k <= last_k:
-            if k == last_k and state == self.last_state and self.certificate is not None:
+        before = self.timeline.last
+        kind = self.timeline.accept(k)
+        if kind == 'refused':
+            what = ('went backwards' if k < before else
+                    f'is {self.seconds(k - before):.3f} s ahead of the stream')
+            self.reject(f'rejected odometry: stamp {self.seconds(k):.6f} s {what} (last '
+                        f'{self.seconds(before):.6f} s); taken as a jump of the clock only if '
+                        'the next sample continues it')
+            return
+        if kind == 'resynchronised':
+            self.resynchronise(before, k)
+        elif kind == 'repeat' and k == self.monitor.last_k:
+            if state == self.last_state and self.certificate is not None:
                 # a re-sent sample (the lockstep plant does this): repeat the same answer
-                self.last_valid_odom = self.get_clock().now()
+                self.stream_alive()
                 self.force_pub.publish(self.wrench)
                 self.certificate_pub.publish(self.certificate)
-                return
-            what = 'repeats with another state' if k == last_k else 'went backwards'
-            self.reject(f'rejected odometry: stamp {self.seconds(k):.6f} s {what} '
-                        f'(last {self.seconds(last_k):.6f} s)')
+            else:
+                self.reject(f'rejected odometry: stamp {self.seconds(k):.6f} s repeats with '
+                            'another state')
             return
-        self.last_valid_odom = self.get_clock().now()
+        self.stream_alive()
         preview = self.preview.window(k, self.law.preview_points)
         if preview is None:
+            if not self.pending:
+                self.waiting_since = self.wall.now()
             self.pending[k] = (state, arrived)
             while len(self.pending) > MAX_PENDING:
                 del self.pending[min(self.pending)]
             return
         self.answer(k, state, arrived, preview)
+
+    def stream_alive(self):
+        self.last_valid_odom = (self.get_clock().now(), self.wall.now())
+
+    def resynchronise(self, before: int, k: int):
+        """The stream's time jumped (a simulator reset, a clock jump): restart the recursion."""
+        way = 'back' if k < before else 'forward'
+        self.monitor.restart()
+        self.monitor.last_k = None
+        self.last_state = self.certificate = None
+        self.pending.clear()
+        if k < before:      # the points held belong to the old timeline
+            self.preview.clear()
+        self.report(WARN, f'time jumped {way} from {self.seconds(before):.6f} s to '
+                          f'{self.seconds(k):.6f} s (a simulator reset or a clock jump): the '
+                          'recursion restarts here', {'t': self.seconds(k)})
+
+    def check_demand(self, points: dict):
+        """WARN while the reference asks for more thrust than the limit lets the law give."""
+        limit = float(self.law.limits.max_thrust)
+        if not limit or not points:
+            return
+        ks = sorted(points)
+        thrust = feedforward_thrust(self.law.model,
+                                    [points[k].acceleration for k in ks])
+        worst = int(thrust.argmax())
+        if thrust[worst] > limit:
+            self.demanding = (ks[-1], f'the reference demands up to {thrust[worst]:.1f} N '
+                                      f'(m‖a_d − g‖ at t = {self.seconds(ks[worst]):.3f} s), '
+                                      f'above the thrust limit {limit:.1f} N: it cannot be '
+                                      'followed')
 
     def on_liveliness(self, event):
         if event.alive_count == 0 and self.last_valid_odom is not None:
@@ -184,31 +254,50 @@ class FTSControllerNode(Node):
         published = time.time_ns()
         self.latency.add(published - arrived)
         self.processing.add(published - started)
+        self.late.append(published - arrived > self.dt_ns)
         recovering = self.status[0] == ERROR or self.in_failsafe
         verdict = self.monitor.judge(k, float(out.lyapunov), bool(out.saturated), ns * 1e-9,
                                      recovering)
         self.certificate = conversions.certificate_message(out, ns, verdict.rise)
         self.certificate_pub.publish(self.certificate)
         self.last_state = state
+        self.waiting_since = self.wall.now() if self.pending else None
         if self.in_failsafe:
             self.in_failsafe = False
             self.watchdog.timer_period_ns = round(self.watch_period() * 1e9)
-        self.report(verdict.level, verdict.message,
-                    {'t': ns * 1e-9, 'V': float(out.lyapunov), 'gaps': self.monitor.gaps,
-                     'rejected': self.rejected})
+        error = float(norm(out.position_error))
+        late = sum(self.late)
+        level, message = verdict.level, verdict.message
+        if error > self.settings.max_position_error:
+            level, message = ERROR, (f'tracking error {error:.3g} m exceeds max_position_error '
+                                     f'{self.settings.max_position_error:g} m: the vehicle is '
+                                     'being lost')
+        elif level == OK and self.demanding is not None and k <= self.demanding[0]:
+            level, message = WARN, self.demanding[1]
+        elif level == OK and late > LATE_SHARE * len(self.late) and len(self.late) >= 100:
+            level, message = WARN, (f'answered late: {late} of the last {len(self.late)} '
+                                    f'samples took longer than Δt = {self.settings.dt:g} s '
+                                    'from reception to force')
+        self.report(level, message,
+                    {'t': ns * 1e-9, 'V': float(out.lyapunov), 'position_error': error,
+                     'gaps': self.monitor.gaps, 'rejected': self.rejected, 'late': late})
 
     def on_watchdog(self):
-        """Stale odometry: publish the failsafe output every Δt until odometry returns.
+        """Stale odometry or a missing reference: the failsafe output every Δt until both are back.
 
-        Age is measured on the node's clock: with ``use_sim_time`` a paused simulation (a
-        lockstep plant waiting for its force) is not stale, and a failsafe force can never
-        be taken for the answer to the sample the plant waits for.
+        Odometry is stale when none was valid for ``odom_timeout`` on the node clock or on the
+        steady clock; the reference is missing when a sample waited ``reference_timeout``
+        (steady) for its points. The first look that finds a fault only marks it: the second,
+        odom_timeout/10 later, acts (a stalled machine reads its queued odometry in between).
         """
         if self.last_valid_odom is None:
             return
-        now = self.get_clock().now()
-        age = (now - self.last_valid_odom).nanoseconds * 1e-9
-        if age <= self.settings.odom_timeout:
+        reason = self.fault()
+        if reason is None:
+            self.suspect = False
+            return
+        if not (self.suspect or self.in_failsafe):
+            self.suspect = True
             return
         if not self.in_failsafe:
             self.in_failsafe = True
@@ -217,10 +306,46 @@ class FTSControllerNode(Node):
         hold = self.settings.failsafe == 'hold'
         force = self.law.model.hover_force if hold else (0.0, 0.0, 0.0)
         self.force_pub.publish(conversions.force_to_wrench(
-            force, now.nanoseconds, self.settings.world_frame, WrenchStamped()))
-        self.report(ERROR, f'stale odometry: none valid for {age:.2f} s '
-                           f'(odom_timeout {self.settings.odom_timeout} s); failsafe '
-                           f'{self.settings.failsafe}')
+            force, self.get_clock().now().nanoseconds, self.settings.world_frame,
+            WrenchStamped()))
+        self.report(ERROR, f'{reason}; failsafe {self.settings.failsafe}')
+
+    def fault(self) -> str | None:
+        """Why the controller cannot answer now, or None."""
+        node_time, steady_time = self.last_valid_odom
+        now, steady = self.get_clock().now(), self.wall.now()
+        node_age = (now - node_time).nanoseconds * 1e-9
+        steady_age = (steady - steady_time).nanoseconds * 1e-9
+        timeout = self.settings.odom_timeout
+        if node_age > timeout or steady_age > timeout:
+            self.timeline.restart()          # after a loss, the stream may resume anywhere
+            clock = 'node' if node_age > timeout else 'steady'
+            stopped = ('; the node clock has not moved since (use_sim_time without /clock?)'
+                       if clock == 'steady' and now == node_time else '')
+            return (f'stale odometry: none valid for {max(node_age, steady_age):.2f} s on the '
+                    f'{clock} clock (odom_timeout {timeout:g} s){stopped}')
+        if self.pending and self.waiting_since is not None:
+            waited = (steady - self.waiting_since).nanoseconds * 1e-9
+            if waited > self.settings.reference_timeout:
+                k = min(self.pending)
+                held = self.preview.points
+                if held:
+                    first, last = min(held), max(held)
+                    holds = (f'the reference holds t = {self.seconds(first):.3f} ... '
+                             f'{self.seconds(last):.3f} s')
+                    if not first <= k <= last + MAX_PENDING:
+                        holds += ('; is trajectory_publisher on the same clock as the odometry '
+                                  '(use_sim_time)?')
+                else:
+                    holds = 'no reference received (is trajectory_publisher running?)'
+                return (f'no reference for t_k = {self.seconds(k):.6f} s for {waited:.2f} s '
+                        f'(reference_timeout {self.settings.reference_timeout:g} s): {holds}')
+        return None
+
+    def max_jump(self) -> int:
+        """Samples beyond which a stamp is a jump of the stream, not a gap in it."""
+        return max(1, math.ceil(max(MAX_JUMP, 10 * self.settings.odom_timeout)
+                                / self.settings.dt))
 
     def watch_period(self) -> float:
         """Period of the stale-odometry check while odometry flows, s (wall)."""
@@ -240,6 +365,7 @@ class FTSControllerNode(Node):
         if self.change is None:
             return
         (self.settings, self.law), self.change = self.change, None
+        self.timeline.max_gap = self.max_jump()
         self.watchdog.timer_period_ns = (self.dt_ns if self.in_failsafe
                                          else round(self.watch_period() * 1e9))
         self.get_logger().info('parameters changed: ' + ', '.join(
@@ -253,12 +379,18 @@ class FTSControllerNode(Node):
         """Publish /diagnostics on a change of level or message, or once a period."""
         now = self.wall.now()
         changed = (level, message) != self.status
-        due = (self.last_diagnostics is None
-               or (now - self.last_diagnostics).nanoseconds * 1e-9 >= DIAGNOSTICS_PERIOD)
+        since = (math.inf if self.last_diagnostics is None
+                 else (now - self.last_diagnostics).nanoseconds * 1e-9)
+        # at once when the level changes; a new message at the same level at most every
+        # DIAGNOSTICS_MIN_PERIOD (a message naming t_k changes every sample); else once a period
+        due = (level != self.status[0] or since >= DIAGNOSTICS_PERIOD
+               or (changed and since >= DIAGNOSTICS_MIN_PERIOD))
         if level == ERROR and changed:
             self.get_logger().error(message, throttle_duration_sec=1.0)
+        elif level == WARN and level > self.status[0]:
+            self.get_logger().warn(message, throttle_duration_sec=1.0)
         self.status = (level, message)
-        if not (changed or due):
+        if not due:
             return
         self.last_diagnostics = now
         values = {**(values or {}), **self.latency.report('latency'),

@@ -69,18 +69,29 @@ def unit_quaternion(orientation) -> np.ndarray:
 
 def odometry_to_state(msg: Odometry, position_limit: float = 1e6,
                       speed_limit: float = 1e6) -> State:
-    """World-frame State from nav_msgs/Odometry; the body-frame twist is rotated to the world.
+    """World-frame State from nav_msgs/Odometry.
+
+    The pose is in ``header.frame_id`` (the world frame, checked by the caller); the twist is
+    in ``child_frame_id``, as the message defines it: when that is the world frame itself the
+    twist is taken as it is, otherwise it is the body frame and is rotated into the world by
+    the pose's orientation. An empty ``child_frame_id`` says neither, and is refused.
 
     Raises
     ------
     InvalidStateError
-        On a non-finite or absurd (beyond the limits, m and m/s) value, or a quaternion that
-        is not of unit norm.
+        On a non-finite or absurd (beyond the limits, m and m/s) value, a quaternion that is
+        not of unit norm, or an empty child_frame_id.
     """
+    if not msg.child_frame_id:
+        raise InvalidStateError('odometry child_frame_id is empty: the frame of its twist is '
+                                'unknown (give the body frame, or the world frame for a '
+                                'world-frame twist)')
     position = check_vector('odometry position', _xyz(msg.pose.pose.position), position_limit)
     q = unit_quaternion(msg.pose.pose.orientation)
-    body = check_vector('odometry twist', _xyz(msg.twist.twist.linear), speed_limit)
-    return State(position, rotate(q, body))
+    twist = check_vector('odometry twist', _xyz(msg.twist.twist.linear), speed_limit)
+    if msg.child_frame_id == msg.header.frame_id:
+        return State(position, twist)
+    return State(position, rotate(q, twist))
 
 
 def state_to_odometry(state: State, ns: int, world_frame: str, body_frame: str,
@@ -152,16 +163,22 @@ def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
     Raises
     ------
     PreviewError
-        If a point is off the grid or has no transform.
+        If a point is off the grid, has no transform, or is not after the one before it.
     InvalidStateError
         If a value is not finite or absurd.
     """
     start = from_time(msg.header.stamp)
-    result = {}
+    result, last = {}, None
     for i, point in enumerate(msg.points):
         if not point.transforms:
             raise PreviewError(f'reference point {i} has no transform')
         k = sample_index(start + from_time(point.time_from_start), dt_ns)
+        if last is not None and k <= last:
+            when = (start + from_time(point.time_from_start)) * 1e-9
+            order = 'a duplicate of' if k == last else 'before'
+            raise PreviewError(f'reference point {i} at t = {when:.6f} s is {order} point '
+                               f'{i - 1}: the times of a trajectory must increase')
+        last = k
         position = check_vector(f'reference point {i} position',
                                 _xyz(point.transforms[0].translation), position_limit)
         velocity = (check_vector(f'reference point {i} velocity',
