@@ -1,18 +1,24 @@
 """ament_python set-up of dftc_ros: the nodes, dftc_sim, and the bundled configs."""
 
+import re
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 package_name = 'dftc_ros'
+# The version has one source, package.xml; dftc_ros.__version__ and CHANGELOG.rst follow it
+# (test/test_packaging.py checks all three).
+version = re.search(r'<version>([^<]+)</version>',
+                    (Path(__file__).parent / 'package.xml').read_text()).group(1)
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version=version,
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name, ['package.xml', 'LICENSE', 'CHANGELOG.rst']),
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
     ],
     install_requires=['setuptools'],

@@ -1,0 +1,63 @@
+"""Packaging: one version everywhere, and a rosdep key in package.xml for every import."""
+
+import ast
+import re
+import sys
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+import dftc_ros
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ElementTree.parse(ROOT / 'package.xml').getroot()
+
+#: Top-level Python module -> its rosdep key (ROS packages are their own key).
+ROSDEP = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
+          'rosbags': 'python3-rosbags-pip', 'mcap': 'python3-mcap-pip',
+          'mcap_ros2': 'python3-mcap-ros2-support-pip', 'pytest': 'python3-pytest',
+          'hypothesis': 'python3-hypothesis', 'rotorpy': 'python3-rotorpy-pip',
+          'scipy': 'python3-scipy'}
+
+
+def keys(tag: str) -> set[str]:
+    return {element.text.strip() for element in PACKAGE.iter(tag)}
+
+
+def imported(folder: str) -> set[str]:
+    """Top-level modules that the .py files under ``folder`` import, stdlib and ours left out."""
+    found = set()
+    for path in (ROOT / folder).rglob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, ast.Import):
+                found |= {alias.name.split('.')[0] for alias in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                found.add(node.module.split('.')[0])
+    local = {p.stem for p in (ROOT / folder).glob('*.py')}   # test helpers, conftest
+    return {m for m in found
+            if m not in sys.stdlib_module_names and m != 'dftc_ros' and m not in local}
+
+
+def test_one_version_in_package_xml_setup_changelog_and_the_module():
+    version = PACKAGE.find('version').text
+    assert dftc_ros.__version__ == version, 'reinstall: bash .ci/dev env'
+    changelog = (ROOT / 'CHANGELOG.rst').read_text()
+    top = re.search(r'^(\d+\.\d+\.\d+) \(\d{4}-\d\d-\d\d\)$', changelog, re.M)
+    assert top and top.group(1) == version, 'the newest CHANGELOG.rst entry is not package.xml'
+
+
+def test_every_import_of_the_package_has_its_exec_depend():
+    wanted = {ROSDEP.get(m, m) for m in imported('dftc_ros')}
+    declared = keys('exec_depend') | keys('depend')
+    assert wanted - declared == set(), 'imported but not declared'
+    assert declared - wanted == set(), 'declared but not imported'
+
+
+def test_every_import_of_the_tests_has_a_dependency():
+    declared = keys('exec_depend') | keys('depend') | keys('test_depend')
+    wanted = {ROSDEP.get(m, m) for m in imported('test')}
+    assert wanted - declared == set(), 'imported by the tests but not declared'
+
+
+def test_the_license_file_is_the_declared_license():
+    assert PACKAGE.find('license').text == 'Apache-2.0'
+    assert 'Apache License' in (ROOT / 'LICENSE').read_text()[:200]
