@@ -353,5 +353,17 @@ def law_from(settings) -> DiscreteFTSLaw | SampledContinuousFTSLaw:
     if settings.scheme == 'continuous':
         return SampledContinuousFTSLaw(
             model, ContinuousGains(settings.P_r, settings.kappa_t, settings.p), limits)
-    return DiscreteFTSLaw(model, DiscreteGains(settings.P, settings.beta, settings.kappa,
-                                               settings.p), limits)
+    beta, kappa = discrete_gains_of(settings)
+    return DiscreteFTSLaw(model, DiscreteGains(settings.P, beta, kappa, settings.p), limits)
+
+
+def discrete_gains_of(settings) -> tuple[float, float]:
+    """(β, κ) of a ``ControllerSettings``: the rates (1/s) times Δt where given, else raw.
+
+    The discrete law's β and κ act per step: on l = 0 the error shrinks by about 2β/s_k of
+    itself each step (eq. 19), so a β fixed while Δt changes is a bandwidth that changes with
+    Δt. β = beta_rate·Δt (and κ = kappa_rate·Δt) keeps the rate per second (docs/model.md).
+    """
+    beta = settings.beta_rate * settings.dt if settings.beta_rate else settings.beta
+    kappa = settings.kappa_rate * settings.dt if settings.kappa_rate else settings.kappa
+    return beta, kappa
