@@ -7,7 +7,7 @@ from dftc_ros.core.errors import PreviewError
 from dftc_ros.core.monitor import ERROR, OK, WARN, CertificateMonitor, Quantiles
 from dftc_ros.core.simulate import metrics_of
 from dftc_ros.core.timing import Timeline, dt_nanoseconds, sample_index, sample_stamp
-from dftc_ros.core.trajectory import Helix, PreviewBuffer
+from dftc_ros.core.trajectory import Helix, ReferencePoint, ReferenceTrack, hermite
 
 
 def test_levels_are_the_diagnostic_status_bytes():
@@ -63,15 +63,69 @@ def test_quantiles_of_the_last_window():
     assert window.report('latency') == {'latency_p50_us': 151.0, 'latency_p99_us': 199.0}
 
 
-def test_the_preview_buffer_serves_whole_windows_only():
-    buffer = PreviewBuffer(capacity=5)
-    points = dict(enumerate(Helix().preview(0, 0.01, 8)))
-    buffer.add(points)
-    assert buffer.last() == 4                            # the farthest ahead were dropped
-    assert len(buffer.window(2, 3)) == 3
-    assert buffer.window(3, 3) is None                   # k = 5 is missing
-    buffer.forget_before(2)
-    assert buffer.window(0, 1) is None and buffer.window(2, 1) is not None
+def track_of(trajectory, step_ns, n, start_ns=0):
+    track = ReferenceTrack()
+    track.add({start_ns + i * step_ns: trajectory.sample((start_ns + i * step_ns) * 1e-9)
+               for i in range(n)})
+    return track
+
+
+def test_the_track_returns_the_points_on_their_times_bit_for_bit():
+    helix = Helix()
+    track = ReferenceTrack()       # as the trajectory publisher sends them: t_k = k·Δt
+    track.add({k * 10_000_000: point for k, point in enumerate(helix.preview(0, 0.01, 20))})
+    preview = track.window(30_000_000, 10_000_000, 3)
+    for point, exact in zip(preview, helix.preview(3, 0.01, 3)):
+        np.testing.assert_array_equal(point.position, exact.position)
+
+
+@pytest.mark.parametrize('step, tolerance', [(0.01, 1e-13), (0.05, 1e-9), (0.1, 2e-8)])
+def test_between_points_the_quintic_segment_follows_the_helix(step, tolerance):
+    helix, step_ns = Helix(), int(round(step * 1e9))
+    track = track_of(helix, step_ns, 60)
+    rng = np.random.default_rng(1)
+    for t in rng.integers(0, 59 * step_ns, 300):
+        got, exact = track.sample(int(t)), helix.sample(int(t) * 1e-9)
+        assert np.abs(got.position - exact.position).max() < tolerance
+        assert np.abs(got.velocity - exact.velocity).max() < 1000 * tolerance
+
+
+def test_the_quintic_segment_is_exact_for_a_fifth_degree_polynomial():
+    c = np.array([0.3, -1.0, 0.5, 2.0, -0.7, 0.2])           # x(t) = Σ c_i t^i
+
+    def point(t):
+        powers = np.array([t ** i for i in range(6)])
+        d1 = np.array([i * t ** (i - 1) if i else 0.0 for i in range(6)])
+        d2 = np.array([i * (i - 1) * t ** (i - 2) if i > 1 else 0.0 for i in range(6)])
+        return ReferencePoint(np.full(3, c @ powers), np.full(3, c @ d1), np.full(3, c @ d2))
+    for t in (0.1, 0.37, 0.9):
+        got = hermite(t, 0.0, 1.0, point(0.0), point(1.0))
+        np.testing.assert_allclose(got.position, point(t).position, atol=1e-14)
+        np.testing.assert_allclose(got.velocity, point(t).velocity, atol=1e-13)
+        np.testing.assert_allclose(got.acceleration, point(t).acceleration, atol=1e-12)
+
+
+def test_the_track_serves_whole_windows_only_and_forgets_what_lies_behind():
+    track = track_of(Helix(), 10_000_000, 8)
+    assert track.window(50_000_000, 10_000_000, 3) is not None
+    assert track.window(60_000_000, 10_000_000, 3) is None   # t = 0.08 s is not held
+    track.forget_before(25_000_000)
+    assert track.span() == (20_000_000, 70_000_000)        # the point before stays, for t
+    assert track.sample(25_000_000) is not None and track.sample(15_000_000) is None
+
+
+def test_a_new_message_replaces_the_points_of_its_span():
+    track = track_of(Helix(), 10_000_000, 10)
+    hover = ReferencePoint(np.zeros(3))
+    track.add({35_000_000: hover, 55_000_000: hover})
+    assert 40_000_000 not in track.points and 30_000_000 in track.points
+    np.testing.assert_array_equal(track.sample(45_000_000).position, np.zeros(3))
+
+
+def test_the_track_holds_at_most_its_capacity():
+    track = ReferenceTrack(capacity=5)
+    track.add({i: ReferencePoint(np.zeros(3)) for i in range(8)})
+    assert track.span() == (0, 4)
 
 
 def test_a_stamp_becomes_k_in_integer_nanoseconds():

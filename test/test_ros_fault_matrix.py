@@ -239,7 +239,6 @@ INPUT_FAULTS = [
      'reference point 1 velocity is not finite'),
     ('reference position absurd (1e9 m)',
      bad_reference(point_attr(0, 'transforms.0.translation.z', 1e9)), 'exceeds the limit'),
-    ('reference point off the Δt grid', bad_reference(shift_point_time), 'not on the Δt'),
     ('reference in the wrong frame_id', bad_reference(set_frame),
      "frame_id 'map' is not the world frame"),
     ('reference preview too short (2 points)', bad_reference(lambda m: None, n=2),
@@ -484,14 +483,20 @@ def test_diagnostics_stay_a_few_per_second_at_ten_times_the_rate(bench):
     bench.step()
     start = len(bench.diags)
     began = time.monotonic()
-    for _ in range(300):                 # 300 samples as fast as they go, gaps included
+    for _ in range(300):                 # 300 samples as fast as they go
         bench.ref_pub.publish(bench.reference(bench.k))
         bench.odom_pub.publish(bench.odometry(bench.k))
-        bench.k += 2
+        bench.k += 1
     bench.step()
     elapsed = time.monotonic() - began
     sent = len(bench.diags) - start
     assert sent <= 12 * elapsed + 3, f'{sent} /diagnostics in {elapsed:.2f} s'
+    # the burst outran the controller: its answers came later than Δt, and it said so
+    assert any(status.level == DiagnosticStatus.WARN and 'answered late' in status.message
+               for array in list(bench.diags)[start:] for status in array.status)
+    for _ in range(100):                 # and at the sample rate again, it clears
+        bench.step()
+    wait_until(lambda: bench.statuses()[-1].level == DiagnosticStatus.OK, 5, 'OK again')
 
 
 def test_a_clock_that_does_not_move_cannot_hide_lost_odometry(launch, probe, fault_matrix):
@@ -527,3 +532,23 @@ def test_a_clock_that_does_not_move_cannot_hide_lost_odometry(launch, probe, fau
     fault_matrix.add('timing', 'odometry stops, use_sim_time true and no /clock (the node '
                      'clock never moves)', detected, 'ERROR "stale odometry ... on the steady '
                      'clock ... the node clock has not moved since"; failsafe hold')
+
+
+def test_reference_points_off_the_grid_are_interpolated(bench, fault_matrix):
+    bench.step()
+    k = bench.k
+    start = k * DT_NS + 3_000_000              # a trajectory on a grid of its own, 3 ms off
+    points = tuple(bench.trajectory.sample((start + i * DT_NS) * 1e-9) for i in range(8))
+    bench.ref_pub.publish(cv.preview_to_trajectory(points, start, DT_NS, FRAME))
+    bench.odom_pub.publish(bench.odometry(k))
+    wait_until(lambda: bench.forces_at(k * DT_NS), 10, 'the force from an off-grid reference')
+    force = cv.wrench_to_force(bench.forces_at(k * DT_NS)[0])
+    # the same force as from the on-grid preview, to the quintic segment's accuracy
+    assert force == pytest.approx(bench.run.force[k], rel=1e-9, abs=1e-9)
+    bench.k += 1
+    bench.step()
+    wait_until(lambda: bench.statuses()[-1].level == DiagnosticStatus.OK, 5, 'status OK')
+    fault_matrix.add('input', "reference on a grid of its own, 3 ms off the controller's",
+                     None, 'accepted: points carry their own times (time_from_start); b_d at '
+                     't_k+1, t_k+2 from the quintic segment between them; the force equals the '
+                     'on-grid one to 1e-9')

@@ -8,6 +8,7 @@ floats).
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -100,40 +101,99 @@ def trajectory_from(settings) -> Trajectory:
                  settings.centre)
 
 
-class PreviewBuffer:
-    """The reference points a controller has received, by sample index k.
+def hermite(t: float, t0: float, t1: float, p0: ReferencePoint, p1: ReferencePoint
+            ) -> ReferencePoint:
+    """The quintic Hermite segment through p0 at t0 and p1 at t1 (s), sampled at t.
 
-    Points behind the loop are forgotten (:meth:`forget_before`); at most ``capacity``
-    points are held, the farthest ahead dropped first, so a huge reference cannot exhaust
-    the memory of the node.
+    It matches position, velocity and acceleration at both ends, so it is exact for
+    polynomials up to degree 5 and, for a smooth b_d, off by O(h⁶) between points h apart
+    (the paper's helix at h = 0.01 s: below 1e-12 m). At t = t0 or t1 it returns that point
+    itself, bit for bit.
+    """
+    if t == t0:
+        return p0
+    if t == t1:
+        return p1
+    h = t1 - t0
+    s = (t - t0) / h
+    s2, s3, s4, s5 = s * s, s ** 3, s ** 4, s ** 5
+    b = (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5,
+         0.5 * (s2 - 3 * s3 + 3 * s4 - s5), 10 * s3 - 15 * s4 + 6 * s5,
+         -4 * s3 + 7 * s4 - 3 * s5, 0.5 * (s3 - 2 * s4 + s5))
+    d = (-30 * s2 + 60 * s3 - 30 * s4, 1 - 18 * s2 + 32 * s3 - 15 * s4,
+         0.5 * (2 * s - 9 * s2 + 12 * s3 - 5 * s4), 30 * s2 - 60 * s3 + 30 * s4,
+         -12 * s2 + 28 * s3 - 15 * s4, 0.5 * (3 * s2 - 8 * s3 + 5 * s4))
+    dd = (-60 * s + 180 * s2 - 120 * s3, -36 * s + 96 * s2 - 60 * s3,
+          0.5 * (2 - 18 * s + 36 * s2 - 20 * s3), 60 * s - 180 * s2 + 120 * s3,
+          -24 * s + 84 * s2 - 60 * s3, 0.5 * (6 * s - 24 * s2 + 20 * s3))
+    q0, v0, a0 = p0.position, p0.velocity, p0.acceleration
+    q1, v1, a1 = p1.position, p1.velocity, p1.acceleration
+    return ReferencePoint(
+        b[0] * q0 + b[1] * h * v0 + b[2] * h * h * a0 + b[3] * q1 + b[4] * h * v1
+        + b[5] * h * h * a1,
+        (d[0] * q0 + d[3] * q1) / h + d[1] * v0 + d[4] * v1 + h * (d[2] * a0 + d[5] * a1),
+        (dd[0] * q0 + dd[3] * q1) / (h * h) + (dd[1] * v0 + dd[4] * v1) / h + dd[2] * a0
+        + dd[5] * a1)
+
+
+class ReferenceTrack:
+    """Reference points received with their times (integer ns), sampled at any time.
+
+    A point is returned as it came when a time falls on it (so a reference on the
+    controller's own grid gives the exact preview the paper's law needs); between two points
+    the quintic :func:`hermite` segment is sampled. A new message replaces the points held
+    over the span it covers (a switched trajectory takes effect at once). At most
+    ``capacity`` points are held, the farthest ahead dropped first.
     """
 
     def __init__(self, capacity: int = 10_000):
         self.capacity = capacity
+        self.times: list[int] = []
         self.points: dict[int, ReferencePoint] = {}
 
     def add(self, points: dict[int, ReferencePoint]) -> None:
-        """Hold ``points`` ({k: point}); a point for a k already held replaces it."""
+        """Hold ``points`` ({t_ns: point}), replacing those held within their span."""
+        if not points:
+            return
+        first, last = min(points), max(points)
+        kept = [t for t in self.times if t < first or t > last]
+        for t in self.times:
+            if first <= t <= last:
+                del self.points[t]
         self.points.update(points)
-        if len(self.points) > self.capacity:
-            for k in sorted(self.points)[self.capacity:]:
-                del self.points[k]
+        self.times = sorted(kept + list(points))
+        for t in self.times[self.capacity:]:
+            del self.points[t]
+        del self.times[self.capacity:]
 
-    def window(self, k: int, n: int) -> Preview | None:
-        """The points at k ... k+n-1, or None while one of them is missing."""
-        try:
-            return tuple(self.points[j] for j in range(k, k + n))
-        except KeyError:
+    def sample(self, t: int) -> ReferencePoint | None:
+        """b_d, v_d, a_d at t (ns), or None outside the span held."""
+        point = self.points.get(t)
+        if point is not None:
+            return point
+        i = bisect.bisect(self.times, t)
+        if i == 0 or i == len(self.times):
             return None
+        t0, t1 = self.times[i - 1], self.times[i]
+        return hermite(t * 1e-9, t0 * 1e-9, t1 * 1e-9, self.points[t0], self.points[t1])
 
-    def forget_before(self, k: int) -> None:
-        """Drop the points of samples before k."""
-        for j in [j for j in self.points if j < k]:
-            del self.points[j]
+    def window(self, t: int, dt_ns: int, n: int) -> Preview | None:
+        """The points at t, t + Δt, ..., t + (n-1)Δt (ns), or None while one is not held."""
+        preview = tuple(self.sample(t + i * dt_ns) for i in range(n))
+        return None if any(p is None for p in preview) else preview
 
-    def last(self) -> int | None:
-        """The last k held, or None when empty."""
-        return max(self.points) if self.points else None
+    def forget_before(self, t: int) -> None:
+        """Drop the points no sample at or after t (ns) needs: all before the last one ≤ t."""
+        i = bisect.bisect(self.times, t) - 1
+        if i > 0:
+            for old in self.times[:i]:
+                del self.points[old]
+            del self.times[:i]
+
+    def span(self) -> tuple[int, int] | None:
+        """(first, last) time held, ns, or None when empty."""
+        return (self.times[0], self.times[-1]) if self.times else None
 
     def clear(self) -> None:
+        self.times.clear()
         self.points.clear()

@@ -25,7 +25,7 @@ Faults (docs/reliability.md):
   trip it before the odometry queued meanwhile is read.
 - A tracking error beyond ``max_position_error`` is ERROR; a reference that demands more
   thrust than the limit (m‖a_d − g‖) is WARN; answers later than Δt after reception are
-  counted (``late``) and WARN when more than 5 % of the last 1000 are.
+  counted (``late``) and WARN when more than 5 % of the last 100 are.
 - A lost sample is noticed: 𝒱_k - 𝒱_{k-1} is only formed from consecutive samples.
 """
 
@@ -51,7 +51,7 @@ from dftc_ros.core.model import norm
 from dftc_ros.core.monitor import ERROR, OK, WARN, CertificateMonitor, Quantiles
 from dftc_ros.core.settings import ControllerSettings
 from dftc_ros.core.timing import Timeline, dt_nanoseconds, sample_index, sample_stamp
-from dftc_ros.core.trajectory import PreviewBuffer
+from dftc_ros.core.trajectory import ReferenceTrack
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
@@ -60,7 +60,8 @@ DIAGNOSTICS_PERIOD = 1.0  # s, wall: /diagnostics at least this often
 DIAGNOSTICS_MIN_PERIOD = 0.1  # s, wall: a change of message at the same level, at most this often
 MAX_PENDING = 50  # odometry samples held while their preview has not arrived
 MAX_JUMP = 10.0  # s, or 10 odom_timeout if longer: a stamp farther from the stream is a jump
-LATE_SHARE = 0.05  # WARN when more of the last LATENCY_WINDOW answers are later than Δt
+LATE_WINDOW = 100  # answers over which the share of late ones is judged
+LATE_SHARE = 0.05  # WARN when more of the last LATE_WINDOW answers came later than Δt
 LATENCY_WINDOW = 1000  # samples over which /diagnostics reports the latency quantiles
 WATCHDOG_DIVISIONS = 10  # the stale-odometry check runs every odom_timeout / 10
 
@@ -73,7 +74,7 @@ class FTSControllerNode(Node):
         self.settings = declare_settings(self, ControllerSettings, startup)
         self.law = law_from(self.settings)
         self.dt_ns = dt_nanoseconds(self.settings.dt)
-        self.preview = PreviewBuffer()  # k -> ReferencePoint, from the reference topic
+        self.track = ReferenceTrack()  # the reference points received, by time
         self.pending = {}             # k -> (State, arrival ns) waiting for its preview
         self.monitor = CertificateMonitor()  # 𝒱 between answered samples; last answered k
         self.last_state = None
@@ -89,7 +90,7 @@ class FTSControllerNode(Node):
         self.timeline = Timeline(self.max_jump())
         self.in_failsafe = False
         self.suspect = False          # the watchdog saw a fault once; it acts on the second
-        self.late = collections.deque(maxlen=LATENCY_WINDOW)  # answered later than Δt?
+        self.late = collections.deque(maxlen=LATE_WINDOW)  # answered later than Δt?
         self.demanding = None         # (last k, message) of a reference beyond the limits
         self.last_diagnostics = None
         self.change = None            # (settings, law) checked by on_set_parameters
@@ -125,23 +126,22 @@ class FTSControllerNode(Node):
                 raise DftcError(f'{len(msg.points)} points; the {self.settings.scheme} law '
                                 f'needs {self.law.preview_points} (t_k ... t_k+'
                                 f'{self.law.preview_points - 1})')
-            if len(msg.points) > self.preview.capacity:
-                raise DftcError(f'{len(msg.points)} points; at most {self.preview.capacity} '
+            if len(msg.points) > self.track.capacity:
+                raise DftcError(f'{len(msg.points)} points; at most {self.track.capacity} '
                                 'are held: send the reference in windows')
-            points = conversions.trajectory_to_preview(msg, self.dt_ns,
-                                                       self.settings.position_limit)
+            points = conversions.trajectory_to_points(msg, self.settings.position_limit)
         except DftcError as error:
             self.reject(f'rejected reference: {error}')
             return
         self.check_demand(points)
-        self.preview.add(points)
+        self.track.add(points)
         if self.monitor.last_k is not None:  # forget what lies behind the loop
-            self.preview.forget_before(self.monitor.last_k - 2)
+            self.track.forget_before(sample_stamp(self.monitor.last_k, self.dt_ns))
         for k in sorted(self.pending):
-            preview = self.preview.window(k, self.law.preview_points)
+            preview = self.window(k)
             if preview is not None:
                 state, arrived = self.pending.pop(k)
-                self.answer(k, state, arrived, preview)
+                self.answer(k, state, arrived, preview, waited=True)
 
     def on_odometry(self, data: bytes, info: dict):
         """Screen odom_k; answer it with F_k, or keep it until the preview for k arrives."""
@@ -178,7 +178,7 @@ class FTSControllerNode(Node):
                             'another state')
             return
         self.stream_alive()
-        preview = self.preview.window(k, self.law.preview_points)
+        preview = self.window(k)
         if preview is None:
             if not self.pending:
                 self.waiting_since = self.wall.now()
@@ -187,6 +187,11 @@ class FTSControllerNode(Node):
                 del self.pending[min(self.pending)]
             return
         self.answer(k, state, arrived, preview)
+
+    def window(self, k: int):
+        """b_d at t_k, t_{k+1}, ... as the law needs them, or None while not all are held."""
+        return self.track.window(sample_stamp(k, self.dt_ns), self.dt_ns,
+                                 self.law.preview_points)
 
     def stream_alive(self):
         self.last_valid_odom = (self.get_clock().now(), self.wall.now())
@@ -199,7 +204,7 @@ class FTSControllerNode(Node):
         self.last_state = self.certificate = None
         self.pending.clear()
         if k < before:      # the points held belong to the old timeline
-            self.preview.clear()
+            self.track.clear()
         self.report(WARN, f'time jumped {way} from {self.seconds(before):.6f} s to '
                           f'{self.seconds(k):.6f} s (a simulator reset or a clock jump): the '
                           'recursion restarts here', {'t': self.seconds(k)})
@@ -209,15 +214,14 @@ class FTSControllerNode(Node):
         limit = float(self.law.limits.max_thrust)
         if not limit or not points:
             return
-        ks = sorted(points)
-        thrust = feedforward_thrust(self.law.model,
-                                    [points[k].acceleration for k in ks])
+        times = sorted(points)
+        thrust = feedforward_thrust(self.law.model, [points[t].acceleration for t in times])
         worst = int(thrust.argmax())
         if thrust[worst] > limit:
-            self.demanding = (ks[-1], f'the reference demands up to {thrust[worst]:.1f} N '
-                                      f'(m‖a_d − g‖ at t = {self.seconds(ks[worst]):.3f} s), '
-                                      f'above the thrust limit {limit:.1f} N: it cannot be '
-                                      'followed')
+            self.demanding = (times[-1], f'the reference demands up to {thrust[worst]:.1f} N '
+                                         f'(m‖a_d − g‖ at t = {times[worst] * 1e-9:.3f} s), '
+                                         f'above the thrust limit {limit:.1f} N: it cannot be '
+                                         'followed')
 
     def on_liveliness(self, event):
         if event.alive_count == 0 and self.last_valid_odom is not None:
@@ -233,14 +237,16 @@ class FTSControllerNode(Node):
         return sample_stamp(k, self.dt_ns) * 1e-9
 
     # -- the law ----------------------------------------------------------------------------
-    def answer(self, k: int, state, arrived: int, preview):
+    def answer(self, k: int, state, arrived: int, preview, waited: bool = False):
         """Compute and publish F_k and the certificate; report.
 
         ``arrived`` is the time (system clock, ns) at which the middleware received odom_k:
         the time to the force's publication, so with rclpy's wake-up, take and decode and any
         wait behind other callbacks, is reported as ``latency_p50_us``/``latency_p99_us`` on
         /diagnostics; the time from this call to the publication, the node's own work, as
-        ``processing_p50_us``/``processing_p99_us``.
+        ``processing_p50_us``/``processing_p99_us``. A sample answered more than Δt after
+        its reception counts as ``late``, unless it ``waited`` for its reference (that wait is
+        the reference's fault, reported by ``reference_timeout``).
         """
         started = time.time_ns()
         try:
@@ -254,7 +260,8 @@ class FTSControllerNode(Node):
         published = time.time_ns()
         self.latency.add(published - arrived)
         self.processing.add(published - started)
-        self.late.append(published - arrived > self.dt_ns)
+        if not waited:
+            self.late.append(published - arrived > self.dt_ns)
         recovering = self.status[0] == ERROR or self.in_failsafe
         verdict = self.monitor.judge(k, float(out.lyapunov), bool(out.saturated), ns * 1e-9,
                                      recovering)
@@ -272,9 +279,9 @@ class FTSControllerNode(Node):
             level, message = ERROR, (f'tracking error {error:.3g} m exceeds max_position_error '
                                      f'{self.settings.max_position_error:g} m: the vehicle is '
                                      'being lost')
-        elif level == OK and self.demanding is not None and k <= self.demanding[0]:
+        elif level == OK and self.demanding is not None and ns <= self.demanding[0]:
             level, message = WARN, self.demanding[1]
-        elif level == OK and late > LATE_SHARE * len(self.late) and len(self.late) >= 100:
+        elif level == OK and late > LATE_SHARE * len(self.late) and len(self.late) >= 20:
             level, message = WARN, (f'answered late: {late} of the last {len(self.late)} '
                                     f'samples took longer than Δt = {self.settings.dt:g} s '
                                     'from reception to force')
@@ -328,12 +335,11 @@ class FTSControllerNode(Node):
             waited = (steady - self.waiting_since).nanoseconds * 1e-9
             if waited > self.settings.reference_timeout:
                 k = min(self.pending)
-                held = self.preview.points
-                if held:
-                    first, last = min(held), max(held)
-                    holds = (f'the reference holds t = {self.seconds(first):.3f} ... '
-                             f'{self.seconds(last):.3f} s')
-                    if not first <= k <= last + MAX_PENDING:
+                span = self.track.span()
+                if span:
+                    first, last = span
+                    holds = f'the reference holds t = {first * 1e-9:.3f} ... {last * 1e-9:.3f} s'
+                    if not first <= sample_stamp(k, self.dt_ns) <= last + 10 ** 9:
                         holds += ('; is trajectory_publisher on the same clock as the odometry '
                                   '(use_sim_time)?')
                 else:

@@ -156,14 +156,17 @@ def preview_to_trajectory(points, start_ns: int, dt_ns: int, frame: str,
     return msg
 
 
-def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
-                          position_limit: float = 1e6) -> dict[int, ReferencePoint]:
-    """{k: ReferencePoint} of a reference message; every point must sit on the Δt grid.
+def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1e6
+                         ) -> dict[int, ReferencePoint]:
+    """{t_ns: ReferencePoint} of a reference message, t = header.stamp + time_from_start.
+
+    The message's own convention: ``header.stamp`` is the trajectory's start and each point
+    carries its time in ``time_from_start``, on any grid or none.
 
     Raises
     ------
     PreviewError
-        If a point is off the grid, has no transform, or is not after the one before it.
+        If a point has no transform, or is not after the one before it.
     InvalidStateError
         If a value is not finite or absurd.
     """
@@ -172,13 +175,12 @@ def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
     for i, point in enumerate(msg.points):
         if not point.transforms:
             raise PreviewError(f'reference point {i} has no transform')
-        k = sample_index(start + from_time(point.time_from_start), dt_ns)
-        if last is not None and k <= last:
-            when = (start + from_time(point.time_from_start)) * 1e-9
-            order = 'a duplicate of' if k == last else 'before'
-            raise PreviewError(f'reference point {i} at t = {when:.6f} s is {order} point '
+        t = start + from_time(point.time_from_start)
+        if last is not None and t <= last:
+            order = 'a duplicate of' if t == last else 'before'
+            raise PreviewError(f'reference point {i} at t = {t * 1e-9:.6f} s is {order} point '
                                f'{i - 1}: the times of a trajectory must increase')
-        last = k
+        last = t
         position = check_vector(f'reference point {i} position',
                                 _xyz(point.transforms[0].translation), position_limit)
         velocity = (check_vector(f'reference point {i} velocity',
@@ -187,8 +189,23 @@ def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
         acceleration = (check_vector(f'reference point {i} acceleration',
                                      _xyz(point.accelerations[0].linear))
                         if point.accelerations else np.zeros(3))
-        result[k] = ReferencePoint(position, velocity, acceleration)
+        result[t] = ReferencePoint(position, velocity, acceleration)
     return result
+
+
+def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
+                          position_limit: float = 1e6) -> dict[int, ReferencePoint]:
+    """{k: ReferencePoint} of a reference message whose every point sits on the Δt grid.
+
+    Raises
+    ------
+    PreviewError
+        If a point is off the grid, or as :func:`trajectory_to_points`.
+    InvalidStateError
+        As :func:`trajectory_to_points`.
+    """
+    return {sample_index(t, dt_ns): point
+            for t, point in trajectory_to_points(msg, position_limit).items()}
 
 
 def certificate_message(out: LawOutput, ns: int, rise: float) -> Float64MultiArray:
