@@ -552,3 +552,18 @@ def test_reference_points_off_the_grid_are_interpolated(bench, fault_matrix):
                      None, 'accepted: points carry their own times (time_from_start); b_d at '
                      't_k+1, t_k+2 from the quintic segment between them; the force equals the '
                      'on-grid one to 1e-9')
+
+
+def test_accel_setpoint_is_the_force_as_an_acceleration(bench):
+    from geometry_msgs.msg import Vector3Stamped
+    sub, accels = bench.probe.collect(Vector3Stamped, 'accel_setpoint')
+    bench.probe.matched(sub)
+    k = bench.step()
+    wait_until(lambda: [a for a in list(accels) if cv.from_time(a.header.stamp) == k * DT_NS],
+               10, 'the acceleration setpoint of k')
+    accel = [a for a in list(accels) if cv.from_time(a.header.stamp) == k * DT_NS][0]
+    force = cv.wrench_to_force(bench.forces_at(k * DT_NS)[0])
+    assert accel.header.frame_id == FRAME
+    expected = force / 4.0 + (0.0, 0.0, 9.81)              # a = F/m + g (paper: +g e3)
+    assert [accel.vector.x, accel.vector.y, accel.vector.z] == pytest.approx(expected.tolist(),
+                                                                             rel=1e-15)

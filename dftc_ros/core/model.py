@@ -44,6 +44,10 @@ class VehicleModel:
         object.__setattr__(self, 'dt', DT.check(self.dt))
         object.__setattr__(self, 'gravity', np.array(GRAVITY.check(tuple(self.gravity))))
 
+    def acceleration(self, force) -> np.ndarray:
+        """The kinematic acceleration a = F/m + g (m/s²) that the force F (N) gives."""
+        return np.asarray(force) / np.asarray(self.mass)[..., None] + self.gravity
+
     @property
     def hover_force(self) -> np.ndarray:
         """F that balances gravity, ``-m g``, N, shape (..., 3)."""

@@ -36,8 +36,9 @@ import math
 import sys
 import time
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -95,6 +96,9 @@ class FTSControllerNode(Node):
         self.last_diagnostics = None
         self.change = None            # (settings, law) checked by on_set_parameters
         self.force_pub = self.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
+        # the same command as the kinematic acceleration a = F/m + g, as autopilots take it
+        self.accel_pub = self.create_publisher(Vector3Stamped, 'accel_setpoint', qos.CONTROL)
+        self.accel = Vector3Stamped()
         self.certificate_pub = self.create_publisher(Float64MultiArray, 'certificate',
                                                      qos.CONTROL)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
@@ -172,6 +176,7 @@ class FTSControllerNode(Node):
                 # a re-sent sample (the lockstep plant does this): repeat the same answer
                 self.stream_alive()
                 self.force_pub.publish(self.wrench)
+                self.accel_pub.publish(self.accel)
                 self.certificate_pub.publish(self.certificate)
             else:
                 self.reject(f'rejected odometry: stamp {self.seconds(k):.6f} s repeats with '
@@ -258,6 +263,8 @@ class FTSControllerNode(Node):
         self.force_pub.publish(conversions.force_to_wrench(
             out.force, ns, self.settings.world_frame, self.wrench))
         published = time.time_ns()
+        self.accel_pub.publish(conversions.acceleration_setpoint(
+            self.law.model.acceleration(out.force), ns, self.settings.world_frame, self.accel))
         self.latency.add(published - arrived)
         self.processing.add(published - started)
         if not waited:
@@ -311,10 +318,12 @@ class FTSControllerNode(Node):
             self.watchdog.timer_period_ns = self.dt_ns
         self.monitor.restart()  # the recursion restarts from the next valid sample
         hold = self.settings.failsafe == 'hold'
-        force = self.law.model.hover_force if hold else (0.0, 0.0, 0.0)
+        force = self.law.model.hover_force if hold else np.zeros(3)
+        stamp = self.get_clock().now().nanoseconds
         self.force_pub.publish(conversions.force_to_wrench(
-            force, self.get_clock().now().nanoseconds, self.settings.world_frame,
-            WrenchStamped()))
+            force, stamp, self.settings.world_frame, WrenchStamped()))
+        self.accel_pub.publish(conversions.acceleration_setpoint(
+            self.law.model.acceleration(force), stamp, self.settings.world_frame))
         self.report(ERROR, f'{reason}; failsafe {self.settings.failsafe}')
 
     def fault(self) -> str | None:

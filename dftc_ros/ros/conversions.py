@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Transform, Twist, WrenchStamped
+from geometry_msgs.msg import Transform, Twist, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -117,6 +117,17 @@ def force_to_wrench(force, ns: int, frame: str,
     msg.header.frame_id = frame
     f = msg.wrench.force
     f.x, f.y, f.z = np.asarray(force, dtype=float).tolist()
+    return msg
+
+
+def acceleration_setpoint(acceleration, ns: int, frame: str,
+                          msg: Vector3Stamped | None = None) -> Vector3Stamped:
+    """geometry_msgs/Vector3Stamped of a world-frame acceleration (m/s²), stamped ``ns``."""
+    msg = msg or Vector3Stamped()
+    msg.header.stamp = to_time(ns)
+    msg.header.frame_id = frame
+    v = msg.vector
+    v.x, v.y, v.z = np.asarray(acceleration, dtype=float).tolist()
     return msg
 
 
