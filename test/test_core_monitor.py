@@ -172,3 +172,23 @@ def test_a_reset_to_zero_restarts_the_timeline_after_one_sample():
     assert timeline.accept(0) == 'refused'            # back in time: held
     assert timeline.accept(0) == 'resynchronised'     # the lockstep plant re-sends it
     assert timeline.accept(1) == 'next'
+
+
+def test_the_sample_clock_counts_ticks_on_its_own_grid():
+    from dftc_ros.core.timing import SampleClock
+    clock = SampleClock(10_000_000, max_jump=100)
+    assert clock.tick(1_000_000_000) == (0, 1_000_000_000)
+    assert clock.tick(1_010_400_000) == (1, 1_010_000_000)    # a late tick: its grid time
+    assert clock.tick(1_012_000_000) is None                  # fired twice for k = 1
+    assert clock.tick(1_040_000_000) == (4, 1_040_000_000)    # missed ticks: a gap
+    assert clock.tick(5_000_000) == (0, 5_000_000) and clock.restarted   # a reset
+
+
+def test_the_model_predicts_with_the_force_in_effect():
+    from dftc_ros.core.model import VehicleModel
+    model = VehicleModel(2.0, 0.01, (0.0, 0.0, -10.0))
+    b, v = model.predict((0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 0.0, 10.0), 0.5)
+    np.testing.assert_allclose(b, (0.5, 0.0, 1.0 - 0.5 * 5.0 * 0.25))     # a = -5 m/s² in z
+    np.testing.assert_allclose(v, (1.0, 0.0, -2.5))
+    b0, v0 = model.predict((1.0, 2.0, 3.0), (0.1, 0.2, 0.3), (0.0, 0.0, 0.0), 0.0)
+    assert b0.tolist() == [1.0, 2.0, 3.0] and v0.tolist() == [0.1, 0.2, 0.3]

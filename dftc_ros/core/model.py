@@ -48,6 +48,18 @@ class VehicleModel:
         """The kinematic acceleration a = F/m + g (m/s²) that the force F (N) gives."""
         return np.asarray(force) / np.asarray(self.mass)[..., None] + self.gravity
 
+    def predict(self, position, velocity, force, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """(b, v) after ``tau`` s under the constant force F (N): the continuous model, exact.
+
+        b(t + τ) = b + v τ + ½ (g + F/m) τ², v(t + τ) = v + (g + F/m) τ. At τ = 0 it returns
+        the state as it is, bit for bit.
+        """
+        position, velocity = np.asarray(position), np.asarray(velocity)
+        if tau == 0.0:
+            return position, velocity
+        a = self.acceleration(force)
+        return position + tau * velocity + (0.5 * tau * tau) * a, velocity + tau * a
+
     @property
     def hover_force(self) -> np.ndarray:
         """F that balances gravity, ``-m g``, N, shape (..., 3)."""

@@ -184,8 +184,13 @@ PLANT = _table(
               '(and on every re-sent sample), as gazebo_ros publishes /clock at a rate below '
               'its step rate; each /clock costs every use_sim_time node a wake-up',
               1, 1000),
-    ParamSpec('autostart', BOOL, True, '', 'lockstep: publish the first sample at once; if '
-              'false, wait for a call of the ~/start service (std_srvs/Trigger)',
+    ParamSpec('autostart', BOOL, True, '', 'start the run at once; if false, publish sample '
+              '0 (no force applied) until a call of the ~/start service (std_srvs/Trigger)',
+              read_only=True),
+    ParamSpec('wait_for_controller', BOOL, True, '', 'realtime: publish the initial state at '
+              't = 0 at 1/dt without stepping until the first force_setpoint stamped t = 0 '
+              'answers it (or ~/start, with autostart false); false: step from the start, with '
+              'zero force until a setpoint comes. Lockstep always waits for its answer',
               read_only=True),
 )
 
@@ -193,6 +198,10 @@ CONTROLLER = _table(
     ParamSpec('scheme', STRING, 'discrete', '', "discrete: the paper's eq. (26); continuous: "
               'the sampled continuous FTS law (docs/model.md)',
               choices=('discrete', 'continuous')),
+    ParamSpec('sampling', STRING, 'odometry', '', 'odometry: one force per odometry sample, '
+              'stamped on the Δt grid (exact; lockstep runs); timer: the controller samples '
+              'on its own clock every Δt from the latest odometry predicted to t_k (any '
+              'odometry rate and stamps)', choices=('odometry', 'timer'), read_only=True),
     MASS, DT, GRAVITY,
     ParamSpec('P', DOUBLE_ARRAY, (4.0,), '1/m^2 (scaled)',
               'gain P of eq. (5): 1 value (P·I), 3 (diagonal) or 9 (row-major SPD matrix)',
@@ -230,6 +239,9 @@ CONTROLLER = _table(
     ParamSpec('failsafe', STRING, 'hold', '', 'output while odometry is stale or the '
               'reference is missing: hold = the hover force -m g, zero = no force',
               choices=('hold', 'zero')),
+    ParamSpec('prediction_tolerance', DOUBLE, 0.1, 'm', 'timer sampling: odometry farther '
+              'than this from where the model predicted it is reported as WARN', 0.0, _BIG,
+              open_min=True),
     ParamSpec('max_position_error', DOUBLE, 5.0, 'm', 'a tracking error ‖b̃‖ beyond this is '
               'reported as ERROR (the vehicle is being lost); the law keeps commanding',
               0.0, _BIG, open_min=True),

@@ -74,3 +74,37 @@ class Timeline:
     def restart(self) -> None:
         """Forget the stream: the next sample starts it."""
         self.last = self.candidate = None
+
+
+class SampleClock:
+    """A controller's own sample times t_k = t_0 + k·Δt (ns), from the ticks of a timer.
+
+    The first tick sets t_0. Each later tick is mapped to the nearest k; a tick that maps to
+    a k already sampled is ``None`` (a timer that fired twice); one more than ``max_jump``
+    samples before the last (the node clock jumped back: a simulator reset) or after it (a
+    jump forward) restarts the grid there, and says so with ``restarted``.
+    """
+
+    def __init__(self, dt_ns: int, max_jump: int):
+        self.dt_ns, self.max_jump = dt_ns, max_jump
+        self.start: int | None = None
+        self.k: int | None = None
+        self.restarted = False
+
+    def tick(self, now: int) -> tuple[int, int] | None:
+        """(k, t_k in ns) for a tick at ``now`` (ns), or None for a repeated one."""
+        self.restarted = False
+        if self.start is not None:
+            k = round((now - self.start) / self.dt_ns)
+            if self.k is not None and not -self.max_jump <= k - self.k <= self.max_jump:
+                self.restarted = True
+                self.start = None
+            elif self.k is not None and k <= self.k:
+                return None
+        if self.start is None:
+            self.start, k = now, 0
+        self.k = k
+        return k, self.start + k * self.dt_ns
+
+    def restart(self) -> None:
+        self.start = self.k = None

@@ -48,10 +48,16 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.laws import feedforward_thrust, law_from
-from dftc_ros.core.model import norm
+from dftc_ros.core.model import State, norm
 from dftc_ros.core.monitor import ERROR, OK, WARN, CertificateMonitor, Quantiles
 from dftc_ros.core.settings import ControllerSettings
-from dftc_ros.core.timing import Timeline, dt_nanoseconds, sample_index, sample_stamp
+from dftc_ros.core.timing import (
+    SampleClock,
+    Timeline,
+    dt_nanoseconds,
+    sample_index,
+    sample_stamp,
+)
 from dftc_ros.core.trajectory import ReferenceTrack
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
@@ -89,6 +95,16 @@ class FTSControllerNode(Node):
         self.last_valid_odom = None   # (node clock, steady clock) of the last valid odometry
         self.waiting_since = None     # steady time since which a sample waits for its preview
         self.timeline = Timeline(self.max_jump())
+        # timer sampling: the controller's own t_k, the latest odometry, the force in effect
+        self.timer_mode = self.settings.sampling == 'timer'
+        self.clock = SampleClock(self.dt_ns, self.max_jump())
+        self.latest = None            # (stamp ns, State) of the newest valid odometry
+        self.force_in_effect = np.zeros(3)
+        self.reused_ticks = 0         # ticks that found no odometry newer than the last tick
+        self.used_stamp = None
+        self.prediction_error = 0.0
+        self.last_tick = self.wall.now()  # steady time of the last tick (or of the start)
+        self.waiting_for = None       # t (ns) of the sample that waits for its reference
         self.in_failsafe = False
         self.suspect = False          # the watchdog saw a fault once; it acts on the second
         self.late = collections.deque(maxlen=LATE_WINDOW)  # answered later than Δt?
@@ -115,10 +131,13 @@ class FTSControllerNode(Node):
             event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
         self.watchdog = self.create_timer(self.watch_period(), self.on_watchdog,
                                           clock=self.wall)
+        if self.timer_mode:           # on the node clock: /clock under use_sim_time
+            self.ticker = self.create_timer(self.settings.dt, self.on_tick)
         self.add_pre_set_parameters_callback(self.on_pre_set_parameters)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
-        self.get_logger().info(f'{self.settings.scheme} FTS law, dt = {self.settings.dt} s')
+        self.get_logger().info(f'{self.settings.scheme} FTS law, dt = {self.settings.dt} s, '
+                               f'sampling on {self.settings.sampling}')
 
     # -- inputs -----------------------------------------------------------------------------
     def on_reference(self, data: bytes):
@@ -141,7 +160,7 @@ class FTSControllerNode(Node):
         self.track.add(points)
         if self.monitor.last_k is not None:  # forget what lies behind the loop
             self.track.forget_before(sample_stamp(self.monitor.last_k, self.dt_ns))
-        for k in sorted(self.pending):
+        for k in sorted(self.pending) if not self.timer_mode else ():
             preview = self.window(k)
             if preview is not None:
                 state, arrived = self.pending.pop(k)
@@ -153,12 +172,16 @@ class FTSControllerNode(Node):
         arrived = info.get('received_timestamp') or time.time_ns()
         try:
             msg = wire.decode(data, wire.ODOMETRY)
-            k = sample_index(conversions.from_time(msg.header.stamp), self.dt_ns)
+            if not self.timer_mode:
+                k = sample_index(conversions.from_time(msg.header.stamp), self.dt_ns)
             self.check_frame(msg.header.frame_id)
             state = conversions.odometry_to_state(msg, self.settings.position_limit,
                                                   self.settings.speed_limit)
         except DftcError as error:
             self.reject(f'rejected odometry: {error}')
+            return
+        if self.timer_mode:
+            self.take_odometry(conversions.from_time(msg.header.stamp), state)
             return
         before = self.timeline.last
         kind = self.timeline.accept(k)
@@ -187,11 +210,70 @@ class FTSControllerNode(Node):
         if preview is None:
             if not self.pending:
                 self.waiting_since = self.wall.now()
+                self.waiting_for = sample_stamp(k, self.dt_ns)
             self.pending[k] = (state, arrived)
             while len(self.pending) > MAX_PENDING:
                 del self.pending[min(self.pending)]
             return
         self.answer(k, state, arrived, preview)
+
+    # -- timer sampling ---------------------------------------------------------------------
+    def take_odometry(self, stamp: int, state):
+        """Timer sampling: keep the newest valid odometry; refuse the future and the past."""
+        now = self.get_clock().now().nanoseconds
+        tolerance = round(self.settings.odom_timeout * 1e9)
+        if stamp > now + tolerance:
+            self.reject(f'rejected odometry: stamp {stamp * 1e-9:.6f} s is '
+                        f'{(stamp - now) * 1e-9:.3f} s ahead of the node clock (odom_timeout '
+                        f'{self.settings.odom_timeout:g} s)')
+            return
+        if self.latest is not None and stamp <= self.latest[0]:
+            if stamp == self.latest[0] and state == self.latest[1]:
+                self.stream_alive()                  # the same sample again
+                return
+            self.reject(f'rejected odometry: stamp {stamp * 1e-9:.6f} s is not after the last '
+                        f'one, {self.latest[0] * 1e-9:.6f} s')
+            return
+        if self.latest is not None:                  # how far it lies from its prediction
+            b, _ = self.law.model.predict(self.latest[1].position, self.latest[1].velocity,
+                                          self.force_in_effect, (stamp - self.latest[0]) * 1e-9)
+            self.prediction_error = float(norm(state.position - b))
+        self.latest = (stamp, state)
+        self.stream_alive()
+
+    def on_tick(self):
+        """Timer sampling: F_k at the controller's own t_k from the latest odometry predicted."""
+        self.last_tick = self.wall.now()
+        now = self.get_clock().now().nanoseconds
+        tick = self.clock.tick(now)
+        if tick is None:
+            return
+        k, t_k = tick
+        if self.clock.restarted:
+            self.monitor.restart()
+            self.monitor.last_k = None
+            self.latest = None
+            self.report(WARN, f'the node clock jumped to {now * 1e-9:.6f} s (a simulator reset '
+                              'or a clock jump): the recursion restarts here')
+            return
+        if self.latest is None or self.in_failsafe and self.fault() is not None:
+            return                                   # nothing to answer, or the failsafe's turn
+        stamp, measured = self.latest
+        if stamp > t_k + round(self.settings.odom_timeout * 1e9):
+            return                                   # odometry from a clock ahead: refused
+        self.reused_ticks += stamp == self.used_stamp
+        self.used_stamp = stamp
+        position, velocity = self.law.model.predict(
+            measured.position, measured.velocity, self.force_in_effect, (t_k - stamp) * 1e-9)
+        preview = self.track.window(t_k, self.dt_ns, self.law.preview_points)
+        if preview is None:
+            if self.waiting_since is None:
+                self.waiting_since, self.waiting_for = self.wall.now(), t_k
+            self.pending = {k: None}                 # what the reference watchdog looks at
+            return
+        self.pending = {}
+        self.answer(k, State(position, velocity), time.time_ns(), preview, ns=t_k,
+                    waited=True)
 
     def window(self, k: int):
         """b_d at t_k, t_{k+1}, ... as the law needs them, or None while not all are held."""
@@ -242,7 +324,8 @@ class FTSControllerNode(Node):
         return sample_stamp(k, self.dt_ns) * 1e-9
 
     # -- the law ----------------------------------------------------------------------------
-    def answer(self, k: int, state, arrived: int, preview, waited: bool = False):
+    def answer(self, k: int, state, arrived: int, preview, waited: bool = False,
+               ns: int | None = None):
         """Compute and publish F_k and the certificate; report.
 
         ``arrived`` is the time (system clock, ns) at which the middleware received odom_k:
@@ -259,7 +342,8 @@ class FTSControllerNode(Node):
         except DftcError as error:
             self.reject(f'no force for t_k = {self.seconds(k):.6f} s: {error}')
             return
-        ns = sample_stamp(k, self.dt_ns)
+        ns = sample_stamp(k, self.dt_ns) if ns is None else ns
+        self.force_in_effect = out.force
         self.force_pub.publish(conversions.force_to_wrench(
             out.force, ns, self.settings.world_frame, self.wrench))
         published = time.time_ns()
@@ -276,6 +360,7 @@ class FTSControllerNode(Node):
         self.certificate_pub.publish(self.certificate)
         self.last_state = state
         self.waiting_since = self.wall.now() if self.pending else None
+        self.waiting_for = sample_stamp(min(self.pending), self.dt_ns) if self.pending else None
         if self.in_failsafe:
             self.in_failsafe = False
             self.watchdog.timer_period_ns = round(self.watch_period() * 1e9)
@@ -288,13 +373,21 @@ class FTSControllerNode(Node):
                                      'being lost')
         elif level == OK and self.demanding is not None and ns <= self.demanding[0]:
             level, message = WARN, self.demanding[1]
+        elif level == OK and self.prediction_error > self.settings.prediction_tolerance:
+            level, message = WARN, (f'odometry {self.prediction_error:.3g} m from where the '
+                                    'model predicted it (prediction_tolerance '
+                                    f'{self.settings.prediction_tolerance:g} m): a disturbance, '
+                                    'a model error or odometry that jumped')
         elif level == OK and late > LATE_SHARE * len(self.late) and len(self.late) >= 20:
             level, message = WARN, (f'answered late: {late} of the last {len(self.late)} '
                                     f'samples took longer than Δt = {self.settings.dt:g} s '
                                     'from reception to force')
-        self.report(level, message,
-                    {'t': ns * 1e-9, 'V': float(out.lyapunov), 'position_error': error,
-                     'gaps': self.monitor.gaps, 'rejected': self.rejected, 'late': late})
+        values = {'t': ns * 1e-9, 'V': float(out.lyapunov), 'position_error': error,
+                  'gaps': self.monitor.gaps, 'rejected': self.rejected, 'late': late}
+        if self.timer_mode:
+            values.update(reused_odometry=self.reused_ticks,
+                          prediction_error=self.prediction_error)
+        self.report(level, message, values)
 
     def on_watchdog(self):
         """Stale odometry or a missing reference: the failsafe output every Δt until both are back.
@@ -319,6 +412,7 @@ class FTSControllerNode(Node):
         self.monitor.restart()  # the recursion restarts from the next valid sample
         hold = self.settings.failsafe == 'hold'
         force = self.law.model.hover_force if hold else np.zeros(3)
+        self.force_in_effect = force
         stamp = self.get_clock().now().nanoseconds
         self.force_pub.publish(conversions.force_to_wrench(
             force, stamp, self.settings.world_frame, WrenchStamped()))
@@ -333,6 +427,11 @@ class FTSControllerNode(Node):
         node_age = (now - node_time).nanoseconds * 1e-9
         steady_age = (steady - steady_time).nanoseconds * 1e-9
         timeout = self.settings.odom_timeout
+        if self.timer_mode and (self.last_tick is None or (
+                steady - self.last_tick).nanoseconds * 1e-9 > timeout):
+            return ('the sample clock does not tick: no timer tick for more than odom_timeout '
+                    f'{timeout:g} s on the steady clock while odometry comes (use_sim_time '
+                    'without /clock?)')
         if node_age > timeout or steady_age > timeout:
             self.timeline.restart()          # after a loss, the stream may resume anywhere
             clock = 'node' if node_age > timeout else 'steady'
@@ -343,17 +442,17 @@ class FTSControllerNode(Node):
         if self.pending and self.waiting_since is not None:
             waited = (steady - self.waiting_since).nanoseconds * 1e-9
             if waited > self.settings.reference_timeout:
-                k = min(self.pending)
+                t_wait = self.waiting_for
                 span = self.track.span()
                 if span:
                     first, last = span
                     holds = f'the reference holds t = {first * 1e-9:.3f} ... {last * 1e-9:.3f} s'
-                    if not first <= sample_stamp(k, self.dt_ns) <= last + 10 ** 9:
+                    if not first <= t_wait <= last + 10 ** 9:
                         holds += ('; is trajectory_publisher on the same clock as the odometry '
                                   '(use_sim_time)?')
                 else:
                     holds = 'no reference received (is trajectory_publisher running?)'
-                return (f'no reference for t_k = {self.seconds(k):.6f} s for {waited:.2f} s '
+                return (f'no reference for t_k = {t_wait * 1e-9:.6f} s for {waited:.2f} s '
                         f'(reference_timeout {self.settings.reference_timeout:g} s): {holds}')
         return None
 

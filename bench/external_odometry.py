@@ -1,0 +1,184 @@
+"""fts_controller in timer sampling next to an odometry source that is not ours: a mocap-like run.
+
+The source is a vehicle the law was not designed for: a point mass whose applied force lags
+the commanded one (first order, ``--lag`` s, as an attitude loop makes a thrust vector), with
+linear drag, integrated at 1 kHz here; it publishes nav_msgs/Odometry at ``--rate`` Hz with
+wall-clock stamps (the time of the sample) and up to ``--jitter`` s of publication jitter,
+frame ``odom``/``base_link`` (ENU, REP-103/105), like a motion-capture bridge. It takes
+``accel_setpoint`` (a = F/m + g) as its command, as an autopilot would. The controller is
+started as a user would: ``fts_controller --ros-args -p sampling:=timer`` and nothing else
+(defaults: Δt = 0.01 s, the paper's gains, ENU gravity); the reference is a hover setpoint
+``--offset`` m away from the start, published by this script with wall-clock stamps.
+
+Measured: the share of the controller's ticks that produced a force, whether all were finite,
+and the hover error after ``--seconds``.
+
+    python bench/external_odometry.py --seconds 12            # prints the figures as JSON
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+NAME = 'external_odometry'
+TITLE = 'fts_controller (timer sampling) on a lagged, draggy vehicle with mocap-like odometry'
+COMMAND = 'python bench/external_odometry.py --seconds 12'
+
+
+class Vehicle:
+    """The vehicle: a lagged acceleration command, drag, integrated at 1 ms (locked)."""
+
+    def __init__(self, lag: float, drag: float, start):
+        self.lag, self.drag = lag, drag
+        self.position, self.velocity = np.array(start, dtype=float), np.zeros(3)
+        self.applied = np.zeros(3)          # the kinematic acceleration it really makes
+        self.command = np.zeros(3)          # a = F/m + g: hover until the first setpoint
+        self.lock = threading.Lock()
+
+    def step(self, h: float) -> None:
+        with self.lock:
+            self.applied += (self.command - self.applied) * (h / self.lag)
+            accel = self.applied - self.drag * self.velocity
+            self.position += h * self.velocity + 0.5 * h * h * accel
+            self.velocity += h * accel
+
+    def sample(self):
+        with self.lock:
+            return self.position.copy(), self.velocity.copy()
+
+
+def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, offset: float,
+        domain: int) -> dict:
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from dftc_ros.core.trajectory import Hover
+    from dftc_ros.ros import conversions as cv
+    from dftc_ros.ros import qos
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    exe = Path(sys.prefix) / 'lib' / 'dftc_ros' / 'fts_controller'
+    log = open(os.environ.get('DFTC_EXTERNAL_LOG', os.devnull), 'wb')
+    controller = subprocess.Popen([str(exe), '--ros-args', '-p', 'sampling:=timer'], env=env,
+                                  stdout=log, stderr=subprocess.STDOUT)
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('mocap_bridge', context=context)
+    odom_pub = node.create_publisher(Odometry, 'odom', qos.CONTROL)
+    ref_pub = node.create_publisher(MultiDOFJointTrajectory, 'reference', qos.CONTROL)
+    forces, accels = [], []
+    node.create_subscription(WrenchStamped, 'force_setpoint', forces.append, qos.CONTROL)
+    setpoint = np.array([0.0, 0.0, 1.0])
+    vehicle = Vehicle(lag, drag, setpoint + [offset, 0.0, 0.0])
+
+    def on_accel(msg):
+        accels.append(msg)
+        with vehicle.lock:
+            vehicle.command = np.array([msg.vector.x, msg.vector.y, msg.vector.z])
+    node.create_subscription(Vector3Stamped, 'accel_setpoint', on_accel, qos.CONTROL)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        deadline = time.monotonic() + 30.0
+        while not (odom_pub.get_subscription_count() and ref_pub.get_subscription_count()):
+            if time.monotonic() > deadline or controller.poll() is not None:
+                raise RuntimeError('fts_controller did not come up')
+            time.sleep(0.02)
+        now = time.time_ns()
+        dt_ns = 10_000_000
+        # the hover setpoint from now for the whole run, stamped on the wall clock
+        points = Hover(tuple(setpoint)).preview(0, 0.01, int(seconds * 100) + 200)
+        ref_pub.publish(cv.preview_to_trajectory(points, now, dt_ns, 'odom'))
+        stop = threading.Event()
+
+        def physics():
+            last = time.monotonic()
+            while not stop.is_set():
+                time.sleep(0.001)
+                t = time.monotonic()
+                vehicle.step(min(t - last, 0.01))
+                last = t
+        threading.Thread(target=physics, daemon=True).start()
+        rng = random.Random(1)
+        started = time.monotonic()
+        first_force = len(forces)
+        next_sample = started
+        while time.monotonic() - started < seconds:
+            next_sample += 1.0 / rate
+            time.sleep(max(0.0, next_sample - time.monotonic()))
+            position, velocity = vehicle.sample()
+            stamp = time.time_ns()
+            time.sleep(rng.uniform(0.0, jitter))          # the bridge's own delay
+            state = type('S', (), {'position': position, 'velocity': velocity})
+            odom_pub.publish(cv.state_to_odometry(state, stamp, 'odom', 'base_link'))
+        stop.set()
+        elapsed = time.monotonic() - started
+        error = float(np.linalg.norm(vehicle.sample()[0] - setpoint))
+        got = [cv.wrench_to_force(f) for f in forces[first_force:]]
+        return {'seconds': elapsed, 'ticks_expected': int(elapsed / 0.01),
+                'forces': len(got), 'finite': bool(all(np.isfinite(f).all() for f in got)),
+                'force_share': len(got) / max(1, int(elapsed / 0.01)),
+                'hover_error_m': error, 'odometry_rate_hz': rate, 'jitter_s': jitter,
+                'lag_s': lag, 'drag_per_s': drag, 'start_offset_m': offset,
+                'accel_setpoints': len(accels)}
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        context.try_shutdown()
+        controller.terminate()
+        try:
+            controller.wait(5.0)
+        except subprocess.TimeoutExpired:
+            controller.kill()
+
+
+def run(quick: bool):
+    """Figures for bench/run_all.py."""
+    from common import Figure
+
+    from dftc_ros.sim.domain import free_domain_id
+    result = fly(6.0 if quick else 12.0, 100.0, 0.002, 0.05, 0.1, 0.5, free_domain_id())
+    return [Figure('external_odometry_hover_error', result['hover_error_m'] * 100, 2.0, 'cm',
+                   'lower', f'hover error after {result["seconds"]:.0f} s',
+                   'target 2 cm', '≤ 2 cm after 10 s, forces for ≥ 95 % of ticks, all finite',
+                   COMMAND, result)]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=12.0)
+    parser.add_argument('--rate', type=float, default=100.0, help='odometry rate, Hz')
+    parser.add_argument('--jitter', type=float, default=0.002, help='publication jitter, s')
+    parser.add_argument('--lag', type=float, default=0.05, help='force lag, s')
+    parser.add_argument('--drag', type=float, default=0.1, help='linear drag, 1/s')
+    parser.add_argument('--offset', type=float, default=0.5, help='start off the setpoint, m')
+    parser.add_argument('--domain', type=int, default=None)
+    args = parser.parse_args(argv)
+    if args.domain is None:
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+        from dftc_ros.sim.domain import free_domain_id
+        args.domain = free_domain_id()
+    print(json.dumps(fly(args.seconds, args.rate, args.jitter, args.lag, args.drag,
+                         args.offset, args.domain), indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

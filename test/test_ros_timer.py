@@ -1,0 +1,91 @@
+"""Timer sampling: fts_controller on odometry that is not on its grid (issue 11).
+
+A mocap-like source runs as a separate process (bench/external_odometry.py: a vehicle with a
+force lag and drag, 100 Hz odometry with wall-clock stamps and jitter); a simulated clock
+that jumps back (a simulator reset) is driven by the test.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import wait_until
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from dftc_ros.core.model import State
+from dftc_ros.core.trajectory import Hover
+from dftc_ros.ros import conversions as cv
+from dftc_ros.ros import qos
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_a_mocap_like_source_is_flown_with_the_defaults(tmp_path, fault_matrix):
+    env = dict(os.environ, DFTC_EXTERNAL_LOG=str(tmp_path / 'fts_controller.log'))
+    done = subprocess.run([sys.executable, str(ROOT / 'bench' / 'external_odometry.py'),
+                           '--seconds', '6', '--domain', os.environ['ROS_DOMAIN_ID']],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result['finite'] and result['accel_setpoints'] > 0
+    assert result['force_share'] > 0.5          # the ticks answered (the bench measures ≥ 95 %)
+    assert result['hover_error_m'] < 0.02       # from 0.5 m away, lag and drag unmodelled
+    assert 'Traceback' not in (tmp_path / 'fts_controller.log').read_text()
+    fault_matrix.add('stream', '100 Hz wall-clock odometry, 2 ms jitter, a lagged draggy '
+                     'vehicle (timer sampling)', None,
+                     f'forces on {result["force_share"]:.0%} of the ticks, all finite; hover '
+                     f'error {result["hover_error_m"] * 1e3:.2f} mm after 6 s')
+
+
+def test_timer_sampling_follows_a_simulated_clock_through_a_reset(launch, probe, fault_matrix):
+    ns = '/timer'
+    launch('fts_controller', '-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock',
+           '-p', 'sampling:=timer', '-p', 'use_sim_time:=true')
+    node = probe.node
+    clock_pub = node.create_publisher(Clock, f'{ns}/clock', qos.CLOCK)
+    odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
+    ref_pub = node.create_publisher(MultiDOFJointTrajectory, f'{ns}/reference', qos.CONTROL)
+    force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
+    wait_until(lambda: odom_pub.get_subscription_count() and clock_pub.get_subscription_count()
+               and ref_pub.get_subscription_count(), 20, 'the controller to match')
+    probe.matched(force_sub, diag_sub)
+    hover = Hover((0.0, 0.0, 1.0))
+    state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+
+    def run(start_ns, steps):
+        ref_pub.publish(cv.preview_to_trajectory(hover.preview(0, 0.01, steps + 100),
+                                                 start_ns, 10_000_000, 'odom'))
+        for i in range(steps):                 # the simulator: 5 ms steps, odometry at 20 Hz
+            t = start_ns + i * 5_000_000
+            clock_pub.publish(cv.clock(t))
+            if i % 10 == 0:
+                odom_pub.publish(cv.state_to_odometry(state, t, 'odom', 'base_link'))
+            time.sleep(0.002)
+
+    def stamps():
+        return [cv.from_time(f.header.stamp) for f in list(forces)]
+    run(100 * 10**9, 300)
+    wait_until(lambda: len(stamps()) > 50, 10, 'forces on the simulated clock')
+    assert all(100 * 10**9 <= s < 102 * 10**9 for s in stamps())   # its own t_k, sim time
+    count, sent = len(forces), time.monotonic()
+    run(0, 300)                                # the simulator restarts at t = 0
+    status = wait_until(lambda: [s for a in list(diags) for s in a.status
+                                 if ns in s.name and 'node clock jumped' in s.message], 10,
+                        'the reset reported')[0]
+    detected = time.monotonic() - sent
+    assert status.level == DiagnosticStatus.WARN
+    wait_until(lambda: [s for s in stamps()[count:] if s < 2 * 10**9], 10,
+               'forces after the reset')
+    fault_matrix.add('timing', 'timer sampling: the simulated clock jumps back to 0',
+                     detected, 'WARN "the node clock jumped ... the recursion restarts here"; '
+                     'forces on the new timeline from the next tick')
