@@ -12,14 +12,17 @@ section of docs/reliability.md.
 
 import argparse
 import os
-import random
 import sys
 import threading
 import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randrange(10, 100)))
+sys.path.insert(0, str(REPO))
+from dftc_ros.sim.domain import free_domain_id  # noqa: E402 - after the path, before rclpy
+
+# a domain no participant here uses now (a random one meets another run once in 90 draws)
+os.environ.setdefault('ROS_DOMAIN_ID', str(free_domain_id()))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 

@@ -6,26 +6,37 @@ offline path and the orchestration script, so both see one set of values.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import yaml
 
 from dftc_ros.core.errors import InvalidParameterError
-from dftc_ros.core.params import NODE_TABLES
+from dftc_ros.core.params import NODE_TABLES, wildcard_typo
 from dftc_ros.core.settings import NODE_SETTINGS
 from dftc_ros.core.simulate import Scenario
 
 NODES = tuple(NODE_TABLES)
 
 
-def load_params(path) -> dict:
+def warn_on_stderr(text: str) -> None:
+    """How :func:`load_params` reports a warning by default: one line on stderr."""
+    print(f'warning: {text}', file=sys.stderr, flush=True)
+
+
+def load_params(path, warn=warn_on_stderr) -> dict:
     """Return {node: settings} for the three nodes, defaults filled in, all checked.
+
+    A key of a wildcard section (``/**``) that no node of ours declares is ignored, as the
+    nodes and ROS ignore it (``robot_name``, ``qos_overrides.*`` are for others); one that
+    looks like a typo of ours (``core.params.wildcard_typo``) is passed to ``warn`` as
+    ``<file>: wildcard section: no node ... did you mean 'gains'? ...``.
 
     Raises
     ------
     InvalidParameterError
-        If the file is missing, not a parameters YAML, names an unknown node or key, or
-        holds a value outside its range.
+        If the file is missing, not a parameters YAML, names an unknown node, has an unknown
+        key in a node's own section, or holds a value outside its range.
     """
     path = Path(path)
     try:
@@ -60,6 +71,10 @@ def load_params(path) -> dict:
                 f'{path}: ros__parameters of {key!r} must map names to values, got {values!r}')
         sections[name] = values
     shared = sections.pop('**', {})
+    for key in shared:
+        typo = wildcard_typo(key) if isinstance(key, str) else None
+        if typo is not None and warn is not None:
+            warn(f'{path}: {typo}')
     result = {}
     for node in NODES:
         given = {k: v for k, v in shared.items() if k in NODE_TABLES[node]}

@@ -171,7 +171,8 @@ def test_lockstep_plant_ignores_wrong_duplicate_and_late_forces(launch, probe, f
 def test_realtime_plant_applies_stale_force_policy(launch, probe, fault_matrix):
     from nav_msgs.msg import Odometry
     plant = launch('lgvi_plant', '--params-file', os.path.join(CONFIG, 'paper_dt0p01.yaml'),
-                   '-p', 'mode:=realtime', '-p', 'force_timeout:=0.3', '-p', 't_final:=0.0')
+                   '-p', 'mode:=realtime', '-p', 'force_timeout:=0.3', '-p', 't_final:=0.0',
+                   '-p', 'wait_for_controller:=false')  # step from the start, no setpoint
     odom_sub, odoms = probe.collect(Odometry, '/odom')
     probe.matched(odom_sub)
     started = time.monotonic()

@@ -6,14 +6,20 @@ Examples
     dftc_sim --offline --table1 --out results/offline # the same with the core only
     dftc_sim --params-file config/paper_dt0p05.yaml --scheme continuous --out results/c05
     dftc_sim --offline --sweep --out results/sweep    # ΔV_max against Δt, 24 step sizes
+    dftc_sim --recover results/c05/bag                # complete the bag of a killed run
+
+A ROS run is isolated: it picks a free ROS_DOMAIN_ID of its own (printed) unless given
+--domain, and fails (exit 1) if another node publishes on a topic of its loop.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import faulthandler
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -23,7 +29,13 @@ from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.simulate import Run, run_scenario
 from dftc_ros.sim import RunFailedError, UsageError, plots
 from dftc_ros.sim.cases import PAPER_CASES, SCHEMES, SWEEP_STEPS, case_params
-from dftc_ros.sim.outputs import write_run, write_table1
+from dftc_ros.sim.outputs import RUN_OUTPUTS, clear_outputs, write_run, write_table1
+
+#: A ROS namespace: '/' or '/name[/name...]' of letters, digits and underscores.
+NAMESPACE = re.compile(r'/|(/[A-Za-z_][A-Za-z0-9_]*)+')
+#: The files of --table1 and --sweep at the top of --out.
+TABLE1_OUTPUTS = ('table1.md', 'table1.json')
+SWEEP_OUTPUTS = ('sweep.json', 'dv_max_vs_dt.png')
 
 
 def scenario_params(args, params_file, dt=None, t_final=None, scheme=None) -> dict:
@@ -52,11 +64,13 @@ def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]
         raise UsageError('a dftc_sim run needs t_final > 0 s (0 runs the nodes until '
                          'stopped); set it in the file or with --t-final')
     mode = 'offline' if args.offline else 'ros'
+    clear_outputs(out, RUN_OUTPUTS)  # a run that fails leaves no older results beside its own
     if args.offline:
         run = run_scenario(scenario)
     else:
         from dftc_ros.sim.orchestrate import ros_run  # rclpy only on this path
-        run = ros_run(params, out, label=label, timeout=args.timeout, quiet=args.quiet)
+        run = ros_run(params, out, label=label, timeout=args.timeout, quiet=args.quiet,
+                      namespace=args.namespace, domain=args.domain)
     summary = write_run(run, out, mode)
     if not args.no_plots:
         plots.plot_run(run, f'{SCHEME_TITLES[run.scheme]}, Δt = {run.dt:g} s, '
@@ -68,6 +82,8 @@ def table1(args, out: Path) -> list[dict]:
     """The six runs of Table I and Figs. 1-4."""
     rows = []
     figures = plots.figure_paths(out)
+    clear_outputs(out, TABLE1_OUTPUTS + tuple(str(path.relative_to(out))
+                                              for path in figures.values()))
     for index, (name, dt, t_final) in enumerate(PAPER_CASES):
         for scheme in SCHEMES:
             case = out / f'{scheme}_dt{dt:g}_tf{t_final:g}'
@@ -91,6 +107,7 @@ def sweep(args, out: Path) -> dict:
     """ΔV_max against Δt for both schemes (offline core), 24 step sizes 0.005 ... 0.2 s."""
     result = {}
     t_final = args.t_final or 10.0
+    clear_outputs(out, SWEEP_OUTPUTS)
     for scheme in SCHEMES:
         rows = []
         for dt in SWEEP_STEPS:
@@ -102,6 +119,17 @@ def sweep(args, out: Path) -> dict:
     (out / 'sweep.json').write_text(json.dumps(result, indent=2) + '\n')
     plots.plot_sweep(result, out / 'dv_max_vs_dt.png')
     return result
+
+
+def recover(args, bag: Path) -> int:
+    """``--recover BAG``: rewrite the bag of a killed run as a complete one (exit 0)."""
+    from dftc_ros.sim.recorder import recover_bag  # rosbags, no rclpy
+    if not bag.is_dir():
+        raise UsageError(f'--recover: {str(bag)!r} is not a bag folder')
+    counts = recover_bag(bag)
+    _say(args, f'{bag}: {sum(counts.values())} messages on {len(counts)} topics: '
+         + ', '.join(f'{topic} {n}' for topic, n in counts.items()))
+    return 0
 
 
 def _e(value, spec='.4e') -> str:
@@ -134,6 +162,14 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--out', default='results', metavar='DIR', help='output folder')
     ap.add_argument('--timeout', type=float, default=120.0,
                     help='wall-clock limit of one ROS run, s (default 120)')
+    ap.add_argument('--domain', type=int, metavar='N',
+                    help='ROS_DOMAIN_ID of the ROS runs (default: a free one of 10-99, '
+                         'whatever ROS_DOMAIN_ID says)')
+    ap.add_argument('--namespace', default='', metavar='NS',
+                    help='run the nodes and their topics under NS, e.g. /uav1 (default: /)')
+    what.add_argument('--recover', metavar='BAG',
+                      help='complete the bag of a run that was killed (rewrites it with '
+                           'every message that reached its file) and exit')
     ap.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
     ap.add_argument('--quiet', action='store_true', help='print only errors')
     return ap
@@ -151,6 +187,13 @@ def main(argv=None) -> int:
         if not (math.isfinite(args.timeout) and args.timeout > 0.0):
             raise UsageError(f'--timeout must be a finite number of seconds > 0, got '
                              f'{args.timeout:g}')
+        if args.domain is not None and not 0 <= args.domain <= 232:
+            raise UsageError(f'--domain must be a ROS_DOMAIN_ID of 0-232, got {args.domain}')
+        if args.namespace and not NAMESPACE.fullmatch(args.namespace):
+            raise UsageError(f'--namespace must be / or /name[/name...] of letters, digits and '
+                             f'_, got {args.namespace!r}')
+        if args.recover:
+            return recover(args, Path(args.recover))
         if args.table1:
             if args.params_file or args.dt or args.t_final:
                 raise UsageError('--table1 runs the bundled paper cases; it takes no '
@@ -176,8 +219,9 @@ def main(argv=None) -> int:
         print(f'dftc_sim: error: {error}', file=sys.stderr)
         return 2
     except OSError as error:  # e.g. --out names a file, or a folder we may not write
-        print(f'dftc_sim: error: {error.strerror}: {error.filename}', file=sys.stderr)
-        return 2
+        print(f'dftc_sim: error: {error.strerror}: {error.filename or out}', file=sys.stderr)
+        # a full disk is no mistake in the arguments: the run failed
+        return 1 if error.errno in (errno.ENOSPC, errno.EDQUOT) else 2
     except KeyboardInterrupt:
         print('dftc_sim: interrupted', file=sys.stderr)
         return 130

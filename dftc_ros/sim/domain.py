@@ -6,15 +6,22 @@ gives the first participant of domain d the metatraffic unicast port 7410 + 250Â
 well-known ports, d0 = 10, PB = 7400, DG = 250): while that port is bound on localhost, the
 domain is in use. This picks a random domain whose port is free. A domain taken by a process
 that starts between the check and our first participant is not seen; that window is a few
-seconds wide, against a run's lifetime before.
+seconds wide, against a run's lifetime before. Among dftc_sim runs :func:`claimed_domain`
+closes it: a machine-wide lock is held from the pick until the caller's first participant
+has bound the domain's port, so a second run that picks meanwhile waits and then sees it
+taken.
 
     python -m dftc_ros.sim.domain        # prints one, e.g. for ROS_DOMAIN_ID=$(...)
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import random
 import socket
+import tempfile
+from pathlib import Path
 
 PORT_BASE, DOMAIN_GAIN, METATRAFFIC_UNICAST = 7400, 250, 10
 LOW, HIGH = 10, 100  # 0-101 are the domain ids that are safe on Linux; 0-9 are often taken
@@ -43,6 +50,32 @@ def free_domain_id(low: int = LOW, high: int = HIGH, rng: random.Random | None =
         if not domain_in_use(domain):
             return domain
     return candidates[0]
+
+
+#: The lock of :func:`claimed_domain`, one per machine (all users share the temporary folder).
+LOCK_PATH = Path(tempfile.gettempdir()) / 'dftc_ros-domain.lock'
+
+
+@contextlib.contextmanager
+def claimed_domain(domain: int | None = None, lock_path: Path = LOCK_PATH):
+    """Yield ``domain``, or a free one, while holding the machine-wide picker lock.
+
+    Create the run's first DDS participant inside the ``with``: once it exists the domain's
+    port is bound and the next picker, which waited for the lock, sees the domain in use.
+    Without a lock file (a read-only temporary folder) it picks without the lock.
+    """
+    import fcntl
+    try:
+        fd = os.open(lock_path, os.O_RDONLY | os.O_CREAT, 0o666)
+    except OSError:
+        fd = None
+    try:
+        if fd is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield free_domain_id() if domain is None else domain
+    finally:
+        if fd is not None:
+            os.close(fd)  # releases the lock
 
 
 if __name__ == '__main__':

@@ -5,10 +5,26 @@ is its own process started as ``<prefix>/lib/dftc_ros/<node> --ros-args --params
 this process records every topic into a rosbag2 (MCAP) bag and supervises the children. A
 child that dies ends the run within RUN_POLL seconds, naming it and its last log lines;
 whatever happens, every child is stopped (SIGINT, then SIGTERM, then SIGKILL).
+
+A run cannot mix with another or lose data unseen:
+
+* it runs on a DDS domain of its own (:func:`dftc_ros.sim.domain.claimed_domain`) unless
+  told one, and a publisher on a topic of the loop that is not the run's own node (another
+  run, a stray node) ends it with exit 1, naming that node;
+* the children get SIGTERM when this process dies, even by ``kill -9``
+  (``PR_SET_PDEATHSIG``), and the bag is flushed every second (``dftc_sim --recover BAG``
+  completes one whose writer was killed);
+* SIGINT, SIGTERM and SIGHUP only ask the run to stop: the supervision loop stops it, and a
+  second signal during the clean-up does not cut it short;
+* a disk too small for the run's estimate is refused before anything starts, a write that
+  fails (disk full) ends the run, and so does a sample that the recorder lost (its queues
+  overflowed while it was stalled), saying how many of each topic.
 """
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import json
 import os
 import shutil
@@ -25,9 +41,21 @@ from dftc_ros.core.simulate import Run
 from dftc_ros.core.timing import dt_nanoseconds, sample_stamp
 from dftc_ros.sim import RunFailedError, UsageError
 from dftc_ros.sim.cases import config_dir
+from dftc_ros.sim.domain import claimed_domain
 
 RUN_POLL = 0.05        # s between supervision checks
 STOP_GRACE = (4.0, 2.0)  # s to wait after SIGINT, then after SIGTERM, before SIGKILL
+GRAPH_POLL = 0.2       # s between checks for a foreign publisher on the loop's topics
+#: Disk space a run needs per step, bytes: its bag (1.6 kB a step for the bundled configs)
+#: and run.csv (0.45 kB), doubled; and a fixed allowance for logs, plots and the rest.
+BYTES_PER_STEP, BYTES_FIXED = 4096, 16 * 2**20
+#: Which node of the run publishes each topic of the loop.
+LOOP_PUBLISHERS = {'odom': 'lgvi_plant', 'force_setpoint': 'fts_controller',
+                   'reference': 'trajectory_publisher', 'certificate': 'fts_controller',
+                   'clock': 'lgvi_plant'}
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint of a node not yet known
+UNKNOWN_GRACE = 3.0    # s a loop publisher may stay nameless before it counts as foreign
 
 
 def dds_environment() -> None:
@@ -47,8 +75,35 @@ def node_command(name: str) -> list[str]:
     return [found] if found else [sys.executable, '-m', f'dftc_ros.nodes.{name}']
 
 
+def die_with_parent():
+    """A ``preexec_fn`` that has Linux send the child SIGTERM when its parent dies, or None.
+
+    ``prctl(PR_SET_PDEATHSIG)`` is kept across ``exec``, so it holds for the node executable;
+    it fires when the *thread* that started the child ends, so start nodes from the thread
+    that supervises them. A parent that died before the call leaves the child to exit at
+    once. The function only calls into libc: nothing in it takes a lock another thread of
+    the parent might hold at the fork.
+    """
+    if not sys.platform.startswith('linux'):
+        return None
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    parent, sigterm = os.getpid(), int(signal.SIGTERM)
+
+    def preexec():
+        prctl(PR_SET_PDEATHSIG, sigterm, 0, 0, 0)
+        if os.getppid() != parent:
+            os._exit(1)
+    return preexec
+
+
 class NodeProcess:
-    """One node in its own process (own session, so a terminal Ctrl-C reaches us first)."""
+    """One node in its own process (own session, so a terminal Ctrl-C reaches us first).
+
+    The node gets SIGTERM if this process dies without stopping it (:func:`die_with_parent`).
+    """
 
     def __init__(self, name: str, args: list[str], log_path: Path, env: dict):
         self.name = name
@@ -56,7 +111,8 @@ class NodeProcess:
         self.log = open(log_path, 'wb')
         self.proc = subprocess.Popen(node_command(name) + args, stdout=self.log,
                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                     env=env, start_new_session=True)
+                                     env=env, start_new_session=True,
+                                     preexec_fn=die_with_parent())
 
     def exited(self):
         return self.proc.poll()
@@ -158,12 +214,14 @@ def recorded_topics(namespace: str):
 
 
 def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
-            namespace: str = '', quiet: bool = False) -> Run:
+            namespace: str = '', quiet: bool = False, domain: int | None = None) -> Run:
     """Run one scenario through the three node processes and return it as read from the bag.
 
     ``params`` is {node: settings} (``dftc_ros.config.load_params``). Writes
-    ``out/params.yaml`` (what the nodes were given), ``out/logs/<node>.log`` and the bag
-    ``out/bag`` (rosbag2, MCAP).
+    ``out/params.yaml`` (what the nodes were given), ``out/logs/<node>.log``, the bag
+    ``out/bag`` (rosbag2, MCAP) and ``out/timing.json``. ``domain`` is the ROS_DOMAIN_ID of
+    the run; None picks a free one (:func:`dftc_ros.sim.domain.claimed_domain`), whatever
+    the environment says. ``namespace`` puts the three nodes and their topics under it.
 
     Raises
     ------
@@ -172,7 +230,11 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     UsageError
         If ``t_final`` is 0: the nodes would run until stopped.
     RunFailedError
-        If a node exits early, the run exceeds ``timeout`` s, or the bag lacks a sample.
+        If there is not room on the disk for the run, a node exits early, another node
+        publishes on a topic of the loop, the bag cannot be written, the recorder lost
+        samples, the run exceeds ``timeout`` s, or the bag lacks a sample.
+    KeyboardInterrupt
+        After SIGINT, SIGTERM or SIGHUP, once every node is stopped and the bag closed.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -182,35 +244,51 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     from std_srvs.srv import Trigger
 
     from dftc_ros.ros import qos as qos_profiles
-    from dftc_ros.sim.recorder import BagRecorder, header_stamp_ns, run_from_bag, spin_recording
+    from dftc_ros.sim.recorder import (
+        BagRecorder,
+        header_stamp_ns,
+        missing_samples,
+        per_topic,
+        read_samples,
+        run_from_bag,
+        spin_recording,
+    )
 
     out = Path(out)
-    (out / 'logs').mkdir(parents=True, exist_ok=True)
-    bag_path = out / 'bag'
-    if bag_path.exists():
-        shutil.rmtree(bag_path)
     plant = scenario_of(params).plant  # checked: one dt, at least one step
     dt, t_final = plant.dt, plant.t_final
     if not t_final > 0.0:
         raise UsageError('a dftc_sim run needs t_final > 0 s (0 runs the nodes until stopped)')
     steps = steps_for(t_final, dt)
+    check_disk_space(out, steps)
+    (out / 'logs').mkdir(parents=True, exist_ok=True)
+    bag_path = out / 'bag'
+    if bag_path.exists():
+        shutil.rmtree(bag_path)
     dt_ns = dt_nanoseconds(dt)
     last_ns = sample_stamp(steps, dt_ns)
     params_file = out / 'params.yaml'
     write_params(params, params_file, sim_time={'lgvi_plant': False})
     ns = namespace.rstrip('/')
     progress = Progress(label or 'dftc_sim', steps, quiet)
-    state = {'k': 0, 'done': threading.Event()}
-    force_topic = f'{ns}/force_setpoint'
+    state = {'k': 0, 'done': threading.Event(), 'signal': None, 'gap': None}
+    force_topic, odom_topic = f'{ns}/force_setpoint', f'{ns}/odom'
+    last_k = {force_topic: -1, odom_topic: -1}
 
     certificate_topic = f'{ns}/certificate'
     last_seen = {force_topic: False, certificate_topic: False}
 
     def on_message(topic, data):
+        if topic in last_k:  # each comes once per step, in order: a jump is a lost sample
+            stamp = header_stamp_ns(data)
+            k = stamp // dt_ns
+            if k > last_k[topic] + 1 and state['gap'] is None:
+                state['gap'] = (topic, last_k[topic] + 1, k - 1)
+                state['gap_seen'] = time.monotonic()
+            last_k[topic] = max(last_k[topic], k)
         # The run is complete when the last force AND its certificate are in the bag.
         if topic == force_topic:
-            stamp = header_stamp_ns(data)
-            state['k'] = max(state['k'], stamp // dt_ns)  # progress only: no grid check
+            state['k'] = max(state['k'], last_k[topic])  # progress only: no grid check
             last_seen[topic] = last_seen[topic] or stamp >= last_ns
         elif topic == certificate_topic:
             state['certificate'] = data  # they come in order: the latest has the largest t
@@ -223,8 +301,12 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
 
     dds_environment()  # the recorder's, and the nodes' below
     context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('dftc_sim_recorder', context=context)
+    # The first participant of the run is the recorder's: created under the picker's lock,
+    # so a dftc_sim that picks at the same moment sees the domain taken.
+    with claimed_domain(domain) as domain_id:
+        rclpy.init(context=context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node('dftc_sim_recorder', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     recorder = BagRecorder(node, bag_path, recorded_topics(ns),
@@ -233,19 +315,51 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     spinner = threading.Thread(target=spin_recording, args=(executor, recorder, stop_recording),
                                daemon=True)
     spinner.start()
-    dds_environment()
-    env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0',
+               ROS_DOMAIN_ID=str(domain_id))
+    if not quiet:
+        print(f'{label or "dftc_sim"}: ROS_DOMAIN_ID={domain_id}'
+              + (f', namespace {ns}' if ns else ''), file=sys.stderr, flush=True)
     processes = []
     loop_topics = [t.name for t in recorded_topics(ns)[:5]]
-    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    handled = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    previous = {sig: signal.getsignal(sig) for sig in handled}
 
-    def terminate(signum, frame):
-        raise KeyboardInterrupt
+    def on_signal(signum, frame):
+        # Never raise here: an exception thrown into the clean-up below would cut it short.
+        if state['signal'] is None:
+            state['signal'] = signum
+            state['done'].set()
+        elif not quiet:
+            print('dftc_sim: still stopping the nodes and closing the bag', file=sys.stderr,
+                  flush=True)
 
     if threading.current_thread() is threading.main_thread():
-        for sig in previous:
-            signal.signal(sig, terminate)
+        for sig in handled:
+            signal.signal(sig, on_signal)
+    graph_checked = [0.0]
+    nameless = {}  # endpoint GID: when a loop publisher without a node name was first seen
+
+    def check(doing):
+        if state['signal'] is not None:
+            raise KeyboardInterrupt
+        if recorder.error is not None:
+            raise RunFailedError(_write_failure(recorder.error, bag_path, state['k'] * dt))
+        now = time.monotonic()
+        if now - graph_checked[0] >= GRAPH_POLL:
+            graph_checked[0] = now
+            for gid, words in foreign_publishers(node, ns):
+                if words is None and now - nameless.setdefault(gid, now) > UNKNOWN_GRACE:
+                    words = (f'a publisher of no known node on a topic of the loop (GID {gid}, '
+                             f'nameless for {UNKNOWN_GRACE:g} s)')
+                if words is not None:
+                    raise RunFailedError(
+                        f'{words} (ROS_DOMAIN_ID={domain_id}); a run needs its topics to '
+                        'itself: another run or a stray node is on its domain and namespace')
+        _check(processes, deadline, doing)
+
     launched = time.monotonic()
+    deadline = launched + timeout
     try:
         for name in NODES:
             args = ['--ros-args', '--params-file', str(params_file)]
@@ -255,31 +369,37 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
                 args += ['-p', 'autostart:=false']
             processes.append(NodeProcess(name, args, out / 'logs' / f'{name}.log', env))
         start = node.create_client(Trigger, f'{ns}/lgvi_plant/start')
-        deadline = time.monotonic() + timeout
         # The plant publishes sample 0 until ~/start and the loop answers it: start only when
         # the recorder has received it on every topic of the loop, so it misses nothing.
         while not (recorder.heard(loop_topics) and start.service_is_ready()):
             silent = ', '.join(recorder.silent(loop_topics)) or 'the ~/start service'
-            _check(processes, deadline, f'waiting for {silent}')
+            check(f'waiting for {silent}')
             time.sleep(RUN_POLL)
+        graph_checked[0] = 0.0
+        check('starting')  # every publisher of the loop is known by now
         future = start.call_async(Trigger.Request())
         started = time.monotonic()
         cpu_at_start = {p.name: p.cpu_seconds() or 0.0 for p in processes}
         own_cpu_at_start = time.process_time()  # the recorder's thread, and this one
+        # done: the last sample is in, or a signal came
         while not state['done'].is_set():
-            _check(processes, deadline, f'running (sim time {state["k"] * dt:.2f} s)')
+            check(f'running (sim time {state["k"] * dt:.2f} s)')
+            if state['gap'] is not None and lost_all_told(state, last_k):
+                break
             progress.update(state['k'], dt)
             state['done'].wait(RUN_POLL)
-        progress.update(steps, dt)
+        graph_checked[0] = 0.0
+        check('finishing')  # a signal, a failed write, a foreign publisher at the very end
+        if state['gap'] is None:
+            progress.update(steps, dt)
         progress.done()
         del future
         wall = time.monotonic() - started
         timing = {'startup_s': started - launched, 'steps': steps, 'wall_time_s': wall,
-                  'steps_per_second': steps / wall,
+                  'steps_per_second': steps / wall, 'domain_id': domain_id, 'namespace': ns,
                   'cpu_seconds': {**{p.name: (p.cpu_seconds() or 0.0) - cpu_at_start[p.name]
                                      for p in processes},
                                   'dftc_sim': time.process_time() - own_cpu_at_start}}
-        (out / 'timing.json').write_text(json.dumps(timing, indent=2) + '\n')
     finally:
         stop_all(processes)
         if any((p.proc.returncode or 0) < 0 for p in processes):
@@ -298,7 +418,95 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         if threading.current_thread() is threading.main_thread():
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
+    if state['signal'] is not None:  # came during the clean-up of a run that had ended
+        raise KeyboardInterrupt
+    if recorder.error is not None:
+        raise RunFailedError(_write_failure(recorder.error, bag_path, state['k'] * dt))
+    if state['gap'] is not None:
+        samples = read_samples(bag_path, ns, dt)
+        # up to the last step the loop's three per-step topics all reached (reference comes
+        # in windows that reach ahead)
+        upto = min(max(samples[name], default=-1)
+                   for name in ('odom', 'force_setpoint', 'certificate'))
+        per_step = ('odom', 'force_setpoint', 'certificate')  # reference: windows, resent
+        missing = missing_samples({name: samples[name] for name in per_step}, upto)
+        topic, first, last = state['gap']
+        raise RunFailedError(
+            f'the recorder lost samples while the loop ran on (first {topic} k = {first} ... '
+            f'{last}; its queues hold {qos_profiles.RECORDER.depth}, was dftc_sim stopped or '
+            f'starved?): {per_topic(missing, upto)}; the run was stopped')
+    (out / 'timing.json').write_text(json.dumps(timing, indent=2) + '\n')
     return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller'].scheme)
+
+
+def lost_all_told(state: dict, last_k: dict, settle: float = 0.25,
+                  limit: float = 2.0) -> bool:
+    """After a lost sample: True once every watched topic has passed the gap, plus ``settle``.
+
+    A recorder that resumes gets the samples its writers still hold one topic after the
+    other (a retransmission each); stopping at the first gap would count the others' late
+    samples as lost. ``limit`` s after the gap was seen it stops regardless.
+    """
+    waited = time.monotonic() - state['gap_seen']
+    if waited > limit:
+        return True
+    if min(last_k.values()) <= state['gap'][2] + 1:
+        state['caught_up'] = None
+        return False
+    state['caught_up'] = state.get('caught_up') or time.monotonic()
+    return time.monotonic() - state['caught_up'] >= settle
+
+
+def check_disk_space(out: Path, steps: int) -> None:
+    """Refuse a run whose estimated outputs do not fit on the disk of ``out``.
+
+    Raises
+    ------
+    RunFailedError
+        If the free space is below ``steps`` × BYTES_PER_STEP + BYTES_FIXED.
+    """
+    probe = Path(out).absolute()
+    while not probe.exists():
+        probe = probe.parent
+    need = steps * BYTES_PER_STEP + BYTES_FIXED
+    free = shutil.disk_usage(probe).free
+    if free < need:
+        raise RunFailedError(f'not enough disk space for the run in {out}: {steps} steps need '
+                             f'about {need / 1e6:.0f} MB, {free / 1e6:.0f} MB are free')
+
+
+def foreign_publishers(node, namespace: str) -> list[tuple[str, str | None]]:
+    """(endpoint GID, words) of each publisher of a loop topic that is not the run's own node.
+
+    The words read ``a second publisher on /force_setpoint: node /probe (the run's is
+    /fts_controller)``, from the DDS graph (``Node.get_publishers_info_by_topic``). A
+    publisher whose node the graph does not know yet (rmw names it ``_NODE_NAME_UNKNOWN_``
+    until the participant's node list arrives, and forever for a plain DDS writer) has None
+    as its words: the caller decides how long to wait for its name.
+    """
+    ns = namespace.rstrip('/')
+    found = []
+    for topic, owner in LOOP_PUBLISHERS.items():
+        name = f'{ns}/{topic}'
+        for info in node.get_publishers_info_by_topic(name):
+            gid = bytes(info.endpoint_gid).hex()
+            if info.node_name == UNKNOWN_NODE:
+                found.append((gid, None))
+                continue
+            who = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+            if who != f'{ns}/{owner}':
+                found.append((gid, f"a second publisher on {name}: node {who} (the run's is "
+                                   f'{ns}/{owner})'))
+    return found
+
+
+def _write_failure(error: OSError, bag_path: Path, sim_time: float) -> str:
+    reason = error.strerror or str(error)
+    if error.errno in (errno.ENOSPC, errno.EDQUOT):
+        reason = 'no space left on the device'
+    return (f'cannot write the bag {bag_path}: {reason}; the run was stopped at sim time '
+            f'{sim_time:.2f} s, what was written stays there (make room, then '
+            f'dftc_sim --recover {bag_path})')
 
 
 def stale_shared_memory(directory='/dev/shm') -> list[Path]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,24 @@ from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.simulate import CSV_COLUMNS, Run
 
 TABLE1_KEYS = ('scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust')
+#: What one run writes into its folder (files, then folders): cleared before it starts.
+RUN_OUTPUTS = ('run.csv', 'summary.json', 'errors_thrust.png', 'timing.json', 'params.yaml',
+               'logs', 'bag')
+
+
+def clear_outputs(directory, names=RUN_OUTPUTS) -> None:
+    """Delete ``names`` (files or folders) in ``directory``, if there.
+
+    A run clears its outputs before it starts: when it fails, the folder holds only what it
+    wrote (its logs, its bag), never the results of an earlier run beside them.
+    """
+    directory = Path(directory)
+    for name in names:
+        path = directory / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        elif path.exists() or path.is_symlink():
+            path.unlink()
 
 
 def write_run(run: Run, directory, mode: str) -> dict:

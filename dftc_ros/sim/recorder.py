@@ -10,10 +10,19 @@ a step. :meth:`BagRecorder.drain` takes every waiting message of every topic at 
 thread (:func:`spin_recording`) wakes once per ``period`` and records what piled up in the
 deep subscriber queues meanwhile; the receive stamps in the bag are then those of the take,
 to within ``period``.
+
+A bag must survive the death of its writer. The MCAP writer keeps a chunk (up to 1 MiB) in
+memory and writes the summary and ``metadata.yaml`` only when it is closed: a ``kill -9``
+would lose both. :meth:`BagRecorder.flush` writes the pending chunk out every
+``flush_period`` (1 s), so the file always holds the run up to the last second, and
+:func:`recover_bag` (``dftc_sim --recover BAG``) rewrites such an unfinished bag into a
+complete one. A write that fails (``ENOSPC``: the disk is full) stops the recording and is
+kept in :attr:`BagRecorder.error` for the supervisor, which ends the run.
 """
 
 from __future__ import annotations
 
+import shutil
 import struct
 import threading
 import time
@@ -58,6 +67,7 @@ class BagRecorder:
         self.lock = threading.Lock()
         self.counts = {}
         self.closed = False
+        self.error: OSError | None = None  # the write that failed; nothing is written after it
         self.on_message = on_message
         self.subscriptions = []       # (subscription, its record callback)
         for topic in topics:
@@ -73,7 +83,11 @@ class BagRecorder:
             with self.lock:
                 if self.closed:
                     return
-                self.writer.write(connection, time.time_ns(), data)
+                try:
+                    self.writer.write(connection, time.time_ns(), data)
+                except OSError as error:
+                    self._fail(error)
+                    return
                 self.counts[topic.name] += 1
             if self.on_message is not None:
                 self.on_message(topic.name, data)
@@ -105,11 +119,45 @@ class BagRecorder:
         with self.lock:
             return [t for t in topics if self.counts.get(t, 0) == 0]
 
-    def close(self):
+    def flush(self) -> None:
+        """Write the pending chunk to the file now: a killed recorder loses only what came later.
+
+        rosbags' MCAP writer (pinned in .ci/requirements.txt) keeps the chunk being filled in
+        ``storage.chunk`` and writes it with ``storage.close_chunk()``; this calls that early.
+        """
         with self.lock:
-            if not self.closed:
+            if self.closed:
+                return
+            storage = self.writer.storage
+            try:
+                if storage.chunk.msgs:
+                    storage.close_chunk()
+                storage.bio.flush()
+            except OSError as error:
+                self._fail(error)
+
+    def _fail(self, error: OSError) -> None:
+        """Stop recording after a failed write (the lock is held); keep what is in the file."""
+        self.error = error
+        self.closed = True
+        try:
+            self.writer.storage.bio.flush()
+        except OSError:
+            pass  # still no room: the chunks written before stay readable (recover_bag)
+
+    def close(self):
+        """Finish the bag (summary, metadata.yaml); after a failed write, leave the file as is."""
+        with self.lock:
+            if self.error is None and not self.closed:
                 self.closed = True
-                self.writer.close()
+                try:
+                    self.writer.close()
+                except OSError as error:
+                    self.error = error
+
+
+#: The topics of the loop that a run is rebuilt from, by their name under the run's namespace.
+LOOP_SAMPLES = ('odom', 'force_setpoint', 'reference', 'certificate')
 
 
 def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -> Run:
@@ -124,15 +172,49 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
     Raises
     ------
     RunFailedError
-        If a sample k = 0 ... N is missing for any of those topics, or a stamp is off the
-        Δt grid.
+        If a sample k = 0 ... N is missing for any of those topics (the message counts how
+        many of each), or a stamp is off the Δt grid.
+    """
+    n = steps_for(t_final, dt)
+    samples = read_samples(path, namespace, dt)
+    missing = missing_samples(samples, n)
+    if any(missing.values()):
+        label = next(name for name, count in missing.items() if count)
+        first = next(k for k in range(n + 1) if k not in samples[label])
+        raise RunFailedError(f'the bag {path} lacks {label} for sample k = {first} '
+                             f'({sum(missing.values())} samples missing in all: '
+                             f'{per_topic(missing, n)})')
+    odom, force, desired, cert = (samples[name] for name in LOOP_SAMPLES)
+    ks = range(n + 1)
+    t = np.array([k * dt for k in ks])
+    position = np.array([odom[k][0] for k in ks])
+    desired_position = np.array([desired[k] for k in ks])
+    c = [cert[k] for k in ks]
+    series = {'t': t, 'position': position, 'velocity': np.array([odom[k][1] for k in ks]),
+              'desired': desired_position, 'force': np.array([force[k] for k in ks]),
+              'position_error': position - desired_position,
+              'velocity_error': np.array([(r['evx'], r['evy'], r['evz']) for r in c]),
+              'lyapunov': np.array([r['V'] for r in c]),
+              'position_lyapunov': np.array([r['V_position'] for r in c]),
+              'saturated': np.array([r['saturated'] > 0.5 for r in c])}
+    metrics, settling = metrics_of(t, series['lyapunov'], series['position_error'],
+                                   series['force'])
+    return Run(scheme, dt, t_final, metrics, settling, np.zeros((), dtype=bool), '', series)
+
+
+def read_samples(path, namespace: str, dt: float) -> dict:
+    """{topic: {k: sample}} of the :data:`LOOP_SAMPLES` topics in a bag, first sample per k.
+
+    Raises
+    ------
+    RunFailedError
+        If a stamp is off the Δt grid or a certificate lacks one of its labels.
     """
     dt_ns = dt_nanoseconds(dt)
-    n = steps_for(t_final, dt)
     prefix = namespace.rstrip('/')
-    topics = {f'{prefix}/{name}': name
-              for name in ('odom', 'force_setpoint', 'reference', 'certificate')}
-    odom, force, cert, desired = {}, {}, {}, {}
+    topics = {f'{prefix}/{name}': name for name in LOOP_SAMPLES}
+    samples = {name: {} for name in LOOP_SAMPLES}
+    odom, force, desired, cert = (samples[name] for name in LOOP_SAMPLES)
     with Reader(path) as reader:
         for connection, _, raw in reader.messages():
             name = topics.get(connection.topic)
@@ -163,28 +245,19 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
             except (KeyError, IndexError) as error:
                 raise RunFailedError(f'the bag {path}: {connection.topic}: a message without '
                                      f'{error}') from None
-    missing = [(label, k) for label, table in (('odom', odom), ('force_setpoint', force),
-                                               ('reference', desired), ('certificate', cert))
-               for k in range(n + 1) if k not in table]
-    if missing:
-        label, k = missing[0]
-        raise RunFailedError(f'the bag {path} lacks {label} for sample k = {k} '
-                             f'({len(missing)} samples missing in all)')
-    ks = range(n + 1)
-    t = np.array([k * dt for k in ks])
-    position = np.array([odom[k][0] for k in ks])
-    desired_position = np.array([desired[k] for k in ks])
-    c = [cert[k] for k in ks]
-    series = {'t': t, 'position': position, 'velocity': np.array([odom[k][1] for k in ks]),
-              'desired': desired_position, 'force': np.array([force[k] for k in ks]),
-              'position_error': position - desired_position,
-              'velocity_error': np.array([(r['evx'], r['evy'], r['evz']) for r in c]),
-              'lyapunov': np.array([r['V'] for r in c]),
-              'position_lyapunov': np.array([r['V_position'] for r in c]),
-              'saturated': np.array([r['saturated'] > 0.5 for r in c])}
-    metrics, settling = metrics_of(t, series['lyapunov'], series['position_error'],
-                                   series['force'])
-    return Run(scheme, dt, t_final, metrics, settling, np.zeros((), dtype=bool), '', series)
+    return samples
+
+
+def missing_samples(samples: dict, last: int) -> dict:
+    """{topic: how many of the samples k = 0 ... ``last`` it lacks} for :func:`read_samples`."""
+    return {name: sum(1 for k in range(last + 1) if k not in table)
+            for name, table in samples.items()}
+
+
+def per_topic(missing: dict, last: int) -> str:
+    """``odom 2675, force_setpoint 2675, ... of k = 0 ... 5000``: one line of counts."""
+    return ', '.join(f'{name} {count}' for name, count in missing.items()) + \
+        f' of k = 0 ... {last}'
 
 
 def _ns(stamp) -> int:
@@ -197,17 +270,126 @@ def _index(stamp, dt_ns: int) -> int:
 
 
 def spin_recording(executor, recorder: BagRecorder, stop: threading.Event,
-                   period: float = 0.005) -> None:
+                   period: float = 0.005, flush_period: float = 1.0) -> None:
     """Spin ``executor`` for a recorder until ``stop``: one wake, then a drain, per ``period`` s.
 
     The subscriber queues (qos.RECORDER, 1000 deep) hold far more than ``period`` s of a loop.
+    Every ``flush_period`` s the pending chunk goes to the file (:meth:`BagRecorder.flush`).
     A shutdown race (the context going down under a take or a wait) ends the thread quietly.
     """
     from rclpy.executors import ExternalShutdownException
+    flushed = time.monotonic()
     try:
         while not stop.is_set() and executor.context.ok():
             executor.spin_once(timeout_sec=0.1)
             recorder.drain()
+            if time.monotonic() - flushed >= flush_period:
+                recorder.flush()
+                flushed = time.monotonic()
             stop.wait(period)
     except (ExternalShutdownException, RuntimeError):
         pass
+
+
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+_SCHEMA, _CHANNEL, _MESSAGE, _CHUNK = 0x03, 0x04, 0x05, 0x06
+
+
+def _records(data, offset: int = 0):
+    """(opcode, body) of each MCAP record from ``offset``; stops at one cut short by a kill."""
+    while offset + 9 <= len(data):
+        opcode, length = struct.unpack_from('<BQ', data, offset)
+        end = offset + 9 + length
+        if end > len(data):
+            return
+        yield opcode, data[offset + 9:end]
+        offset = end
+
+
+def _string(body, offset: int) -> tuple[str, int]:
+    (length,) = struct.unpack_from('<I', body, offset)
+    return bytes(body[offset + 4:offset + 4 + length]).decode(), offset + 4 + length
+
+
+def unfinished_messages(mcap_path):
+    """(topic, msgtype, log time in ns, CDR bytes) of every complete message in an MCAP file.
+
+    Reads the records one after the other, as they were written, without the summary that
+    a killed writer never wrote: schemas, channels and messages at the top level or inside
+    (uncompressed) chunks; a record cut short at the end is left out.
+
+    Raises
+    ------
+    RunFailedError
+        If the file is not MCAP or holds compressed chunks (dftc_sim writes none).
+    """
+    data = memoryview(Path(mcap_path).read_bytes())
+    if bytes(data[:8]) != MCAP_MAGIC:
+        raise RunFailedError(f'{mcap_path} is not an MCAP file')
+    schemas, channels = {}, {}
+
+    def walk(records):
+        for opcode, body in records:
+            if opcode == _SCHEMA:
+                (sid,) = struct.unpack_from('<H', body)
+                schemas[sid], _ = _string(body, 2)
+            elif opcode == _CHANNEL:
+                cid, sid = struct.unpack_from('<HH', body)
+                topic, _ = _string(body, 4)
+                channels[cid] = (topic, schemas.get(sid, ''))
+            elif opcode == _MESSAGE:
+                cid, _, log_time, _ = struct.unpack_from('<HIQQ', body)
+                if cid in channels:
+                    yield (*channels[cid], log_time, bytes(body[22:]))
+            elif opcode == _CHUNK:
+                compression, offset = _string(body, 28)
+                if compression:
+                    raise RunFailedError(f'{mcap_path}: a {compression} chunk; only '
+                                         'uncompressed ones can be recovered here')
+                (size,) = struct.unpack_from('<Q', body, offset)
+                yield from walk(_records(body[offset + 8:offset + 8 + size]))
+    yield from walk(_records(data, 8))
+
+
+def recover_bag(path) -> dict:
+    """Rewrite an unfinished bag (its writer killed) as a complete one; return {topic: count}.
+
+    ``path`` is the bag folder. Every message that reached the MCAP file is kept (with
+    :meth:`BagRecorder.flush`, all but the last second of a run); the new bag replaces the old
+    one only once it is written. A bag with a readable ``metadata.yaml`` is left as it is.
+
+    Raises
+    ------
+    RunFailedError
+        If ``path`` holds no MCAP file, or one that cannot be read.
+    """
+    from rosbags.rosbag2 import Reader as BagReader
+
+    path = Path(path)
+    files = sorted(path.glob('*.mcap'))
+    if not files:
+        raise RunFailedError(f'{path}: no .mcap file to recover')
+    if (path / 'metadata.yaml').exists():
+        try:
+            with BagReader(path) as reader:
+                return {c.topic: c.msgcount for c in reader.connections}
+        except Exception:  # noqa: BLE001 - any failure to read means: rewrite it
+            pass
+    staging = path.parent / f'.{path.name}.recovering'
+    if staging.exists():
+        shutil.rmtree(staging)
+    staging.mkdir()
+    counts, connections = {}, {}
+    with Writer(staging / path.name, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        for mcap in files:
+            for topic, msgtype, log_time, data in unfinished_messages(mcap):
+                if topic not in connections:
+                    connections[topic] = writer.add_connection(topic, msgtype,
+                                                               typestore=TYPESTORE)
+                    counts[topic] = 0
+                writer.write(connections[topic], log_time, data)
+                counts[topic] += 1
+    shutil.rmtree(path)
+    (staging / path.name).rename(path)
+    staging.rmdir()
+    return counts
