@@ -6,11 +6,18 @@ a new window starts at the current t_k whenever less than half of the last one l
 (or less than the last gap between /clock ticks plus 3 points, for a plant that publishes
 /clock only every few steps, ``clock_decimation``), so the controller always holds the
 t_{k+1}, t_{k+2} points it needs before odom_k arrives, and the topic carries one message
-per n/2 steps instead of one per step. A /clock tick
-that repeats (a lockstep plant re-sending a sample because nobody answered) re-publishes
-the window, so a lost first window cannot stall the loop. Without a /clock
-(``use_sim_time`` false) a wall timer at 1/Δt drives it, with t = 0 at start-up. Changing a
-trajectory parameter at run time switches the trajectory at once.
+per n/2 steps instead of one per step. A /clock tick that repeats (a lockstep plant
+re-sending a sample because nobody answered) or goes back (a plant's ``~/reset``)
+re-publishes the window, so a lost first window cannot stall the loop and a restarted run
+finds its reference.
+
+Which time indexes the reference: with ``use_sim_time`` true, the /clock. With
+``use_sim_time`` false (rclpy's default) a wall timer at 1/Δt, with t = 0 at start-up, until
+a /clock is heard; from then on the /clock, as with use_sim_time, so that the three nodes
+started with no parameters at all fly: the plant stamps odometry with its simulation time
+and publishes it on /clock, and the controller looks the reference up by that stamp. (The
+node's own clock, and so ``use_sim_time``, stays as given.) Changing a trajectory parameter
+at run time switches the trajectory at once.
 """
 
 from __future__ import annotations
@@ -30,6 +37,8 @@ from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
 
+CLOCK_PATIENCE = 5.0  # s, wall: on use_sim_time, how long to wait for /clock before a warning
+
 
 class TrajectoryPublisherNode(Node):
     """Samples a core Trajectory on the Δt grid and publishes the preview window."""
@@ -47,16 +56,19 @@ class TrajectoryPublisherNode(Node):
         self.add_pre_set_parameters_callback(self.on_pre_set_parameters)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
-        if self.get_parameter('use_sim_time').value:
-            self.clock_sub = self.create_subscription(ClockMsg, '/clock', self.on_clock,
-                                                      qos.CLOCK)
-        else:
-            wall = Clock(clock_type=ClockType.STEADY_TIME)
-            self.start = wall.now()
-            self.wall = wall
-            self.timer = self.create_timer(self.settings.dt, self.on_timer, clock=wall)
-        self.get_logger().info(f'{self.settings.type} trajectory, '
-                               f'{self.settings.preview_points} preview points')
+        self.follows_clock = self.get_parameter('use_sim_time').value
+        self.clock_sub = self.create_subscription(ClockMsg, '/clock', self.on_clock, qos.CLOCK)
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.start = self.wall.now()
+        self.timer = None
+        if not self.follows_clock:
+            self.timer = self.create_timer(self.settings.dt, self.on_timer, clock=self.wall)
+        self.clock_check = self.create_timer(CLOCK_PATIENCE, self.on_clock_check,
+                                             clock=self.wall)
+        self.get_logger().info(
+            f'{self.settings.type} trajectory, {self.settings.preview_points} preview points, '
+            + ('on /clock' if self.follows_clock else
+               'on wall time since start-up until a /clock is heard, then on /clock'))
 
     def on_clock(self, msg: ClockMsg):
         try:
@@ -64,14 +76,32 @@ class TrajectoryPublisherNode(Node):
         except DftcError as error:
             self.get_logger().warn(f'ignored /clock: {error}', throttle_duration_sec=1.0)
             return
+        if not self.follows_clock:
+            # use_sim_time false and a /clock appears: whoever stamps odometry runs it
+            self.follows_clock = True
+            self.destroy_timer(self.timer)
+            self.timer = None
+            self.last_k, self.gap, self.window = None, 1, None
+            self.get_logger().info(
+                f'/clock heard (t = {k * self.settings.dt:g} s): the reference now follows it '
+                'instead of wall time since start-up')
         self.tick(k)
+
+    def on_clock_check(self):
+        """Once, CLOCK_PATIENCE s after start-up: say so if no /clock came on use_sim_time."""
+        self.clock_check.cancel()
+        if self.get_parameter('use_sim_time').value and self.last_k is None:
+            self.get_logger().warn(
+                f'no /clock within {CLOCK_PATIENCE:g} s: with use_sim_time true the reference '
+                'goes out on /clock ticks only (lgvi_plant publishes it: is one running in this '
+                'ROS_DOMAIN_ID, with the same /clock remapping?)')
 
     def on_timer(self):
         elapsed = (self.wall.now() - self.start).nanoseconds
         self.tick(elapsed // self.dt_ns)  # the sample due by now: wall time is off the grid
 
     def tick(self, k: int):
-        """Publish a window from k if k repeats or the last window is half used up."""
+        """Publish a window from k if k repeats, goes back, or the last window is half used."""
         n = self.settings.preview_points
         if self.last_k is not None and k > self.last_k:
             self.gap = k - self.last_k
@@ -80,7 +110,8 @@ class TrajectoryPublisherNode(Node):
                     f'/clock ticks {self.gap} steps apart but a window holds only '
                     f'preview_points = {n}: the controller will wait for references; raise '
                     f'preview_points above {self.gap + 3}', throttle_duration_sec=10.0)
-        if (self.window is None or k == self.last_k or k < self.window[0]
+        went_back = self.last_k is not None and k < self.last_k
+        if (self.window is None or k == self.last_k or went_back or k < self.window[0]
                 or self.window[1] - k < max(3, n // 2, self.gap + 3)):
             self.publish_from(k)
         self.last_k = k

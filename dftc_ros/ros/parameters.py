@@ -15,10 +15,12 @@ namespace ``ns``:
 - ``name``, ``/**/name``, ``<ns>/name`` (``/name`` in the root namespace): this node (its
   *own* section), as are ``-p key:=value`` and ``-p name:key:=value``.
 
-Sections for other nodes, and nested ``ns: name: ros__parameters`` forms, are not read here
-(rclpy still applies what they hold). In its own section or ``-p`` a key its table does not
+Nested ``ns: name: ros__parameters`` forms are read as rcl reads them (``ns/name``); sections
+for other nodes, or with other wildcards (``/uav*/name``), are not read here (rclpy still
+applies what they hold). In its own section or ``-p`` a key its table does not
 know stops the node, naming the closest known key; in a wildcard section it is left to ROS,
-which accepts such keys (``robot_name``, ``qos_overrides.*``).
+which accepts such keys (``robot_name``, ``qos_overrides.*``), with a warning when it looks
+like a typo of a parameter of ours (``core.params.wildcard_typo``).
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ from dftc_ros.core.params import (
     STRING,
     ParamSpec,
     unknown_parameter,
+    wildcard_typo,
 )
 
 _TYPES = {DOUBLE: ParameterType.PARAMETER_DOUBLE,
@@ -160,14 +163,37 @@ def _sections(path: str):
         raise InvalidParameterError(
             f'parameters file {path!r}: expected "node_name: ros__parameters: ..."')
     for key, body in document.items():
-        if isinstance(body, dict) and isinstance(body.get('ros__parameters'), dict):
-            values = _flat(body['ros__parameters'])
-            for name, value in values.items():
-                if isinstance(value, list) and len({type(v) for v in value}) > 1:
-                    raise InvalidParameterError(
-                        f'parameters file {path!r}: {key}: {name} = {value} mixes types; '
-                        'ROS needs one type per list (write 0.0, not 0)')
-            yield str(key), values
+        yield from _node_sections(path, str(key), body)
+
+
+def _node_sections(path: str, key: str, body):
+    """The sections under ``key``: ``key: ros__parameters: ...`` or nested namespaces.
+
+    ``uav1: trajectory_publisher: ros__parameters: ...`` is the section
+    ``uav1/trajectory_publisher``, as rcl reads it. What rcl would refuse ("Cannot have a
+    value before ros__parameters") is refused here, in one line, before ``rclpy.init``.
+    """
+    if not isinstance(body, dict):
+        raise InvalidParameterError(
+            f'parameters file {path!r}: {key}: expected "ros__parameters:" or a node name '
+            f'below it, got {body!r}')
+    if 'ros__parameters' not in body:
+        for name, inner in body.items():
+            yield from _node_sections(path, f'{key.rstrip("/")}/{name}', inner)
+        return
+    if not isinstance(body['ros__parameters'], dict):
+        raise InvalidParameterError(
+            f'parameters file {path!r}: {key}: ros__parameters must hold "name: value" '
+            f'lines, got {body["ros__parameters"]!r}')
+    values = _flat(body['ros__parameters'])
+    for name, value in values.items():
+        if value is None:
+            raise InvalidParameterError(f'parameters file {path!r}: {key}: {name} has no value')
+        if isinstance(value, list) and len({type(v) for v in value}) > 1:
+            raise InvalidParameterError(
+                f'parameters file {path!r}: {key}: {name} = {value} mixes types; '
+                'ROS needs one type per list (write 0.0, not 0)')
+    yield key, values
 
 
 def _flat(values: dict, prefix: str = '') -> dict:
@@ -206,6 +232,10 @@ def declare_settings(node, settings_class, startup: StartupValues | None = None)
     for key in startup.own:
         if key not in table and key not in ROS_PARAMETERS:
             raise unknown_parameter(settings_class.node, key)
+    for key in startup.shared:
+        warning = None if key in table else wildcard_typo(key)
+        if warning:
+            node.get_logger().warning(warning)
     given = {**startup.shared, **startup.own}
     values = {}
     for name, spec in table.items():

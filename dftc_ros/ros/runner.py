@@ -5,10 +5,13 @@ from __future__ import annotations
 import gc
 import signal
 import sys
+import threading
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions, install_signal_handlers
 from rclpy.task import Future
 
 from dftc_ros.core.errors import DftcError
@@ -16,6 +19,29 @@ from dftc_ros.ros.parameters import startup_values
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
 MAX_DROPPED = 1000  # messages rclpy failed to take before the node gives up
+WAKE_PERIOD = 0.25  # s, wall: the longest the loop sleeps without looking at the context
+
+
+class _StopRequests:
+    """SIGINT/SIGTERM received while the node is being built, before rclpy handles them.
+
+    A Python handler only notes the signal: raising KeyboardInterrupt there (Python's
+    default) would unwind whatever the main thread is doing, half-built rclpy objects
+    included, which then print "Exception ignored in ... __del__" at exit; and the default
+    action (the process ends at once) would leave the DDS participant's shared memory behind.
+    """
+
+    def __init__(self):
+        self.signals = []
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, self.note)
+
+    def note(self, signum, frame):
+        self.signals.append(signum)
+
+    def __bool__(self):
+        return bool(self.signals)
 
 
 def run_node(node_class, name: str, args=None) -> int:
@@ -27,20 +53,24 @@ def run_node(node_class, name: str, args=None) -> int:
     parameter or parameters file at start-up ends the process with exit code 2 and one line
     naming it, never a traceback.
     """
+    # Signals, in the order a process meets them: during the imports of a node's module the
+    # default action (dftc_ros/nodes/__init__.py: the process ends at once, quietly); from
+    # here until the node and its executor are built, noted (``_StopRequests``) and obeyed
+    # before the first spin; from then on rclpy's handler, installed only now, which shuts
+    # the context down and wakes the executor, so the loop below ends, the node is destroyed
+    # and the exit code is 0. No window swallows a signal.
+    stop = _StopRequests()
     try:
         startup = startup_values(sys.argv if args is None else args, name)
     except DftcError as error:
         return _bad_parameters(name, error)
-    # Ctrl-C: rclpy's own handler shuts the context down and wakes the wait, which ends the
-    # loop below; Python's default handler would in addition raise KeyboardInterrupt wherever
-    # the main thread happens to be, once inside the constructor of an rclpy Task, whose
-    # __del__ then printed a traceback at exit (seen with 15 nodes stopped together).
-    signal.signal(signal.SIGINT, lambda signum, frame: None)
+    if stop:
+        return EXIT_OK
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as error:  # rcl's RCLError: arguments it cannot parse (a params file)
         return _bad_parameters(name, str(error).splitlines()[0])
-    node, code = None, EXIT_OK
+    node, executor, code = None, None, EXIT_OK
     try:
         node = node_class(startup)
         # Everything built so far (rclpy, numpy, the node) lives as long as the process: move
@@ -51,6 +81,18 @@ def run_node(node_class, name: str, args=None) -> int:
         finished = getattr(node, 'finished', None) or Future()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        # rclpy's signal handler triggers the executor's guard condition and shuts the context
+        # down, in that order and from another thread: an executor that wakes in between sees
+        # the context still up, finds no work and waits again, for ever if nothing else comes
+        # (a trajectory_publisher with no /clock hung so after 1 Ctrl-C in 5). A wall timer
+        # that does nothing bounds that wait: on its wake-up the executor sees the context
+        # down and raises ExternalShutdownException.
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        node.create_timer(WAKE_PERIOD, lambda: None, clock=wall)
+        install_signal_handlers(SignalHandlerOptions.ALL)
+        if stop:  # a signal came while the node was being built
+            finished = Future()
+            finished.set_result(EXIT_OK)
         dropped = 0
         # spin_once in a loop, not spin_until_future_complete: Jazzy's rclpy adds a done-
         # callback to the future on every iteration of the latter, which leaks about 250
@@ -58,8 +100,8 @@ def run_node(node_class, name: str, args=None) -> int:
         # rclpy creates a new rcl timer for every wait: a spin_once taking one ready message
         # costs 124-144 µs with timeout_sec=0.5 and 85 µs without, on the benchmark machine
         # (timed in one process, publishing to itself). ``finished`` is only ever set from a
-        # callback, after which spin_once returns, and Ctrl-C/SIGTERM wake the wait through
-        # rclpy's guard condition.
+        # callback, after which spin_once returns; Ctrl-C/SIGTERM wake the wait through rclpy's
+        # guard condition, or at the latest on the WAKE_PERIOD timer.
         while not finished.done():
             try:
                 executor.spin_once()
@@ -86,6 +128,9 @@ def run_node(node_class, name: str, args=None) -> int:
             raise
         # stopped while starting: the context went down under the node's construction
     finally:
+        if executor is not None:
+            # its guard conditions go before the context, not in Executor.__del__ at exit
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

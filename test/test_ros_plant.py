@@ -1,0 +1,318 @@
+"""The nodes from their defaults: waiting for a controller, finishing, resetting, Ctrl-C, files.
+
+Real node processes over the session's DDS domain (issue 10 B), except the parameters-file
+checks at the end, which need no rclpy.init.
+"""
+
+import os
+import re
+import signal
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+from conftest import CONFIG, wait_until
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from dftc_ros.core.errors import InvalidParameterError
+from dftc_ros.core.settings import TrajectorySettings
+from dftc_ros.core.timing import dt_nanoseconds
+from dftc_ros.core.trajectory import trajectory_from
+from dftc_ros.ros import conversions as cv
+from dftc_ros.ros import qos
+from dftc_ros.ros.parameters import startup_values
+
+pytestmark = pytest.mark.ros
+
+PAPER = os.path.join(CONFIG, 'paper_dt0p01.yaml')
+NODES = ('fts_controller', 'trajectory_publisher', 'lgvi_plant')
+DT_NS = dt_nanoseconds(0.01)
+
+
+def stamps(messages):
+    return [cv.from_time(m.header.stamp) for m in list(messages)]
+
+
+def plant_status(diagnostics):
+    """Messages of the plant's DiagnosticStatus, in order."""
+    return [s.message for array in list(diagnostics) for s in array.status
+            if s.name.endswith('lgvi_plant: LGVI plant')]
+
+
+def trigger(probe, service, timeout=15.0):
+    """Call a std_srvs/Trigger service; return its response."""
+    client = probe.node.create_client(Trigger, service)
+    assert client.wait_for_service(timeout), f'{service} not offered'
+    future = client.call_async(Trigger.Request())
+    wait_until(future.done, timeout, f'an answer from {service}')
+    return future.result()
+
+
+def tracking_errors(odoms, settings=TrajectorySettings()):
+    """(t, ‖b - b_d(t)‖) of each odometry message, sorted by t (default helix)."""
+    helix = trajectory_from(settings)
+    by_stamp = {cv.from_time(m.header.stamp): cv.odometry_to_state(m).position
+                for m in list(odoms)}
+    return [(ns * 1e-9, float(np.linalg.norm(by_stamp[ns] - helix.sample(ns * 1e-9).position)))
+            for ns in sorted(by_stamp)]
+
+
+# -- item 7: the three nodes with no parameters at all fly ------------------------------------
+def test_three_nodes_started_with_no_parameters_fly(launch, probe):
+    # no --params-file, no -p: lockstep plant on its own /clock, controller and trajectory
+    # publisher on rclpy's default use_sim_time false (the trajectory follows the /clock)
+    odom_sub, odoms = probe.collect(Odometry, 'odom')
+    force_sub, forces = probe.collect(WrenchStamped, 'force_setpoint')
+    diag_sub, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+    for name in NODES:
+        launch(name)
+    probe.matched(odom_sub, force_sub)
+    last = 500 * DT_NS  # t_final 5 s
+    wait_until(lambda: last in stamps(odoms), 60, 'the default run to reach t_final = 5 s')
+    assert len(set(stamps(forces))) >= 500  # a force for every step 0 ... 499
+    errors = tracking_errors(odoms)
+    assert errors[0][0] == 0.0 and errors[0][1] > 0.5  # starts 1.17 m off the helix
+    assert errors[-1][0] == 5.0 and errors[-1][1] < 1e-6  # and ends on it
+    wait_until(lambda: any(m.startswith('finished at t = 5.000000 s')
+                           for m in plant_status(diagnostics)), 5, 'the plant to say finished')
+
+
+# -- item 8: a realtime plant does not fall before its controller answers ---------------------
+def test_realtime_plant_holds_the_initial_state_until_a_controller_answers(launch, probe,
+                                                                            fault_matrix):
+    odom_sub, odoms = probe.collect(Odometry, 'odom')
+    diag_sub, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+    plant = launch('lgvi_plant', '-p', 'mode:=realtime', '-p', 't_final:=0.0')
+    probe.matched(odom_sub)
+    wait_until(lambda: len(odoms) > 100, 20, 'the waiting plant to publish at 1/dt')
+    time.sleep(1.0)  # no controller for a further second
+    assert set(stamps(odoms)) == {0}
+    assert {tuple(cv.odometry_to_state(m).position) for m in list(odoms)} == {(1.0, 0.0, 0.0)}
+    wait_until(lambda: any(m.startswith('waiting for a controller')
+                           for m in plant_status(diagnostics)), 5, 'the waiting status')
+    assert 'waiting' in plant.log_path.read_text()
+    launch('fts_controller')
+    launch('trajectory_publisher')
+    wait_until(lambda: max(stamps(odoms)) >= 100 * DT_NS, 30, 'the loop to run 1 s')
+    errors = tracking_errors(odoms)
+    z = [cv.odometry_to_state(m).position[2] for m in list(odoms)]
+    assert min(z) > -0.05, min(z)  # it did not fall (old plant: -4.9 m after 1 s)
+    assert errors[-1][1] < errors[0][1]
+    assert any(m == 'running' for m in plant_status(diagnostics))
+    fault_matrix.add('timing', 'realtime plant started 1.5 s before its controller', None,
+                     'publishes the initial state at t = 0 without stepping until a force '
+                     'stamped t = 0 answers (wait_for_controller); no free fall')
+
+
+# -- item 10: finished, then reset and flown again without restarting a process ---------------
+def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe):
+    odom_sub, odoms = probe.collect(Odometry, 'odom')
+    diag_sub, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+    for name in NODES:
+        launch(name, *(['-p', 't_final:=0.5'] if name == 'lgvi_plant' else []))
+    probe.matched(odom_sub)
+    end = 50 * DT_NS
+    wait_until(lambda: end in stamps(odoms), 60, 'the first run to reach t_final = 0.5 s')
+    first = [m for m in list(odoms) if cv.from_time(m.header.stamp) == end][-1]
+    wait_until(lambda: any(m.startswith('finished at t = 0.500000 s; holding the last state')
+                           for m in plant_status(diagnostics)), 5, 'the plant to say finished')
+    answer = trigger(probe, '/lgvi_plant/start')
+    assert not answer.success and '~/reset' in answer.message, answer.message
+    count = len(odoms)
+    answer = trigger(probe, '/lgvi_plant/reset')
+    assert answer.success, answer.message
+    wait_until(lambda: any(cv.from_time(m.header.stamp) == 0 for m in list(odoms)[count:]), 5,
+               'the initial state again at t = 0')
+    wait_until(lambda: end in stamps(list(odoms)[count:]), 30,
+               'the restarted run to reach t_final again (the controller resynchronises)')
+    second = [m for m in list(odoms)[count:] if cv.from_time(m.header.stamp) == end][-1]
+    # lockstep is deterministic: the same run, to the last bit
+    assert cv.odometry_to_state(second).position.tolist() == \
+        cv.odometry_to_state(first).position.tolist()
+    assert sum(m.startswith('finished at t = 0.500000 s')
+               for m in plant_status(diagnostics)[-3:]) >= 1
+
+
+def test_reset_with_autostart_false_waits_for_start_again(launch, probe):
+    odom_sub, odoms = probe.collect(Odometry, 'odom')
+    launch('lgvi_plant', '-p', 'autostart:=false', '-p', 'mode:=realtime',
+           '-p', 't_final:=0.0', '-p', 'wait_for_controller:=false')
+    probe.matched(odom_sub)
+    wait_until(lambda: len(odoms) > 5, 20, 'the heartbeat of sample 0')
+    assert trigger(probe, '/lgvi_plant/start').success
+    wait_until(lambda: max(stamps(odoms)) > 20 * DT_NS, 20, 'the started plant to step')
+    answer = trigger(probe, '/lgvi_plant/reset')
+    assert answer.success and 'waiting for ~/start' in answer.message, answer.message
+    time.sleep(0.3)  # messages already on the way
+    count = len(odoms)
+    time.sleep(1.0)
+    assert set(stamps(list(odoms)[count:])) == {0}
+    answer = trigger(probe, '/lgvi_plant/start')
+    assert answer.success, answer.message
+    wait_until(lambda: max(stamps(list(odoms)[count:])) > 20 * DT_NS, 20, 'stepping again')
+
+
+def test_trajectory_publisher_republishes_when_the_clock_goes_back(launch, probe):
+    launch('trajectory_publisher', '-p', 'use_sim_time:=true')
+    sub, windows = probe.collect(MultiDOFJointTrajectory, 'reference')
+    clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
+    wait_until(lambda: clock_pub.get_subscription_count() > 0, 20, 'the /clock subscriber')
+    probe.matched(sub)
+
+    def from_zero():
+        return sum(cv.from_time(m.header.stamp) == 0 for m in list(windows))
+
+    def tick_zero_until_heard():
+        clock_pub.publish(cv.clock(0))  # a first tick can be lost to discovery: repeat it
+        return from_zero()
+    wait_until(tick_zero_until_heard, 10, 'a window from t = 0', poll=0.3)
+    for k in (10, 20):
+        clock_pub.publish(cv.clock(k * DT_NS))
+    time.sleep(0.5)
+    before = from_zero()
+    assert len(windows) == before  # 10 and 20 lie in the first window: nothing new
+    clock_pub.publish(cv.clock(0))  # a plant's ~/reset
+    wait_until(lambda: from_zero() > before, 5, 'the window from t = 0 again')
+
+
+def test_trajectory_publisher_on_wall_time_follows_a_clock_once_one_is_published(launch,
+                                                                                  probe):
+    process = launch('trajectory_publisher')  # use_sim_time false: wall time from start-up
+    sub, windows = probe.collect(MultiDOFJointTrajectory, 'reference')
+    clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
+    wait_until(lambda: clock_pub.get_subscription_count() > 0, 20, 'the /clock subscriber')
+    probe.matched(sub)
+    k = 100_000  # 1000 s: far beyond what wall time since start-up gives
+
+    def window_at_k():
+        clock_pub.publish(cv.clock(k * DT_NS))
+        return any(cv.from_time(m.header.stamp) == k * DT_NS for m in list(windows))
+    wait_until(window_at_k, 10, 'a window from the /clock time', poll=0.3)
+    assert '/clock heard' in process.log_path.read_text()
+
+
+# -- item 7: a node alone says what is missing ----------------------------------------------
+def test_lockstep_plant_alone_says_no_controller_is_there(launch, fault_matrix):
+    plant = launch('lgvi_plant', '-p', 'force_timeout:=1.0')
+    started = time.monotonic()
+    assert plant.proc.wait(30) == 1
+    log = plant.log_path.read_text()
+    assert 'no node publishes force_setpoint' in log, log
+    fault_matrix.add('process', 'lockstep plant started without a controller',
+                     time.monotonic() - started, 'stops with exit 1 after force_timeout, '
+                     'saying that no node publishes force_setpoint')
+
+
+# -- item 9: one SIGINT or SIGTERM ends every node within 2 s, at any moment ------------------
+def _stop_once(name, args, delay, sig, log_path):
+    """Start ``name``, send ``sig`` after ``delay`` s; return (exit code, seconds, output)."""
+    from dftc_ros.sim.orchestrate import node_command
+    with open(log_path, 'wb') as log:
+        proc = subprocess.Popen(node_command(name) + ['--ros-args', *args], stdout=log,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                env=dict(os.environ, PYTHONUNBUFFERED='1'),
+                                start_new_session=True)
+        time.sleep(delay)
+        sent = time.monotonic()
+        os.killpg(proc.pid, sig)
+        try:
+            code = proc.wait(2.0)
+        except subprocess.TimeoutExpired:
+            code = None
+        took = time.monotonic() - sent
+        if code is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    return code, took, log_path.read_text(errors='replace')
+
+
+def _before_our_code(traceback: str) -> bool:
+    """A KeyboardInterrupt raised in Python's own start-up, before dftc_ros was imported.
+
+    A SIGINT in the first ~0.1 s lands in the interpreter (``site``: "Fatal Python error:
+    init_import_site", exit 1) or the entry-point script (importlib.metadata); no code of
+    this package runs there, so Python's default applies.
+    """
+    frames = re.findall(r'File "([^"]+)"', traceback)
+    return (traceback.rstrip().endswith('KeyboardInterrupt')
+            and not any(re.search(r'dftc_ros/(nodes|ros|core)/|rclpy', f) for f in frames))
+
+
+def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_matrix):
+    delays = np.linspace(0.05, 1.5, 10)
+    runs, failures = [], []
+
+    def node_runs(name):
+        for i, delay in enumerate(delays):
+            sig = (signal.SIGINT, signal.SIGTERM)[i % 2]
+            code, took, out = _stop_once(name, ['--params-file', PAPER], float(delay), sig,
+                                         tmp_path / f'{name}-{i}.log')
+            runs.append((name, took))
+            quiet = 'Traceback' not in out and 'Exception ignored' not in out
+            python_start = sig == signal.SIGINT and _before_our_code(out)  # rc -2, or 1
+            if code is None or not (quiet and code in (0, -sig)
+                                    or python_start and code in (1, -sig)):
+                failures.append((name, sig.name, round(float(delay), 2), code,
+                                 round(took, 2), out[-600:]))
+    threads = [threading.Thread(target=node_runs, args=(name,)) for name in NODES]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert not failures, failures
+    assert len(runs) == 30
+    fault_matrix.add('process', 'one SIGINT or SIGTERM 0.05-1.5 s after start (imports, '
+                     'construction, discovery, spinning), 10 runs per node',
+                     max(t for _, t in runs),
+                     'every node ends within 2 s: exit 0, or killed by the signal itself '
+                     'during the imports; no traceback from the package')
+
+
+# -- item 11: parameters files --------------------------------------------------------------
+def test_a_wildcard_typo_is_accepted_with_a_warning(launch, tmp_path):
+    params = tmp_path / 'params.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    robot_name: x500\n    betta: 0.02\n'
+                      '    qos_overrides:\n      /odom:\n        publisher:\n'
+                      '          depth: 5\n')
+    plant = launch('lgvi_plant', '--params-file', str(params), '-p', 't_final:=0.0')
+    wait_until(lambda: 'lockstep plant' in plant.log_path.read_text(), 20, 'the plant to run')
+    log = plant.log_path.read_text()
+    assert "no node of dftc_ros has a parameter 'betta'; did you mean 'beta'?" in log
+    assert 'robot_name' not in log and 'qos_overrides' not in log
+    assert plant.proc.poll() is None
+
+
+@pytest.mark.parametrize('text, named', [
+    ('lgvi_plant: 5\n', 'lgvi_plant: expected "ros__parameters:"'),
+    ('lgvi_plant:\n  ros__parameters: 5\n', 'ros__parameters must hold'),
+    ('/**:\n  ros__parameters:\n    mass:\n', 'mass has no value'),
+    ('uav1:\n  lgvi_plant:\n    ros__parameters:\n      mas: 1.0\n',
+     "unknown parameter 'mas'; did you mean 'mass'?"),
+])
+def test_files_rcl_would_refuse_are_refused_in_one_line(launch, tmp_path, text, named):
+    params = tmp_path / 'params.yaml'
+    params.write_text(text)
+    plant = launch('lgvi_plant', '--params-file', str(params), '-r', '__ns:=/uav1')
+    assert plant.proc.wait(20) == 2
+    lines = plant.log_path.read_text().strip().splitlines()
+    assert len(lines) == 1 and named in lines[0], lines
+
+
+def test_nested_namespace_sections_are_the_node_s_own(tmp_path):
+    params = tmp_path / 'params.yaml'
+    params.write_text('uav1:\n  lgvi_plant:\n    ros__parameters:\n      mass: 2.0\n'
+                      '/**:\n  lgvi_plant:\n    ros__parameters:\n      dt: 0.02\n')
+    argv = ['exe', '--ros-args', '-r', '__ns:=/uav1', '--params-file', str(params)]
+    assert startup_values(argv, 'lgvi_plant').own == {'mass': 2.0, 'dt': 0.02}
+    root = ['exe', '--ros-args', '--params-file', str(params)]
+    assert startup_values(root, 'lgvi_plant').own == {'dt': 0.02}
+    with pytest.raises(InvalidParameterError, match='has no value'):
+        params.write_text('/**:\n  ros__parameters:\n    robot_name:\n')
+        startup_values(argv, 'lgvi_plant')
