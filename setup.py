@@ -35,6 +35,7 @@ setup(
             'lgvi_plant = dftc_ros.nodes.lgvi_plant:main',
             'dftc_sim = dftc_ros.sim.cli:main',
             'dftc_monte_carlo = dftc_ros.sim.monte_carlo:main',
+            'dftc_bringup = dftc_ros.sim.bringup:main',
         ],
     },
 )
