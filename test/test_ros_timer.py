@@ -89,3 +89,23 @@ def test_timer_sampling_follows_a_simulated_clock_through_a_reset(launch, probe,
     fault_matrix.add('timing', 'timer sampling: the simulated clock jumps back to 0',
                      detected, 'WARN "the node clock jumped ... the recursion restarts here"; '
                      'forces on the new timeline from the next tick')
+
+
+def test_timer_sampling_refuses_odometry_from_another_clock(launch, probe):
+    # a source stamping from t = 0 (a simulator's clock) next to a controller on wall time
+    ns = '/otherclock'
+    launch('fts_controller', '-r', f'__ns:={ns}', '-p', 'sampling:=timer')
+    odom_pub = probe.node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
+    force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
+    wait_until(lambda: odom_pub.get_subscription_count(), 20, 'the controller to match')
+    probe.matched(diag_sub)
+    state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    for k in range(20):
+        odom_pub.publish(cv.state_to_odometry(state, k * 10_000_000, 'odom', 'base_link'))
+        time.sleep(0.01)
+    status = wait_until(lambda: [s for a in list(diags) for s in a.status
+                                 if ns in s.name and 'behind the node clock' in s.message], 10,
+                        'the refusal')[0]
+    assert status.level == DiagnosticStatus.ERROR and 'use_sim_time' in status.message
+    assert not forces                          # nothing predicted across 1.8e9 s

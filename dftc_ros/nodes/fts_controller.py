@@ -227,6 +227,12 @@ class FTSControllerNode(Node):
                         f'{(stamp - now) * 1e-9:.3f} s ahead of the node clock (odom_timeout '
                         f'{self.settings.odom_timeout:g} s)')
             return
+        if now - stamp > tolerance:
+            self.reject(f'rejected odometry: stamp {stamp * 1e-9:.6f} s is '
+                        f'{(now - stamp) * 1e-9:.3f} s behind the node clock, older than '
+                        f'odom_timeout {self.settings.odom_timeout:g} s (is the source on the '
+                        'same clock: use_sim_time, /clock?)')
+            return
         if self.latest is not None and stamp <= self.latest[0]:
             if stamp == self.latest[0] and state == self.latest[1]:
                 self.stream_alive()                  # the same sample again
