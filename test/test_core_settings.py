@@ -98,8 +98,11 @@ def test_a_scenario_whose_nodes_do_not_fit_is_refused(plant, controller, message
 
 def test_gains_per_second_give_beta_and_kappa_that_scale_with_dt():
     for dt in (0.002, 0.01, 0.05):
-        law = law_from(ControllerSettings(dt=dt, beta_rate=1.0, kappa_rate=0.9))
-        assert law.gains.beta == pytest.approx(dt) and law.gains.kappa == pytest.approx(0.9 * dt)
+        law = law_from(ControllerSettings(dt=dt, beta_rate=1.0, kappa_rate=4.18))
+        assert law.gains.beta == pytest.approx(dt)
+        assert law.gains.kappa == pytest.approx(4.18 * dt ** (3 - 2 / 1.2))
+    at_paper = law_from(ControllerSettings(dt=0.01, beta_rate=1.0, kappa_rate=4.1775))
+    assert (at_paper.gains.beta, at_paper.gains.kappa) == pytest.approx((0.01, 0.009), rel=1e-4)
     raw = law_from(ControllerSettings(dt=0.05))            # rates 0: the paper's raw gains
     assert (raw.gains.beta, raw.gains.kappa) == (0.01, 0.009)
     with pytest.raises(InvalidParameterError, match=r"parameter 'beta_rate' = -1"):

@@ -358,12 +358,15 @@ def law_from(settings) -> DiscreteFTSLaw | SampledContinuousFTSLaw:
 
 
 def discrete_gains_of(settings) -> tuple[float, float]:
-    """(β, κ) of a ``ControllerSettings``: the rates (1/s) times Δt where given, else raw.
+    """(β, κ) of a ``ControllerSettings``: from the rates where given, else the raw gains.
 
-    The discrete law's β and κ act per step: on l = 0 the error shrinks by about 2β/s_k of
-    itself each step (eq. 19), so a β fixed while Δt changes is a bandwidth that changes with
-    Δt. β = beta_rate·Δt (and κ = kappa_rate·Δt) keeps the rate per second (docs/model.md).
+    The discrete law's β and κ act per step. On l = 0 the error shrinks by about 2β/s_k of
+    itself each step (eq. 19), s_k = (b̃_kᵀPb̃_k)^{1-1/p} independent of Δt: β = beta_rate·Δt
+    keeps that rate per second. κ acts on l_k, which is Δt times a velocity (eq. 16), against
+    (l_kᵀl_k)^{1-1/p} ∝ Δt^{2-2/p} (eq. 30): κ = kappa_rate·Δt^{3-2/p} keeps its rate per second
+    (docs/model.md, "Gains per second").
     """
     beta = settings.beta_rate * settings.dt if settings.beta_rate else settings.beta
-    kappa = settings.kappa_rate * settings.dt if settings.kappa_rate else settings.kappa
+    kappa = (settings.kappa_rate * settings.dt ** (3.0 - 2.0 / settings.p)
+             if settings.kappa_rate else settings.kappa)
     return beta, kappa

@@ -212,8 +212,10 @@ CONTROLLER = _table(
     ParamSpec('beta_rate', DOUBLE, 0.0, '1/s', 'β per second: if > 0, β = beta_rate·Δt, so the '
               'position error converges at the same rate in seconds whatever Δt is (the '
               'paper: 1.0 at Δt = 0.01 s); 0 uses beta', 0.0, _BIG),
-    ParamSpec('kappa_rate', DOUBLE, 0.0, '1/s', 'κ per second: if > 0, κ = kappa_rate·Δt '
-              '(the paper: 0.9 at Δt = 0.01 s); 0 uses kappa', 0.0, _BIG),
+    ParamSpec('kappa_rate', DOUBLE, 0.0, '(m/s)^(2-2/p)/s', 'κ per second: if > 0, '
+              'κ = kappa_rate·Δt^(3-2/p), so the l-loop of eq. (30) keeps its rate in seconds '
+              'whatever Δt is (the paper: 4.18 at Δt = 0.01 s, p = 1.2); 0 uses kappa',
+              0.0, _BIG),
     P_VALUE,
     ParamSpec('P_r', DOUBLE_ARRAY, (5.0,), '1', 'gain P_r of the sampled continuous law: 1, 3 '
               'or 9 values as for P', lengths=(1, 3, 9), element_min=-_BIG, element_max=_BIG),

@@ -177,6 +177,10 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Entry point of ``dftc_sim``; returns the exit code."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ['--compare']:     # the quadrotor comparison: its own options
+        from dftc_ros.sim.compare import main as compare
+        return compare(argv[1:])
     try:  # a crash in a C extension still leaves a Python stack on stderr
         faulthandler.enable()
     except (AttributeError, OSError, ValueError):

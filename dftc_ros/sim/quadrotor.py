@@ -1,0 +1,630 @@
+"""rotorpy's quadrotor as a second plant, the controllers compared on it, and one flight loop.
+
+The plant is ``rotorpy.vehicles.multirotor.Multirotor`` (rotor speeds with a first-order
+motor lag, rigid-body attitude, parasitic and rotor drag, translational lift) driven through
+its ``cmd_acc`` control abstraction. rotorpy's world frame is z up with gravity
+(0, 0, -9.81) (``Multirotor.weight``), which is the ENU default of this package, so no frame
+change is needed. What ``cmd_acc`` means, read from rotorpy 3.0.0
+(``Multirotor.get_cmd_motor_speeds``): it is the **mass-normalised thrust vector** F/m in
+the world frame, not the vehicle's acceleration. rotorpy turns it into
+
+- a collective thrust m·cmd_accᵀb3, the projection on the *current* body z axis b3 (so the
+  thrust falls while the attitude lags), and
+- a desired attitude whose b3 is along cmd_acc (yaw: b1 as close to world x as it can be),
+  tracked by rotorpy's own attitude PD law (``kp_att``, ``kd_att`` of the vehicle's
+  parameters), recomputed at every step of the integrator.
+
+In this package's convention (``m v' = m g + F``, docs/model.md §2) F is the world-frame
+force, so ``cmd_acc = F/m = a - g`` for an acceleration setpoint a = F/m + g;
+:meth:`Quadrotor.hold` takes a and makes that conversion (a = 0 hovers).
+
+Every controller here gives a world-frame acceleration setpoint a at its ticks t_k = kΔt,
+held (zero-order hold) until t_{k+1}; the plant integrates with rotorpy's ``step`` (its
+RK45) at steps of at most ``step`` s that divide Δt. The controllers read the true position
+and velocity at t_k: an **idealised odometry** (no noise, no delay, no estimator).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+import types
+from dataclasses import dataclass, field
+
+import numpy as np
+from rotorpy.controllers.quadrotor_control import SE3Control
+from rotorpy.vehicles.crazyflie_params import quad_params as crazyflie
+from rotorpy.vehicles.hummingbird_params import quad_params as hummingbird
+from rotorpy.vehicles.multirotor import Multirotor
+from rotorpy.wind.default_winds import ConstantWind, NoWind
+
+from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
+from dftc_ros.core.laws import Limits, law_from
+from dftc_ros.core.model import norm
+from dftc_ros.core.settings import ControllerSettings, steps_for
+from dftc_ros.core.simulate import metrics_of
+from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory
+
+#: rotorpy's vehicles by name: its parameter dictionaries, as shipped.
+VEHICLES = {'hummingbird': hummingbird, 'crazyflie': crazyflie}
+#: Gravity of rotorpy's world frame, m/s² (``Multirotor.g`` along -z).
+GRAVITY = np.array((0.0, 0.0, -9.81))
+#: A run whose ‖b̃‖ (m) or speed (m/s) goes beyond these is stopped and marked diverged.
+LOST_ERROR, LOST_SPEED = 5.0, 50.0
+#: The step (s) on which a Dryden gust is drawn, whatever Δt is, so every run sees one gust.
+WIND_STEP = 0.002
+
+
+def _dryden_wind_class():
+    """Rotorpy's ``DrydenWind`` (numpy), loaded without torch.
+
+    ``rotorpy/wind/dryden_utils.py`` starts with ``import torch`` for its batched classes;
+    its ``GustModelBase`` and ``DrydenWind`` use numpy only. The module is executed from
+    rotorpy's own file under a private name, with an empty stand-in for ``torch`` in
+    ``sys.modules`` during that import only (rotorpy's modules are not touched, and a real
+    torch, if installed, is used as it is).
+    """
+    spec = importlib.util.find_spec('rotorpy.wind')
+    path = spec.submodule_search_locations[0] + '/dryden_utils.py'
+    module_spec = importlib.util.spec_from_file_location('_dftc_rotorpy_dryden', path)
+    module = importlib.util.module_from_spec(module_spec)
+    stand_in = 'torch' not in sys.modules and importlib.util.find_spec('torch') is None
+    if stand_in:
+        sys.modules['torch'] = types.ModuleType('torch')
+    try:
+        module_spec.loader.exec_module(module)
+    finally:
+        if stand_in:
+            del sys.modules['torch']
+    return module.DrydenWind
+
+
+@dataclass(frozen=True)
+class Wind:
+    """Wind from rotorpy's models, world frame: none, constant, or Dryden gusts.
+
+    Attributes
+    ----------
+    kind : str
+        ``none``, ``constant`` (``ConstantWind(mean)``) or ``dryden`` (rotorpy's
+        ``DrydenWind``: ``mean`` plus gusts of intensity ``sigma`` at ``altitude``).
+    mean : tuple of 3 float
+        Mean wind velocity, m/s.
+    sigma : tuple of 3 float
+        Dryden turbulence intensity per axis, m/s.
+    altitude : float
+        Dryden operating altitude, m (its length scales).
+    seed : int
+        Seed of the Dryden noise: the same seed, the same gust for every controller and Δt.
+    """
+
+    kind: str = 'none'
+    mean: tuple = (0.0, 0.0, 0.0)
+    sigma: tuple = (1.0, 1.0, 1.0)
+    altitude: float = 2.0
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.kind not in ('none', 'constant', 'dryden'):
+            raise InvalidParameterError(f"wind kind must be 'none', 'constant' or 'dryden', "
+                                        f'got {self.kind!r}')
+
+    def series(self, duration: float) -> np.ndarray:
+        """The wind velocity (m/s) on the grid j·``WIND_STEP`` over [0, duration], (J, 3).
+
+        rotorpy's Dryden model draws from numpy's global generator; it is seeded with
+        ``seed`` here and put back as it was.
+        """
+        n = int(math.ceil(duration / WIND_STEP)) + 2
+        if self.kind == 'dryden':
+            saved = np.random.get_state()
+            np.random.seed(self.seed)
+            try:
+                gust = _dryden_wind_class()(*self.mean, *self.sigma, self.altitude)
+                return np.array([gust.getWind(WIND_STEP) for _ in range(n)], dtype=float)
+            finally:
+                np.random.set_state(saved)
+        model = ConstantWind(*self.mean) if self.kind == 'constant' else NoWind()
+        return np.tile(np.asarray(model.update(0.0, np.zeros(3)), dtype=float), (n, 1))
+
+
+@dataclass(frozen=True, eq=False)
+class QuadState:
+    """The quadrotor at time t: what the plant knows of itself (world frame, rotorpy's).
+
+    Attributes
+    ----------
+    t : float
+        s.
+    position, velocity : numpy.ndarray, shape (3,)
+        m, m/s, world frame (z up).
+    attitude : numpy.ndarray, shape (4,)
+        Body-to-world quaternion (x, y, z, w), rotorpy's order.
+    body_rates : numpy.ndarray, shape (3,)
+        rad/s, body frame.
+    rotor_speeds : numpy.ndarray, shape (4,)
+        rad/s.
+    """
+
+    t: float
+    position: np.ndarray
+    velocity: np.ndarray
+    attitude: np.ndarray
+    body_rates: np.ndarray
+    rotor_speeds: np.ndarray
+
+    def as_rotorpy(self) -> dict:
+        """Rotorpy's state dictionary (``x``, ``v``, ``q``, ``w``, ``rotor_speeds``)."""
+        return {'x': self.position.copy(), 'v': self.velocity.copy(),
+                'q': self.attitude.copy(), 'w': self.body_rates.copy(),
+                'wind': np.zeros(3), 'rotor_speeds': self.rotor_speeds.copy()}
+
+    @property
+    def tilt(self) -> float:
+        """Angle between the body z axis and world up, rad."""
+        x, y = self.attitude[0], self.attitude[1]
+        return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
+
+
+@dataclass
+class Hold:
+    """What one zero-order-hold interval did: peak rotor thrust (N), time saturated (s)."""
+
+    max_rotor_thrust: float
+    time_saturated: float
+
+
+class Quadrotor:
+    """rotorpy's ``Multirotor`` on ``cmd_acc``, advanced by zero-order-hold intervals.
+
+    Parameters
+    ----------
+    vehicle : str
+        A key of ``VEHICLES`` (rotorpy's parameters as shipped).
+    step : float
+        Longest integration step, s (default 2 ms); an interval Δt is split into
+        ceil(Δt/step) equal steps.
+    wind : Wind, optional
+        Wind model; no wind by default.
+    duration : float
+        How long the wind series must last, s.
+    initial_position, initial_velocity : sequence of 3 float
+        m, m/s, world frame; level attitude, rotors at the hover speed.
+    aero : bool
+        rotorpy's aerodynamic forces (drag, translational lift); on by default.
+    """
+
+    def __init__(self, vehicle: str = 'hummingbird', step: float = 0.002,
+                 wind: Wind | None = None, duration: float = 10.0,
+                 initial_position=(0.0, 0.0, 0.0), initial_velocity=(0.0, 0.0, 0.0),
+                 aero: bool = True):
+        if vehicle not in VEHICLES:
+            raise InvalidParameterError(f'vehicle must be one of {", ".join(VEHICLES)}, '
+                                        f'got {vehicle!r}')
+        if not step > 0.0:
+            raise InvalidParameterError(f'step must be a positive number of seconds, got '
+                                        f'{step!r}')
+        self.params = VEHICLES[vehicle]
+        self.vehicle, self.step = vehicle, float(step)
+        self.mass = float(self.params['mass'])
+        k_eta, n = self.params['k_eta'], self.params['num_rotors']
+        #: The largest collective thrust, N: every rotor at ``rotor_speed_max``.
+        self.max_thrust = n * k_eta * self.params['rotor_speed_max'] ** 2
+        hover_speed = math.sqrt(self.mass * -GRAVITY[2] / (n * k_eta))
+        self._wind = (wind or Wind()).series(duration + step)
+        self._model = Multirotor(self.params, control_abstraction='cmd_acc', aero=aero)
+        self._state = {'x': np.array(initial_position, dtype=float),
+                       'v': np.array(initial_velocity, dtype=float),
+                       'q': np.array((0.0, 0.0, 0.0, 1.0)), 'w': np.zeros(3),
+                       'wind': self._wind[0].copy(), 'rotor_speeds': np.full(n, hover_speed)}
+        self.t = 0.0
+
+    @property
+    def state(self) -> QuadState:
+        s = self._state
+        return QuadState(self.t, s['x'].copy(), s['v'].copy(), s['q'].copy(), s['w'].copy(),
+                         s['rotor_speeds'].copy())
+
+    def wind_at(self, t: float) -> np.ndarray:
+        """The wind velocity at t, m/s (held over each ``WIND_STEP``)."""
+        return self._wind[min(int(t / WIND_STEP + 1e-9), len(self._wind) - 1)]
+
+    def hold(self, acceleration, duration: float) -> Hold:
+        """Fly the acceleration setpoint a (m/s², world frame) for ``duration`` s.
+
+        rotorpy gets ``cmd_acc = a - g`` (F/m, see the module docstring). A step counts as
+        saturated when a rotor speed that rotorpy's allocation asks for is outside
+        [``rotor_speed_min``, ``rotor_speed_max``] (it clips them).
+        """
+        control = {'cmd_acc': np.asarray(acceleration, dtype=float) - GRAVITY}
+        n = max(1, int(math.ceil(duration / self.step - 1e-9)))
+        h = duration / n
+        # rotorpy's RK45 starts with the whole step (and shortens it if its error test fails)
+        self._model.integrator_kwargs = {'method': 'RK45', 'first_step': h}
+        lo, hi = self.params['rotor_speed_min'], self.params['rotor_speed_max']
+        k_eta = self.params['k_eta']
+        peak, saturated = 0.0, 0.0
+        for _ in range(n):
+            self._state['wind'] = self.wind_at(self.t).copy()
+            wanted = self._model.get_cmd_motor_speeds(self._state, control)
+            if np.any(wanted < lo) or np.any(wanted > hi):
+                saturated += h
+            self._state = self._model.step(self._state, control, h)
+            self.t += h
+            peak = max(peak, float(k_eta * np.sum(self._state['rotor_speeds'] ** 2)))
+        return Hold(peak, saturated)
+
+
+# --- trajectories --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StepHover(Trajectory):
+    """Hover at ``before`` (m) until ``at`` (s), then at ``after``: a setpoint step."""
+
+    before: tuple = (0.0, 0.0, 0.0)
+    after: tuple = (1.0, 0.0, 0.5)
+    at: float = 1.0
+
+    def sample(self, t: float) -> ReferencePoint:
+        return ReferencePoint(np.array(self.after if t >= self.at else self.before,
+                                       dtype=float))
+
+
+def flat_output(trajectory: Trajectory, t: float) -> dict:
+    """Rotorpy's flat outputs of ``trajectory`` at t: x … x_ddddot (m, m/s … m/s⁴), yaw 0.
+
+    Jerk and snap of a helix are analytic (-ω² times velocity and acceleration, in the
+    plane); a setpoint has none.
+    """
+    point = trajectory.sample(t)
+    jerk, snap = np.zeros(3), np.zeros(3)
+    if isinstance(trajectory, Helix):
+        w2 = trajectory.omega ** 2
+        jerk = -w2 * (point.velocity - np.array((0.0, 0.0, trajectory.climb_rate)))
+        snap = -w2 * point.acceleration
+    return {'x': point.position, 'x_dot': point.velocity, 'x_ddot': point.acceleration,
+            'x_dddot': jerk, 'x_ddddot': snap, 'yaw': 0.0, 'yaw_dot': 0.0}
+
+
+# --- controllers ---------------------------------------------------------------------------
+
+@dataclass
+class Command:
+    """A controller's answer at t_k: the acceleration setpoint a (m/s², world frame).
+
+    ``lyapunov`` and ``saturated`` are the FTS laws' certificate (𝒱_k, and whether their
+    limit clipped the force); None for the others.
+    """
+
+    acceleration: np.ndarray
+    lyapunov: float | None = None
+    saturated: bool = False
+
+
+class Controller:
+    """Interface: ``start(dt, trajectory, vehicle)`` once, then ``command(k, state)`` per tick.
+
+    ``vehicle`` is the :class:`Quadrotor` flown (its ``mass``, ``max_thrust``, ``params``).
+    """
+
+    name = ''
+
+    def start(self, dt: float, trajectory: Trajectory, vehicle: Quadrotor) -> None:
+        self.dt, self.trajectory, self.mass = dt, trajectory, vehicle.mass
+
+    def command(self, k: int, state: QuadState) -> Command:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class PerSecondGains:
+    """FTS gains per second with κ scaled so that both loops keep their rate in seconds.
+
+        β = beta_rate · Δt,        κ = kappa_rate · Δt^(3 - 2/p)        (Δt in s)
+
+    β acts on b̃, whose size does not depend on Δt, so β ∝ Δt keeps its loop's rate
+    (docs/model.md). κ acts on l_k = Δt·λ_k (λ_k in m/s, eq. 16): 𝓛 of eq. (30) compares κ
+    with σ = (l_kᵀl_k)^(1-1/p) = Δt^(2-2/p) (λ_kᵀλ_k)^(1-1/p), so a κ ∝ Δt (the core's
+    ``kappa_rate``) leaves the l-loop's rate growing as Δt^-(2-2/p) when Δt shrinks
+    (×2.9 from 50 ms to 2 ms at p = 1.2). κ ∝ Δt^(3-2/p) keeps it. ``kappa_rate`` is in
+    (m/s)^(2-2/p)/s; the paper's κ = 0.009 at Δt = 0.01 s, p = 1.2 is kappa_rate = 4.18.
+    ``base`` holds the other settings (P, limits, ...). The same rule as the core's
+    ``beta_rate``/``kappa_rate`` (``core.laws.discrete_gains_of``), kept here as the study's
+    record of it.
+    """
+
+    beta_rate: float = 1.0
+    kappa_rate: float = 0.009 / 0.01 ** (3.0 - 2.0 / 1.2)
+    p: float = 1.2
+    base: ControllerSettings = field(default_factory=ControllerSettings)
+    #: κ ∝ Δt instead (the rule first tried, rejected by this study; docs/model.md)
+    linear_kappa: bool = False
+
+    def settings(self, dt: float) -> ControllerSettings:
+        """The ``ControllerSettings`` (raw β, κ) of these gains at the period Δt = ``dt``."""
+        exponent = 1.0 if self.linear_kappa else 3.0 - 2.0 / self.p
+        return self.base.changed({'beta': self.beta_rate * dt, 'beta_rate': 0.0,
+                                  'kappa': self.kappa_rate * dt ** exponent,
+                                  'kappa_rate': 0.0, 'p': self.p}, running=False)
+
+
+class FTSController(Controller):
+    """A law of ``core.laws`` (discrete or sampled continuous FTS): a = F/m + g.
+
+    ``settings`` is a ``ControllerSettings`` (its raw β, κ or its ``beta_rate``,
+    ``kappa_rate``) or a :class:`PerSecondGains`. The run's Δt and mass replace those of
+    the settings, rotorpy's gravity their gravity, and the vehicle's largest collective
+    thrust their ``max_thrust`` (if 0), so the law knows the thrust it can have.
+    """
+
+    def __init__(self, name: str, settings):
+        self.name, self.gains = name, settings
+
+    def start(self, dt, trajectory, vehicle):
+        super().start(dt, trajectory, vehicle)
+        settings = (self.gains.settings(dt) if isinstance(self.gains, PerSecondGains)
+                    else self.gains)
+        settings = settings.changed(
+            {'dt': dt, 'mass': vehicle.mass, 'gravity': list(GRAVITY),
+             'max_thrust': settings.max_thrust or vehicle.max_thrust}, running=False)
+        self.settings, self.law = settings, law_from(settings)
+
+    def command(self, k, state):
+        preview = self.trajectory.preview(k, self.dt, self.law.preview_points)
+        out = self.law.force(state.position, state.velocity, preview)
+        return Command(out.force / self.mass + GRAVITY, float(out.lyapunov),
+                       bool(out.saturated))
+
+
+class SE3Controller(Controller):
+    """rotorpy's ``SE3Control`` (Lee et al.), its default gains, on the full flat outputs.
+
+    Its ``cmd_acc`` output (F_des/m) is turned back into a = cmd_acc + g, so rotorpy's
+    ``cmd_acc`` path (the same attitude loop as SE3Control's own) flies it like the others.
+    """
+
+    name = 'SE3Control (rotorpy)'
+
+    def start(self, dt, trajectory, vehicle):
+        super().start(dt, trajectory, vehicle)
+        self.se3 = SE3Control(vehicle.params)
+
+    def command(self, k, state):
+        t = k * self.dt
+        out = self.se3.update(t, state.as_rotorpy(), flat_output(self.trajectory, t))
+        return Command(np.asarray(out['cmd_acc'], dtype=float) + GRAVITY)
+
+
+@dataclass(frozen=True)
+class CascadeGains:
+    """Gains of :class:`CascadeController`: PX4 v1.14's multicopter defaults (1/s, 1/s², …).
+
+    ``position`` MPC_XY_P / MPC_Z_P (1/s); ``velocity_p``, ``velocity_i``, ``velocity_d``
+    MPC_{XY,Z}_VEL_{P,I,D}_ACC (1/s, 1/s², 1); ``integral_limit`` (m/s²) bounds the integral
+    term; ``max_tilt`` (deg) MPC_TILTMAX_AIR.
+    """
+
+    position: tuple = (0.95, 0.95, 1.0)
+    velocity_p: tuple = (1.8, 1.8, 4.0)
+    velocity_i: tuple = (0.4, 0.4, 2.0)
+    velocity_d: tuple = (0.2, 0.2, 0.0)
+    integral_limit: float = 3.0
+    max_tilt: float = 45.0
+
+
+class CascadeController(Controller):
+    """A PX4-style cascade: P on position, PID on velocity, acceleration out.
+
+        v_sp = K_p (b_d - b) + v_d
+        a    = K_vp (v_sp - v) + K_vi ∫(v_sp - v) dt - K_vd (v_k - v_{k-1})/Δt + a_d
+
+    (PX4's ``PositionControl``: D on the measured velocity's derivative, the integral
+    clamped), then the tilt limit of ``core.laws.Limits`` on F = m (a - g), as PX4 limits
+    the tilt of its thrust setpoint.
+    """
+
+    name = 'PX4-style P/PID cascade'
+
+    def __init__(self, gains: CascadeGains | None = None):
+        self.gains = gains or CascadeGains()
+
+    def start(self, dt, trajectory, vehicle):
+        super().start(dt, trajectory, vehicle)
+        self.integral, self.previous = np.zeros(3), None
+        self.limits = Limits(0.0, self.gains.max_tilt)
+
+    def command(self, k, state):
+        g = self.gains
+        point = self.trajectory.sample(k * self.dt)
+        velocity_setpoint = np.multiply(g.position, point.position - state.position) \
+            + point.velocity
+        velocity_error = velocity_setpoint - state.velocity
+        self.integral = np.clip(self.integral + np.multiply(g.velocity_i, velocity_error)
+                                * self.dt, -g.integral_limit, g.integral_limit)
+        rate = (np.zeros(3) if self.previous is None
+                else (state.velocity - self.previous) / self.dt)
+        self.previous = state.velocity
+        a = (np.multiply(g.velocity_p, velocity_error) + self.integral
+             - np.multiply(g.velocity_d, rate) + point.acceleration)
+        force, saturated = self.limits.apply(self.mass * (a - GRAVITY), GRAVITY)
+        return Command(force / self.mass + GRAVITY, None, bool(saturated))
+
+
+# --- cases and the flight loop -------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Case:
+    """A scenario on the quadrotor.
+
+    Attributes
+    ----------
+    name : str
+    trajectory : Trajectory
+    t_final : float
+        s.
+    initial_position : tuple
+        b_0, m (level, at rest, rotors at hover speed).
+    wind : Wind
+    transient : float
+        s; the errors are taken over t ≥ transient (default: the second half).
+    """
+
+    name: str
+    trajectory: Trajectory
+    t_final: float = 10.0
+    initial_position: tuple = (1.0, 0.0, 0.0)
+    wind: Wind = field(default_factory=Wind)
+    transient: float | None = None
+
+    @property
+    def settled_from(self) -> float:
+        return self.t_final / 2.0 if self.transient is None else self.transient
+
+
+#: rotorpy's Dryden σ parameter of the gust case. It is not the gusts' standard deviation:
+#: rotorpy drives its Tustin filter with unit uniform noise at every step, unscaled by the step,
+#: so at its default 2 ms σ = 1 gives gusts of about 5 mm/s; these σ give 0.5-1.2 m/s
+#: horizontally (docs/comparison.md states what a run measured).
+DRYDEN_SIGMA = (200.0, 200.0, 50.0)
+#: The paper's helix (Sec. V) unscaled: on the hummingbird it asks for 5.9 m/s² sideways
+#: (31° of tilt) and 5.7 N of its 50 N, so it needs no scaling.
+PAPER_HELIX = Helix()
+CASES = {
+    'helix': Case('helix', PAPER_HELIX),
+    'hover_step': Case('hover_step', StepHover((0.0, 0.0, 0.0), (1.0, 0.0, 0.5), 1.0),
+                       initial_position=(0.0, 0.0, 0.0)),
+    'helix_wind': Case('helix_wind', PAPER_HELIX, wind=Wind('constant', (2.0, 0.0, 0.0))),
+    'helix_dryden': Case('helix_dryden', PAPER_HELIX,
+                         wind=Wind('dryden', (0.0, 0.0, 0.0), DRYDEN_SIGMA, 2.0, seed=1)),
+}
+
+
+@dataclass
+class Flight:
+    """One closed-loop flight: figures of merit and the signals at the controller's ticks.
+
+    Attributes
+    ----------
+    controller, case : str
+    dt : float
+        Δt, s.
+    rms_error, max_error : float or None
+        RMS and max ‖b̃_k‖ over t_k ≥ the case's transient, m; None if it diverged first.
+    max_thrust : float
+        Largest commanded thrust m‖a_k - g‖, N.
+    max_rotor_thrust : float
+        Largest collective thrust of the rotors, N.
+    time_saturated : float
+        Time during which rotorpy clipped a rotor speed command, s.
+    diverged : bool
+        Stopped early: ‖b̃‖ > ``LOST_ERROR``, speed > ``LOST_SPEED``, or a non-finite force.
+    reason : str
+    dv_max : float or None
+        ΔV_max of eq. (35) from the FTS law's 𝒱_k (0 if it never rose); None for the others.
+    series : dict
+        ``t``, ``position``, ``desired``, ``thrust``, ``lyapunov`` (ticks 0 … K).
+    """
+
+    controller: str
+    case: str
+    dt: float
+    rms_error: float | None
+    max_error: float | None
+    max_thrust: float
+    max_rotor_thrust: float
+    time_saturated: float
+    diverged: bool
+    reason: str
+    dv_max: float | None
+    series: dict = field(default_factory=dict, repr=False)
+
+    def summary(self) -> dict:
+        """JSON-ready, without the series."""
+        return {k: v for k, v in self.__dict__.items() if k != 'series'}
+
+
+def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbird',
+        step: float = 0.002) -> Flight:
+    """Fly ``controller`` on rotorpy's ``vehicle`` through ``case`` at the period Δt = ``dt``.
+
+    At every tick t_k = kΔt, k = 0 … round(t_final/Δt), the controller reads the true
+    position and velocity and answers an acceleration setpoint, held until t_{k+1}.
+    """
+    quad = Quadrotor(vehicle, step, case.wind, case.t_final, case.initial_position)
+    controller.start(dt, case.trajectory, quad)
+    n = steps_for(case.t_final, dt)
+    t_, pos, des, thrust, lyap, err = [], [], [], [], [], []
+    rotor_peak, saturated, diverged, reason = 0.0, 0.0, False, ''
+    for k in range(n + 1):
+        state = quad.state
+        desired = case.trajectory.sample(k * dt).position
+        error = float(norm(state.position - desired))
+        if (error > LOST_ERROR or float(norm(state.velocity)) > LOST_SPEED
+                or not np.isfinite(state.position).all()):
+            diverged, reason = True, (f't = {k * dt:.3f} s: ‖b̃‖ = {error:.3g} m, speed '
+                                      f'{float(norm(state.velocity)):.3g} m/s')
+            break
+        try:
+            command = controller.command(k, state)
+        except InvalidStateError as exc:
+            diverged, reason = True, f't = {k * dt:.3f} s: {exc}'
+            break
+        t_.append(k * dt)
+        pos.append(state.position)
+        des.append(desired)
+        err.append(error)
+        thrust.append(quad.mass * float(norm(command.acceleration - GRAVITY)))
+        lyap.append(np.nan if command.lyapunov is None else command.lyapunov)
+        if k == n:
+            break
+        held = quad.hold(command.acceleration, dt)
+        rotor_peak = max(rotor_peak, held.max_rotor_thrust)
+        saturated += held.time_saturated
+    t_, err, lyap = np.array(t_), np.array(err), np.array(lyap)
+    after = t_ >= case.settled_from - 1e-9
+    rms = max_e = None
+    if not diverged and after.any():
+        rms, max_e = float(np.sqrt(np.mean(err[after] ** 2))), float(err[after].max())
+    dv_max = None
+    if isinstance(controller, FTSController) and len(lyap):
+        position_error = np.array(pos) - np.array(des)
+        metrics, _ = metrics_of(t_, lyap, position_error, position_error)
+        dv_max = float(metrics.dv_max)
+    return Flight(controller.name, case.name, dt, rms, max_e,
+                  float(max(thrust)) if thrust else float('nan'), rotor_peak, saturated,
+                  diverged, reason, dv_max,
+                  {'t': t_, 'position': np.array(pos), 'desired': np.array(des),
+                   'thrust': np.array(thrust), 'lyapunov': lyap, 'error': err})
+
+
+#: The FTS gains chosen for rotorpy's hummingbird (docs/comparison.md): the paper's β, κ at
+#: its Δt = 0.01 s, carried to every Δt by :class:`PerSecondGains`.
+FTS_GAINS = PerSecondGains()
+
+
+def controllers(names=None) -> list[Controller]:
+    """Fresh controllers of the comparison (each keeps state over a flight), by ``CONTROLLERS``.
+
+    ``names`` picks some of them (all by default).
+    """
+    made = {name: make() for name, make in CONTROLLERS.items() if names is None or
+            name in names}
+    for name, controller in made.items():
+        controller.name = name
+    return list(made.values())
+
+
+#: The controllers compared, by name: how to make a fresh one.
+CONTROLLERS = {
+    'discrete FTS, per-second gains': lambda: FTSController('', FTS_GAINS),
+    'discrete FTS, kappa_rate 0.9': lambda: FTSController(
+        '', PerSecondGains(1.0, 0.9, linear_kappa=True)),
+    'discrete FTS, kappa_rate 0.45': lambda: FTSController(
+        '', PerSecondGains(0.5, 0.45, linear_kappa=True)),
+    'discrete FTS, paper β κ': lambda: FTSController('', ControllerSettings()),
+    'sampled continuous FTS': lambda: FTSController(
+        '', ControllerSettings(scheme='continuous')),
+    'SE3Control (rotorpy)': SE3Controller,
+    'PX4-style P/PID cascade': CascadeController,
+}
