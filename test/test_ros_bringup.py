@@ -1,0 +1,57 @@
+"""dftc_bringup: two vehicles live until one Ctrl-C, supervised, nothing left behind."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import wait_until
+from nav_msgs.msg import Odometry
+
+pytestmark = pytest.mark.ros
+
+
+def pids(pattern: str) -> list[int]:
+    done = subprocess.run(['pgrep', '-f', pattern], capture_output=True, text=True)
+    return [int(p) for p in done.stdout.split()]
+
+
+def test_two_vehicles_fly_until_one_ctrl_c_and_a_dead_node_comes_back(tmp_path, probe,
+                                                                        fault_matrix):
+    tag = f'b{os.getpid()}'
+    one, two = f'{tag}_uav1', f'{tag}_uav2'
+    bringup = subprocess.Popen(
+        [sys.executable, '-m', 'dftc_ros.sim.bringup', '--namespace', one, '--namespace', two,
+         '--set', 'fts_controller:beta:=0.02', '--logs', str(tmp_path / 'logs'),
+         '--record', str(tmp_path / 'live')], stderr=subprocess.PIPE, text=True,
+        env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    boxes = {ns: probe.collect(Odometry, f'/{ns}/odom')[1] for ns in (one, two)}
+    controller = f'fts_controller --ros-args .*__ns:=/{one} '
+    try:
+        for ns, box in boxes.items():
+            wait_until(lambda box=box: len(box) > 20, 30, f'odometry of {ns}')
+        first = wait_until(lambda: pids(controller), 10, 'the controller process')
+        killed = time.monotonic()
+        os.kill(first[0], signal.SIGKILL)           # supervised: it is started again
+        wait_until(lambda: [p for p in pids(controller) if p not in first], 10,
+                   'the controller started again')
+        back = time.monotonic() - killed
+        count = len(boxes[two])
+        wait_until(lambda: len(boxes[two]) > count + 20, 10, 'the other vehicle flying on')
+    finally:
+        bringup.send_signal(signal.SIGINT)
+        try:
+            _, err = bringup.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            bringup.kill()
+            raise
+    assert bringup.returncode == 0, err
+    assert f'up: 6 nodes (/{one}, /{two})' in err and 'starting it again (1/3)' in err, err
+    assert 'bag closed' in err and (tmp_path / 'live' / 'bag' / 'metadata.yaml').exists()
+    time.sleep(0.3)
+    assert pids(f'__ns:=/{tag}_') == [], 'nodes left behind'
+    fault_matrix.add('process', 'dftc_bringup: a controller of two vehicles killed (-9)', back,
+                     'started again by the supervisor, the other vehicle flies on; one Ctrl-C '
+                     'stops all six nodes and closes the bag, nothing left behind')
