@@ -282,20 +282,23 @@ def test_a_failed_run_in_a_reused_out_leaves_no_older_results(tmp_path, fault_ma
 
 
 def test_a_stalled_recorder_ends_the_run_counting_the_lost_samples(tmp_path, fault_matrix):
-    out = tmp_path / 'out'
-    process = sim(out, '--quiet')
-    try:
-        running(process, out)
-        process.send_signal(signal.SIGSTOP)  # the recorder is a thread of dftc_sim
-        time.sleep(4.0)                      # the loop runs on, > 1000 samples at 300+ steps/s
-        resumed = time.monotonic()
-        process.send_signal(signal.SIGCONT)
-        err = finish(process)
-        elapsed = time.monotonic() - resumed
-    finally:
-        if process.poll() is None:
+    for stop in (4.0, 10.0):                 # a loaded machine may loop slower: stop longer
+        out = tmp_path / f'out{stop:g}'
+        process = sim(out, '--quiet')
+        try:
+            running(process, out)
+            process.send_signal(signal.SIGSTOP)  # the recorder is a thread of dftc_sim
+            time.sleep(stop)                     # the loop runs on, > 1000 samples at 300+/s
+            resumed = time.monotonic()
             process.send_signal(signal.SIGCONT)
-            process.kill()
+            err = finish(process)
+            elapsed = time.monotonic() - resumed
+        finally:
+            if process.poll() is None:
+                process.send_signal(signal.SIGCONT)
+                process.kill()
+        if process.returncode != 0:          # 0: the loop never outran the 1000-deep queues
+            break
     assert process.returncode == 1, err
     line = error_line(err)
     assert 'the recorder lost samples' in line, line

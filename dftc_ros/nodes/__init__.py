@@ -6,12 +6,14 @@ instead of a KeyboardInterrupt traceback out of some import; ``ros.runner.run_no
 it so until ``rclpy.init`` installs rclpy's handlers.
 """
 
-import os as _os
-import signal as _signal
+# Only built-in modules here, which load in microseconds (``signal`` would first build its
+# enums: a SIGINT in that time was a traceback); ``_signal.signal`` raises off the main thread.
+import _signal
 import sys as _sys
-import threading as _threading
 
-if (_os.path.basename(_sys.argv[0] if _sys.argv else '') in
-        ('lgvi_plant', 'fts_controller', 'trajectory_publisher')
-        and _threading.current_thread() is _threading.main_thread()):
-    _signal.signal(_signal.SIGINT, _signal.SIG_DFL)
+if (_sys.argv and _sys.argv[0].rsplit('/', 1)[-1] in
+        ('lgvi_plant', 'fts_controller', 'trajectory_publisher')):
+    try:
+        _signal.signal(_signal.SIGINT, _signal.SIG_DFL)
+    except ValueError:      # not the main thread: leave the signals to that thread's owner
+        pass
