@@ -155,10 +155,13 @@ def run(quick: bool):
 
     from dftc_ros.sim.domain import free_domain_id
     result = fly(6.0 if quick else 12.0, 100.0, 0.002, 0.05, 0.1, 0.5, free_domain_id())
-    return [Figure('external_odometry_hover_error', result['hover_error_m'] * 100, 2.0, 'cm',
-                   'lower', f'hover error after {result["seconds"]:.0f} s',
-                   'target 2 cm', '≤ 2 cm after 10 s, forces for ≥ 95 % of ticks, all finite',
-                   COMMAND, result)]
+    return [Figure('external_odometry_hover_error', result['hover_error_m'] * 100,
+                   result['start_offset_m'] * 100, 'cm', 'lower',
+                   f'timer sampling: hover error after {result["seconds"]:.0f} s on a lagged, '
+                   'draggy vehicle with 100 Hz wall-clock odometry',
+                   'the error at the start (the same run)',
+                   '≤ 2 cm after 10 s, forces for ≥ 95 % of ticks, all finite',
+                   'bash .ci/dev bench --only external_odometry', result)]
 
 
 def main(argv=None) -> int:

@@ -567,3 +567,23 @@ def test_accel_setpoint_is_the_force_as_an_acceleration(bench):
     expected = force / 4.0 + (0.0, 0.0, 9.81)              # a = F/m + g (paper: +g e3)
     assert [accel.vector.x, accel.vector.y, accel.vector.z] == pytest.approx(expected.tolist(),
                                                                              rel=1e-15)
+
+
+def test_use_sim_time_switched_on_live_does_not_disable_the_watchdog(bench, fault_matrix):
+    # the last test of the module: it leaves the controller on a clock that never moves
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    client = AsyncParameterClient(bench.probe.node, 'fts_controller')
+    assert client.wait_for_services(10.0)
+    future = client.set_parameters([Parameter('use_sim_time', value=True)])
+    wait_until(future.done, 10, 'the parameter set')
+    assert future.result().results[0].successful
+    bench.step()                      # no /clock: from here the node clock stands still
+    seen = len(bench.statuses())
+    stopped = time.monotonic()
+    status = bench.wait_status(DiagnosticStatus.ERROR, 'stale odometry', seen)
+    detected = time.monotonic() - stopped
+    assert 'on the steady clock' in status.message
+    fault_matrix.add('timing', 'use_sim_time switched on live (no /clock), then odometry '
+                     'stops', detected, 'ERROR "stale odometry ... on the steady clock"; '
+                     'failsafe hold')

@@ -147,10 +147,11 @@ class Limits:
         if np.any(thrust_limit > 0.0):
             f = norm(force)
             over = (thrust_limit > 0.0) & (f > thrust_limit)
-            with np.errstate(divide='ignore', invalid='ignore'):
-                scaled = force * (thrust_limit / f)[..., None]
-            force = np.where(over[..., None], scaled, force)
-            saturated = saturated | over
+            if np.any(over):                # else nothing to scale (the usual case)
+                with np.errstate(divide='ignore', invalid='ignore'):
+                    scaled = force * (thrust_limit / f)[..., None]
+                force = np.where(over[..., None], scaled, force)
+                saturated = saturated | over
         return force, saturated
 
 

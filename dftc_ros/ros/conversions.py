@@ -53,9 +53,11 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     Uses v' = v + w t + u × t with u = (x, y, z), t = 2 u × v, so the identity quaternion
     returns v bit for bit.
     """
-    u, w = q[:3], q[3]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    x, y, z, w = (float(c) for c in q)       # on floats: np.cross costs 40 µs a call
+    vx, vy, vz = (float(c) for c in v)
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return np.array((vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz),
+                     vz + w * tz + (x * ty - y * tx)))
 
 
 def unit_quaternion(orientation) -> np.ndarray:
