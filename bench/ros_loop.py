@@ -24,10 +24,12 @@ records five (odom, force_setpoint, certificate, /clock, reference), in four Pyt
 processes. What a step costs (py-spy, perf, in-process timing): each rclpy wake-up 120-190 µs
 of CPU (rebuilding the wait set in Python, about half, and rmw_fastrtps's wait with a futex
 sleep, the other half), each delivery to a reader the writer's and the reader's Fast DDS
-work; the nodes' own Python (screening, law, certificate, report) is about 50 µs. Done:
-/clock every 10th step, CDR decoding by rosbags instead of rclpy's message objects, a
-recorder that drains every 5 ms, no timeout timer per wait, gc.freeze(): 583 -> ~1040
-steps/s (0.28 -> 0.51). Not done: a wait set kept between waits (rclpy has no public API for
+work; the controller's own work per sample was about 50 µs before the redesign of issue 9
+and is 150-200 µs since (the law in numpy over (..., 3) arrays, about 40 µs instead of 1.5;
+its checks and monitor; a third publication, accel_setpoint), which took the loop from
+~1040 to ~680 steps/s. Done: /clock every 10th step, CDR decoding by rosbags instead of
+rclpy's message objects, a recorder that drains every 5 ms, no timeout timer per wait,
+gc.freeze(): 583 -> ~1040 steps/s (0.28 -> 0.51) before the redesign. Not done: a wait set kept between waits (rclpy has no public API for
 it; about 10 % by the figures above), a best-effort recorder (risks a lost sample).
 
 Run alone: ``python bench/ros_loop.py [--quick]`` prints the figures as JSON; ``--one`` one
