@@ -29,8 +29,9 @@ and is 150-200 µs since (the law in numpy over (..., 3) arrays, about 40 µs in
 its checks and monitor; a third publication, accel_setpoint), which took the loop from
 ~1040 to ~680 steps/s. Done: /clock every 10th step, CDR decoding by rosbags instead of
 rclpy's message objects, a recorder that drains every 5 ms, no timeout timer per wait,
-gc.freeze(): 583 -> ~1040 steps/s (0.28 -> 0.51) before the redesign. Not done: a wait set kept between waits (rclpy has no public API for
-it; about 10 % by the figures above), a best-effort recorder (risks a lost sample).
+gc.freeze(): 583 -> ~1040 steps/s (0.28 -> 0.51) before the redesign. Not done: a wait set
+kept between waits (rclpy has no public API for it; about 10 % by the figures above), a
+best-effort recorder (risks a lost sample).
 
 Run alone: ``python bench/ros_loop.py [--quick]`` prints the figures as JSON; ``--one`` one
 loop run, ``--table1`` one Table I run.
