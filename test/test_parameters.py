@@ -135,3 +135,15 @@ def test_integer_for_a_double_becomes_that_double():
     assert name.value == 'discrete'
     clock, = as_declared_types(PlantSettings.table, [param('clock_decimation', 10)])
     assert clock.type_ == Parameter.Type.INTEGER  # an integer parameter stays one
+
+
+def test_a_number_written_as_text_for_a_double_becomes_that_double():
+    # ros2 param set /fts_controller max_thrust 1e6 sends the string '1e6' (YAML 1.1)
+    table = ControllerSettings.table
+    thrust, bad, inf, frame = as_declared_types(table, [
+        param('max_thrust', '1e6'), param('beta', 'fast'), param('kappa', 'inf'),
+        param('world_frame', '12')])
+    assert (thrust.type_, thrust.value) == (Parameter.Type.DOUBLE, 1e6)
+    assert (bad.type_, bad.value) == (Parameter.Type.STRING, 'fast')     # refused later
+    assert inf.type_ == Parameter.Type.STRING                            # not finite: refused
+    assert (frame.type_, frame.value) == (Parameter.Type.STRING, '12')   # a string parameter

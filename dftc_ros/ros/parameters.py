@@ -25,6 +25,7 @@ like a typo of a parameter of ours (``core.params.wildcard_typo``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import yaml
@@ -263,22 +264,36 @@ def _ros_value(spec: ParamSpec, value):
 
 
 def as_declared_types(table: dict[str, ParamSpec], params: list) -> list:
-    """Pre-set callback: integers sent for double parameters become those doubles.
+    """Pre-set callback: an integer, or a number written as text, sent for a double is that double.
 
-    ``ros2 param set /fts_controller beta 1`` sends an integer; the declared type is double,
-    which rclpy would refuse with "Wrong parameter type".
+    ``ros2 param set /fts_controller beta 1`` sends an integer, and ``... beta 1e6`` the
+    string '1e6' (YAML 1.1 reads a float only with a dot, ``1.0e6``); the declared type is
+    double, which rclpy would refuse with "Wrong parameter type". Text that is not a number
+    is left as it is, and refused with the table's reason.
     """
     converted = []
     for param in params:
         spec = table.get(param.name)
         if spec is not None and spec.kind == DOUBLE and param.type_ == Parameter.Type.INTEGER:
             param = Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+        elif (spec is not None and spec.kind == DOUBLE
+              and param.type_ == Parameter.Type.STRING and _number(param.value) is not None):
+            param = Parameter(param.name, Parameter.Type.DOUBLE, _number(param.value))
         elif (spec is not None and spec.kind == DOUBLE_ARRAY
               and param.type_ == Parameter.Type.INTEGER_ARRAY):
             param = Parameter(param.name, Parameter.Type.DOUBLE_ARRAY,
                               [float(v) for v in param.value])
         converted.append(param)
     return converted
+
+
+def _number(text: str) -> float | None:
+    """The float that ``text`` spells ('1e6', ' 2.5 '), or None (also for nan and inf)."""
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
 
 
 def changed_settings(settings, params, build=None):
