@@ -93,7 +93,15 @@ def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, off
     node.create_subscription(Vector3Stamped, 'accel_setpoint', on_accel, qos.CONTROL)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    done = threading.Event()
+
+    def spin():                       # bounded waits: it ends when asked, whatever rclpy does
+        while not done.is_set() and context.ok():
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except Exception:         # noqa: BLE001 - a shutdown race ends the thread
+                break
+    spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
     try:
         deadline = time.monotonic() + 30.0
@@ -139,10 +147,12 @@ def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, off
                 'lag_s': lag, 'drag_per_s': drag, 'start_offset_m': offset,
                 'accel_setpoints': len(accels)}
     finally:
+        done.set()
+        spinner.join(5.0)
+        controller.terminate()
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         context.try_shutdown()
-        controller.terminate()
         try:
             controller.wait(5.0)
         except subprocess.TimeoutExpired:

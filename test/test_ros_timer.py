@@ -109,3 +109,38 @@ def test_timer_sampling_refuses_odometry_from_another_clock(launch, probe):
                         'the refusal')[0]
     assert status.level == DiagnosticStatus.ERROR and 'use_sim_time' in status.message
     assert not forces                          # nothing predicted across 1.8e9 s
+
+
+def test_our_trajectory_publisher_on_wall_time_feeds_a_timer_controller(launch, probe):
+    # a vehicle held at the hover point, on the wall clock: the force is about the hover force
+    from std_srvs.srv import Trigger
+    ns = '/walltime'
+    launch('trajectory_publisher', '-r', f'__ns:={ns}', '-p', 'type:=hover',
+           '-p', 'centre:=[0.0, 0.0, 1.0]')
+    launch('fts_controller', '-r', f'__ns:={ns}', '-p', 'sampling:=timer')
+    node = probe.node
+    odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
+    ref_sub, refs = probe.collect(MultiDOFJointTrajectory, f'{ns}/reference')
+    force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    wait_until(lambda: odom_pub.get_subscription_count(), 20, 'the controller to match')
+    probe.matched(ref_sub, force_sub)
+    wait_until(lambda: refs, 10, 'a reference window')
+    start = cv.from_time(refs[-1].header.stamp)
+    assert abs(start - time.time_ns()) < 5 * 10**9      # stamped on the node (wall) clock
+    state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    for _ in range(60):                                  # 30 Hz odometry, wall stamps
+        odom_pub.publish(cv.state_to_odometry(state, time.time_ns(), 'odom', 'base_link'))
+        time.sleep(1 / 30)
+    wait_until(lambda: len(forces) > 20, 10, 'forces from the wall-time reference')
+    # about -m g in ENU: the held "vehicle" ignores the force that the prediction to each tick
+    # assumes, so the force wanders about the hover force, but the reference is the one used
+    for force in list(forces)[-10:]:
+        assert cv.wrench_to_force(force).tolist() == pytest.approx((0.0, 0.0, 39.24), abs=8.0)
+    client = node.create_client(Trigger, f'{ns}/trajectory_publisher/start')
+    assert client.wait_for_service(10.0)
+    count = len(refs)
+    future = client.call_async(Trigger.Request())
+    wait_until(future.done, 10, 'the ~/start answer')
+    assert future.result().success and 'trajectory started at' in future.result().message
+    wait_until(lambda: len(refs) > count, 10, 'a window after ~/start')
+    assert cv.from_time(refs[-1].header.stamp) > start  # t = 0 moved to now

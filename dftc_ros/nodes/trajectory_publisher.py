@@ -11,13 +11,17 @@ re-sending a sample because nobody answered) or goes back (a plant's ``~/reset``
 re-publishes the window, so a lost first window cannot stall the loop and a restarted run
 finds its reference.
 
-Which time indexes the reference: with ``use_sim_time`` true, the /clock. With
-``use_sim_time`` false (rclpy's default) a wall timer at 1/Δt, with t = 0 at start-up, until
-a /clock is heard; from then on the /clock, as with use_sim_time, so that the three nodes
+Which time indexes the reference: with ``use_sim_time`` true, the /clock (t = 0 of the
+trajectory at the simulation's t = 0). With ``use_sim_time`` false (rclpy's default) a wall
+timer at 1/Δt, the trajectory's t = 0 at start-up and its windows stamped on the node clock
+from then (``header.stamp`` the window's start, ``time_from_start`` each point's offset), so a
+controller on wall time (``sampling: timer``) reads them as they are; until a /clock is heard;
+from then on the /clock, as with use_sim_time, so that the three nodes
 started with no parameters at all fly: the plant stamps odometry with its simulation time
 and publishes it on /clock, and the controller looks the reference up by that stamp. (The
-node's own clock, and so ``use_sim_time``, stays as given.) Changing a trajectory parameter
-at run time switches the trajectory at once.
+node's own clock, and so ``use_sim_time``, stays as given.) ``~/start`` (std_srvs/Trigger)
+starts the trajectory again from its t = 0, now. Changing a trajectory parameter at run time
+switches the trajectory at once.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import sys
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from dftc_ros.core.errors import DftcError
@@ -60,6 +65,12 @@ class TrajectoryPublisherNode(Node):
         self.clock_sub = self.create_subscription(ClockMsg, '/clock', self.on_clock, qos.CLOCK)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.start = self.wall.now()
+        # t = 0 of the trajectory: on wall time the node clock's time at start-up (so the
+        # windows carry the node clock's stamps, as any consumer reads them); on /clock the
+        # sample 0 of the simulation; ~/start moves it to now
+        self.anchor_ns = self.get_clock().now().nanoseconds
+        self.anchor_k = 0
+        self.start_srv = self.create_service(Trigger, '~/start', self.on_start)
         self.timer = None
         if not self.follows_clock:
             self.timer = self.create_timer(self.settings.dt, self.on_timer, clock=self.wall)
@@ -87,6 +98,22 @@ class TrajectoryPublisherNode(Node):
                 'instead of wall time since start-up')
         self.tick(k)
 
+    def on_start(self, request, response):
+        """~/start: the trajectory starts again from its t = 0, now, on the node clock."""
+        if self.follows_clock:
+            self.anchor_k = self.last_k or 0
+            now = f'sim time {sample_stamp(self.anchor_k, self.dt_ns) * 1e-9:.3f} s'
+        else:
+            self.start = self.wall.now()
+            self.anchor_ns = self.get_clock().now().nanoseconds
+            now = f'{self.anchor_ns * 1e-9:.3f} s'
+        self.last_k, self.gap, self.window = None, 1, None
+        response.success, response.message = True, f'trajectory started at {now}'
+        self.get_logger().info(response.message)
+        if self.follows_clock:
+            self.tick(self.anchor_k)
+        return response
+
     def on_clock_check(self):
         """Once, CLOCK_PATIENCE s after start-up: say so if no /clock came on use_sim_time."""
         self.clock_check.cancel()
@@ -111,6 +138,8 @@ class TrajectoryPublisherNode(Node):
                     f'preview_points = {n}: the controller will wait for references; raise '
                     f'preview_points above {self.gap + 3}', throttle_duration_sec=10.0)
         went_back = self.last_k is not None and k < self.last_k
+        if went_back and self.follows_clock:
+            self.anchor_k = 0                  # the simulation restarted: so does its t = 0
         if (self.window is None or k == self.last_k or went_back or k < self.window[0]
                 or self.window[1] - k < max(3, n // 2, self.gap + 3)):
             self.publish_from(k)
@@ -119,10 +148,15 @@ class TrajectoryPublisherNode(Node):
     def publish_from(self, k: int):
         """Publish the window t_k ... t_{k+n-1}."""
         n = self.settings.preview_points
-        preview = self.trajectory.preview(k, self.settings.dt, n)
+        if self.follows_clock:       # stamps: the simulation's t_k; b_d at t_k - t_start
+            preview = self.trajectory.preview(k - self.anchor_k, self.settings.dt, n)
+            stamp = sample_stamp(k, self.dt_ns)
+        else:                        # stamps: the node clock's, from the start time
+            preview = self.trajectory.preview(k, self.settings.dt, n)
+            stamp = self.anchor_ns + sample_stamp(k, self.dt_ns)
         # the CDR bytes, built by dftc_ros.ros.wire at a third of rclpy's cost
         self.pub.publish(wire.preview_to_trajectory_cdr(
-            preview, sample_stamp(k, self.dt_ns), self.dt_ns, self.settings.world_frame))
+            preview, stamp, self.dt_ns, self.settings.world_frame))
         self.window = (k, k + n)
 
     def on_pre_set_parameters(self, params):
