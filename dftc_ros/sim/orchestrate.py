@@ -194,7 +194,7 @@ class Progress:
 
 def recorded_topics(namespace: str):
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import WrenchStamped
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from nav_msgs.msg import Odometry
     from rcl_interfaces.msg import Log
     from rosgraph_msgs.msg import Clock
@@ -210,7 +210,8 @@ def recorded_topics(namespace: str):
             Topic(f'{ns}/certificate', 'std_msgs/msg/Float64MultiArray', Float64MultiArray),
             Topic(f'{ns}/clock' if ns else '/clock', 'rosgraph_msgs/msg/Clock', Clock),
             Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', DiagnosticArray),
-            Topic('/rosout', 'rcl_interfaces/msg/Log', Log)]
+            Topic('/rosout', 'rcl_interfaces/msg/Log', Log),
+            Topic(f'{ns}/accel_setpoint', 'geometry_msgs/msg/Vector3Stamped', Vector3Stamped)]
 
 
 def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,

@@ -30,6 +30,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 from dftc_ros.core.errors import PreviewError
@@ -40,6 +48,29 @@ from dftc_ros.ros import wire
 from dftc_ros.sim import RunFailedError
 
 TYPESTORE = wire.TYPESTORE
+#: metadata.yaml's ros_distro: the distribution whose rclpy recorded the bag.
+ROS_DISTRO = 'jazzy'
+#: rclpy's infinite Duration as rosbag2 writes it into metadata.yaml.
+INFINITE = QosTime(9223372036, 854775807)
+#: Topics whose repeats of one stamp are re-sends of one sample (the lockstep plant's
+#: heartbeat and re-sends, and the controller's repeated answers): one is recorded.
+ONE_PER_STAMP = ('odom', 'force_setpoint', 'accel_setpoint', 'certificate')
+
+
+def offered_qos(topic_name: str) -> list[Qos]:
+    """The QoS the topic's publisher offers (dftc_ros.ros.qos), as rosbag2 records it."""
+    from dftc_ros.ros import qos as profiles
+    base = topic_name.rsplit('/', 1)[-1]
+    profile = {'clock': profiles.CLOCK, 'diagnostics': profiles.DIAGNOSTICS}.get(
+        base, profiles.CONTROL)
+    if base == 'rosout':             # rclpy's /rosout: reliable, transient local, 1000 deep
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        profile = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return [Qos(QosHistory.__members__[profile.history.name], profile.depth,
+                QosReliability.__members__[profile.reliability.name],
+                QosDurability.__members__[profile.durability.name], INFINITE, INFINITE,
+                QosLiveliness.__members__[profile.liveliness.name], INFINITE, False)]
 
 
 @dataclass(frozen=True)
@@ -49,6 +80,16 @@ class Topic:
     name: str
     msgtype: str
     cls: type
+
+
+def sample_key(msgtype: str, data) -> int | float | None:
+    """What tells one sample from the next: the header stamp, or the certificate's t."""
+    try:
+        if msgtype == 'std_msgs/msg/Float64MultiArray':
+            return float(wire.decode(data, msgtype).data[0])
+        return header_stamp_ns(data)
+    except Exception:                   # noqa: BLE001 - unreadable: keep it, as it came
+        return None
 
 
 def header_stamp_ns(data) -> int:
@@ -71,15 +112,24 @@ class BagRecorder:
         self.on_message = on_message
         self.subscriptions = []       # (subscription, its record callback)
         for topic in topics:
-            connection = self.writer.add_connection(topic.name, topic.msgtype,
-                                                    typestore=TYPESTORE)
+            connection = self.writer.add_connection(
+                topic.name, topic.msgtype, typestore=TYPESTORE,
+                offered_qos_profiles=offered_qos(topic.name))
             self.counts[topic.name] = 0
             record = self._callback(topic, connection)
             self.subscriptions.append((node.create_subscription(
                 topic.cls, topic.name, record, qos(topic), raw=True), record))
 
     def _callback(self, topic, connection):
+        one_per_stamp = topic.name.rsplit('/', 1)[-1] in ONE_PER_STAMP
+        last = [None]                   # the stamp (or t) of the last sample recorded
+
         def record(data):
+            if one_per_stamp:
+                stamp = sample_key(topic.msgtype, data)
+                if stamp is not None and stamp == last[0]:
+                    return              # a re-send of the sample already recorded
+                last[0] = stamp
             with self.lock:
                 if self.closed:
                     return
@@ -152,6 +202,9 @@ class BagRecorder:
                 self.closed = True
                 try:
                     self.writer.close()
+                    metadata = self.path / 'metadata.yaml'
+                    metadata.write_text(metadata.read_text().replace(
+                        'ros_distro: rosbags', f'ros_distro: {ROS_DISTRO}'))
                 except OSError as error:
                     self.error = error
 
