@@ -126,3 +126,17 @@ def test_diagnostics_values_are_plain_reprs():
     status = array.status[0]
     assert status.level == DiagnosticStatus.ERROR
     assert {v.key: v.value for v in status.values} == {'V': '0.5', 'gaps': '2'}
+
+
+def test_the_recorder_reads_a_certificates_t_in_place():
+    from rclpy.serialization import serialize_message
+
+    from dftc_ros.core.laws import law_from
+    from dftc_ros.core.settings import ControllerSettings
+    from dftc_ros.core.trajectory import Helix
+    from dftc_ros.sim.recorder import CERTIFICATE_VALUES, sample_key
+    assert CERTIFICATE_VALUES == len(cv.CERTIFICATE_FIELDS)
+    out = law_from(ControllerSettings()).force((1.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                                               Helix().preview(3, 0.01, 3))
+    data = serialize_message(cv.certificate_message(out, 30_000_000, 0.0))
+    assert sample_key('std_msgs/msg/Float64MultiArray', data) == 30_000_000 * 1e-9  # t_k

@@ -94,6 +94,7 @@ class FTSControllerNode(Node):
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.last_valid_odom = None   # (node clock, steady clock) of the last valid odometry
         self.waiting_since = None     # steady time since which a sample waits for its preview
+        #                               (pending, or the tick of timer sampling)
         self.timeline = Timeline(self.max_jump())
         # timer sampling: the controller's own t_k, the latest odometry, the force in effect
         self.timer_mode = self.settings.sampling == 'timer'
@@ -160,7 +161,7 @@ class FTSControllerNode(Node):
         self.track.add(points)
         if self.monitor.last_k is not None:  # forget what lies behind the loop
             self.track.forget_before(sample_stamp(self.monitor.last_k, self.dt_ns))
-        for k in sorted(self.pending) if not self.timer_mode else ():
+        for k in sorted(self.pending):              # (always empty in timer sampling)
             preview = self.window(k)
             if preview is not None:
                 state, arrived = self.pending.pop(k)
@@ -275,9 +276,7 @@ class FTSControllerNode(Node):
         if preview is None:
             if self.waiting_since is None:
                 self.waiting_since, self.waiting_for = self.wall.now(), t_k
-            self.pending = {k: None}                 # what the reference watchdog looks at
             return
-        self.pending = {}
         self.answer(k, State(position, velocity), time.time_ns(), preview, ns=t_k,
                     waited=True)
 
@@ -296,6 +295,7 @@ class FTSControllerNode(Node):
         self.monitor.last_k = None
         self.last_state = self.certificate = None
         self.pending.clear()
+        self.waiting_since = self.waiting_for = None
         if k < before:      # the points held belong to the old timeline
             self.track.clear()
         self.report(WARN, f'time jumped {way} from {self.seconds(before):.6f} s to '
@@ -415,6 +415,7 @@ class FTSControllerNode(Node):
         if not self.in_failsafe:
             self.in_failsafe = True
             self.watchdog.timer_period_ns = self.dt_ns
+            self.timeline.restart()  # after a loss, the stream may resume anywhere
         self.monitor.restart()  # the recursion restarts from the next valid sample
         hold = self.settings.failsafe == 'hold'
         force = self.law.model.hover_force if hold else np.zeros(3)
@@ -433,19 +434,17 @@ class FTSControllerNode(Node):
         node_age = (now - node_time).nanoseconds * 1e-9
         steady_age = (steady - steady_time).nanoseconds * 1e-9
         timeout = self.settings.odom_timeout
-        if self.timer_mode and (self.last_tick is None or (
-                steady - self.last_tick).nanoseconds * 1e-9 > timeout):
+        if self.timer_mode and (steady - self.last_tick).nanoseconds * 1e-9 > timeout:
             return ('the sample clock does not tick: no timer tick for more than odom_timeout '
                     f'{timeout:g} s on the steady clock while odometry comes (use_sim_time '
                     'without /clock?)')
         if node_age > timeout or steady_age > timeout:
-            self.timeline.restart()          # after a loss, the stream may resume anywhere
             clock = 'node' if node_age > timeout else 'steady'
             stopped = ('; the node clock has not moved since (use_sim_time without /clock?)'
                        if clock == 'steady' and now == node_time else '')
             return (f'stale odometry: none valid for {max(node_age, steady_age):.2f} s on the '
                     f'{clock} clock (odom_timeout {timeout:g} s){stopped}')
-        if self.pending and self.waiting_since is not None:
+        if self.waiting_since is not None:
             waited = (steady - self.waiting_since).nanoseconds * 1e-9
             if waited > self.settings.reference_timeout:
                 t_wait = self.waiting_for

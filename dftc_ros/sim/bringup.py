@@ -167,12 +167,10 @@ def main(argv=None) -> int:
     except (UsageError, DftcError) as error:
         print(f'dftc_bringup: error: {error}', file=sys.stderr)
         return 2
-    env = dict(os.environ, PYTHONUNBUFFERED='1')
     if args.domain is not None:
-        env['ROS_DOMAIN_ID'] = os.environ['ROS_DOMAIN_ID'] = str(args.domain)
-    dds_environment()
-    env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE',
-                   os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE', ''))
+        os.environ['ROS_DOMAIN_ID'] = str(args.domain)
+    dds_environment()                     # the recorder's and the nodes' discovery profile
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
     logs = Path(args.logs) if args.logs else Path(os.environ.get('TMPDIR', '/tmp')) / (
         f'dftc_bringup-{os.getpid()}')
     logs.mkdir(parents=True, exist_ok=True)

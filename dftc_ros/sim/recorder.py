@@ -48,6 +48,8 @@ from dftc_ros.ros import wire
 from dftc_ros.sim import RunFailedError
 
 TYPESTORE = wire.TYPESTORE
+#: The certificate's number of fields (ros.conversions.CERTIFICATE_FIELDS).
+CERTIFICATE_VALUES = 15
 #: metadata.yaml's ros_distro: the distribution whose rclpy recorded the bag.
 ROS_DISTRO = 'jazzy'
 #: rclpy's infinite Duration as rosbag2 writes it into metadata.yaml.
@@ -83,12 +85,16 @@ class Topic:
 
 
 def sample_key(msgtype: str, data) -> int | float | None:
-    """What tells one sample from the next: the header stamp, or the certificate's t."""
+    """What tells one sample from the next: the header stamp, or the certificate's t.
+
+    The certificate's ``data`` (its fields, t first) is the message's last member, so t is
+    the float64 ``len(CERTIFICATE_FIELDS)`` from the end: read in place, not decoded.
+    """
     try:
         if msgtype == 'std_msgs/msg/Float64MultiArray':
-            return float(wire.decode(data, msgtype).data[0])
+            return struct.unpack_from('<d', data, len(data) - 8 * CERTIFICATE_VALUES)[0]
         return header_stamp_ns(data)
-    except Exception:                   # noqa: BLE001 - unreadable: keep it, as it came
+    except struct.error:                # too short: keep it, as it came
         return None
 
 
