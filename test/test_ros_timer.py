@@ -144,3 +144,37 @@ def test_our_trajectory_publisher_on_wall_time_feeds_a_timer_controller(launch, 
     assert future.result().success and 'trajectory started at' in future.result().message
     wait_until(lambda: len(refs) > count, 10, 'a window after ~/start')
     assert cv.from_time(refs[-1].header.stamp) > start  # t = 0 moved to now
+
+
+def test_no_ok_while_newer_odometry_is_refused(launch, probe):
+    # timer sampling answers from the last valid odometry for up to odom_timeout; while newer
+    # odometry is being refused (here: a source whose clock fell 100 s behind) it must not say OK
+    ns = '/refusing'
+    launch('fts_controller', '-r', f'__ns:={ns}', '-p', 'sampling:=timer')
+    node = probe.node
+    odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
+    ref_pub = node.create_publisher(MultiDOFJointTrajectory, f'{ns}/reference', qos.CONTROL)
+    diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
+    force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    wait_until(lambda: odom_pub.get_subscription_count() and ref_pub.get_subscription_count(),
+               20, 'the controller to match')
+    probe.matched(diag_sub, force_sub)
+    ref_pub.publish(cv.preview_to_trajectory(Hover((0.0, 0.0, 1.0)).preview(0, 0.01, 3000),
+                                             time.time_ns(), 10_000_000, 'odom'))
+    state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    for _ in range(30):
+        odom_pub.publish(cv.state_to_odometry(state, time.time_ns(), 'odom', 'base_link'))
+        time.sleep(0.02)
+    wait_until(lambda: forces, 10, 'forces from valid odometry')
+
+    def ours():
+        return [s for a in list(diags) for s in a.status if ns in s.name]
+    seen = len(ours())
+    for _ in range(30):                       # the source's clock falls 100 s behind
+        odom_pub.publish(cv.state_to_odometry(state, time.time_ns() - 100 * 10**9, 'odom',
+                                              'base_link'))
+        time.sleep(0.02)
+    after = ours()[seen:]
+    first = next(i for i, s in enumerate(after) if 'behind the node clock' in s.message)
+    assert all(s.level == DiagnosticStatus.ERROR for s in after[first:]), [
+        (s.level, s.message[:60]) for s in after[first:]]

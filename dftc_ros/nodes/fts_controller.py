@@ -107,6 +107,7 @@ class FTSControllerNode(Node):
         self.last_tick = self.wall.now()  # steady time of the last tick (or of the start)
         self.waiting_for = None       # t (ns) of the sample that waits for its reference
         self.in_failsafe = False
+        self.odometry_refused = None  # the last odometry refused since the last valid one
         self.suspect = False          # the watchdog saw a fault once; it acts on the second
         self.late = collections.deque(maxlen=LATE_WINDOW)  # answered later than Δt?
         self.demanding = None         # (last k, message) of a reference beyond the limits
@@ -287,6 +288,7 @@ class FTSControllerNode(Node):
 
     def stream_alive(self):
         self.last_valid_odom = (self.get_clock().now(), self.wall.now())
+        self.odometry_refused = None
 
     def resynchronise(self, before: int, k: int):
         """The stream's time jumped (a simulator reset, a clock jump): restart the recursion."""
@@ -373,7 +375,10 @@ class FTSControllerNode(Node):
         error = float(norm(out.position_error))
         late = sum(self.late)
         level, message = verdict.level, verdict.message
-        if error > self.settings.max_position_error:
+        if self.odometry_refused is not None:   # timer sampling on older odometry
+            level, message = ERROR, ('answering from the last valid odometry while newer '
+                                     f'ones are refused: {self.odometry_refused}')
+        elif error > self.settings.max_position_error:
             level, message = ERROR, (f'tracking error {error:.3g} m exceeds max_position_error '
                                      f'{self.settings.max_position_error:g} m: the vehicle is '
                                      'being lost')
@@ -492,6 +497,8 @@ class FTSControllerNode(Node):
 
     def reject(self, reason: str):
         self.rejected += 1
+        if reason.startswith('rejected odometry'):
+            self.odometry_refused = reason   # until a valid one comes: answers say so
         self.report(ERROR, reason, {'rejected': self.rejected})
 
     def report(self, level: int, message: str, values: dict | None = None):
