@@ -192,3 +192,14 @@ def test_the_model_predicts_with_the_force_in_effect():
     np.testing.assert_allclose(v, (1.0, 0.0, -2.5))
     b0, v0 = model.predict((1.0, 2.0, 3.0), (0.1, 0.2, 0.3), (0.0, 0.0, 0.0), 0.0)
     assert b0.tolist() == [1.0, 2.0, 3.0] and v0.tolist() == [0.1, 0.2, 0.3]
+
+
+def test_nothing_is_held_between_two_messages():
+    # a window stamped on another clock (far ahead) must not make the gap look held
+    helix = Helix()
+    track = ReferenceTrack()
+    track.add({k * 10_000_000: p for k, p in enumerate(helix.preview(0, 0.01, 5))})
+    track.add({10**18 + k * 10_000_000: p for k, p in enumerate(helix.preview(0, 0.01, 5))})
+    assert track.sample(35_000_000) is not None          # inside the first message
+    assert track.sample(45_000_000) is None              # past its last point
+    assert track.window(30_000_000, 10_000_000, 3) is None

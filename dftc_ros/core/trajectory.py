@@ -141,30 +141,39 @@ class ReferenceTrack:
 
     A point is returned as it came when a time falls on it (so a reference on the
     controller's own grid gives the exact preview the paper's law needs); between two points
-    the quintic :func:`hermite` segment is sampled. A new message replaces the points held
-    over the span it covers (a switched trajectory takes effect at once). At most
-    ``capacity`` points are held, the farthest ahead dropped first.
+    the quintic :func:`hermite` segment is sampled, but only between two points that came one
+    after the other in one message: between the last point of one message and the first of
+    another (a window on another clock, far ahead) nothing is held. A new message replaces
+    the points held over the span it covers (a switched trajectory takes effect at once). At
+    most ``capacity`` points are held, the farthest ahead dropped first.
     """
 
     def __init__(self, capacity: int = 10_000):
         self.capacity = capacity
         self.times: list[int] = []
         self.points: dict[int, ReferencePoint] = {}
+        self.follows: dict[int, int] = {}   # t -> the next t of the same message
 
     def add(self, points: dict[int, ReferencePoint]) -> None:
         """Hold ``points`` ({t_ns: point}), replacing those held within their span."""
         if not points:
             return
-        first, last = min(points), max(points)
+        ordered = sorted(points)
+        first, last = ordered[0], ordered[-1]
         kept = [t for t in self.times if t < first or t > last]
         for t in self.times:
             if first <= t <= last:
-                del self.points[t]
+                self._drop(t)
         self.points.update(points)
-        self.times = sorted(kept + list(points))
+        self.follows.update(zip(ordered, ordered[1:]))
+        self.times = sorted(kept + ordered)
         for t in self.times[self.capacity:]:
-            del self.points[t]
+            self._drop(t)
         del self.times[self.capacity:]
+
+    def _drop(self, t: int) -> None:
+        del self.points[t]
+        self.follows.pop(t, None)
 
     def sample(self, t: int) -> ReferencePoint | None:
         """b_d, v_d, a_d at t (ns), or None outside the span held."""
@@ -175,6 +184,8 @@ class ReferenceTrack:
         if i == 0 or i == len(self.times):
             return None
         t0, t1 = self.times[i - 1], self.times[i]
+        if self.follows.get(t0) != t1:          # not one segment of one message
+            return None
         return hermite(t * 1e-9, t0 * 1e-9, t1 * 1e-9, self.points[t0], self.points[t1])
 
     def window(self, t: int, dt_ns: int, n: int) -> Preview | None:
@@ -187,7 +198,7 @@ class ReferenceTrack:
         i = bisect.bisect(self.times, t) - 1
         if i > 0:
             for old in self.times[:i]:
-                del self.points[old]
+                self._drop(old)
             del self.times[:i]
 
     def span(self) -> tuple[int, int] | None:
@@ -197,3 +208,4 @@ class ReferenceTrack:
     def clear(self) -> None:
         self.times.clear()
         self.points.clear()
+        self.follows.clear()
