@@ -237,11 +237,11 @@ def test_a_full_disk_mid_run_stops_it_in_one_line_and_keeps_the_bag(tmp_path, ca
                                                                     monkeypatch, fault_matrix):
     from rosbags.rosbag2 import Writer
     write = Writer.write
-    writes = [0]
+    first = []
 
     def failing_write(self, connection, timestamp, data):
-        writes[0] += 1
-        if writes[0] > 3000:  # about 1.5 s into the loop: after a flush of the bag
+        first[:] = first or [time.monotonic()]
+        if time.monotonic() - first[0] > 3.0:  # the disk fills after two flushes of the bag
             raise OSError(errno.ENOSPC, 'No space left on device')
         return write(self, connection, timestamp, data)
 
