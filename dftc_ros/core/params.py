@@ -251,6 +251,14 @@ CONTROLLER = _table(
               'this magnitude are rejected as absurd', 0.0, _BIG, open_min=True),
     ParamSpec('speed_limit', DOUBLE, 1e3, 'm/s', 'odometry velocities beyond this magnitude '
               'are rejected as absurd', 0.0, _BIG, open_min=True),
+    ParamSpec('certificate_fields', BOOL, True, '', 'also publish the certificate by name on '
+              'certificate_fields (diagnostic_msgs/DiagnosticArray, one key per field and the '
+              'thrust), which Foxglove and PlotJuggler plot by name (docs/views.md)'),
+    ParamSpec('flown_path_period', DOUBLE, 0.2, 's', 'wall time between two flown_path '
+              'messages (nav_msgs/Path of the positions answered, one pose per message, not per '
+              'sample); 0: no flown_path', 0.0, 3600.0),
+    ParamSpec('flown_path_length', INTEGER, 1000, '1', 'poses kept in flown_path, the newest '
+              '(1000 at 0.2 s: the last 200 s)', 1, 100000),
 )
 
 TRAJECTORY = _table(
@@ -273,6 +281,12 @@ TRAJECTORY = _table(
               'points per reference message (t_k ... t_{k+n-1}); a new one goes out when half '
               'is used; the discrete law needs 3 ahead', 6, 1000),
     ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of the reference'),
+    ParamSpec('path_duration', DOUBLE, 30.0, 's', 'desired_path (nav_msgs/Path, transient '
+              'local: sent once, kept for late subscribers) shows the trajectory from its t = 0 '
+              'to this t; sent again when t = 0 moves or the trajectory changes; 0: no '
+              'desired_path', 0.0, 1e5),
+    ParamSpec('path_points', INTEGER, 1000, '1', 'poses of desired_path, evenly spaced in time',
+              2, 100000),
 )
 
 NODE_TABLES = {

@@ -2,9 +2,13 @@
 
 For each valid odometry sample (stamp t_k) it publishes one geometry_msgs/WrenchStamped
 stamped t_k in the world frame, the certificate (std_msgs/Float64MultiArray labelled by
-``conversions.CERTIFICATE_FIELDS``) and /diagnostics (at once when the level changes, else
+``conversions.CERTIFICATE_FIELDS``), the same by name on ``certificate_fields``
+(diagnostic_msgs/DiagnosticArray, ``conversions.CERTIFICATE_KEYS``: what Foxglove and
+PlotJuggler plot by name, docs/views.md) and /diagnostics (at once when the level changes, else
 at most every 0.1 s on a change of message, and once a second). All maths is in
-``dftc_ros.core``; this node screens inputs, keeps the preview, and reports.
+``dftc_ros.core``; this node screens inputs, keeps the preview, and reports. ``flown_path``
+(nav_msgs/Path of the positions it answered) goes out on a wall timer every
+``flown_path_period``, one pose per message, never from the sample path.
 
 Faults (docs/reliability.md):
 
@@ -39,7 +43,7 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -121,6 +125,14 @@ class FTSControllerNode(Node):
                                                      qos.CONTROL)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      qos.DIAGNOSTICS)
+        # the views (docs/views.md): the certificate by name, and the path flown
+        self.fields_pub = self.create_publisher(DiagnosticArray, 'certificate_fields',
+                                                qos.CONTROL)
+        self.flown_pub = self.create_publisher(Path, 'flown_path', qos.PATH)
+        self.flown = collections.deque(maxlen=self.settings.flown_path_length)
+        self.flown_latest = None      # (t_k ns, position) of the last answer
+        self.flown_timer = None
+        self.start_flown_timer()
         # odom and reference are taken as CDR bytes and decoded by dftc_ros.ros.wire, at a
         # third to a quarter of rclpy's cost (bench/cdr_codec.py); the topic types are the same
         self.reference_sub = self.create_subscription(
@@ -300,6 +312,8 @@ class FTSControllerNode(Node):
         self.waiting_since = self.waiting_for = None
         if k < before:      # the points held belong to the old timeline
             self.track.clear()
+            self.flown.clear()   # and the path flown to the old one
+            self.flown_latest = None
         self.report(WARN, f'time jumped {way} from {self.seconds(before):.6f} s to '
                           f'{self.seconds(k):.6f} s (a simulator reset or a clock jump): the '
                           'recursion restarts here', {'t': self.seconds(k)})
@@ -366,6 +380,11 @@ class FTSControllerNode(Node):
                                      recovering)
         self.certificate = conversions.certificate_message(out, ns, verdict.rise)
         self.certificate_pub.publish(self.certificate)
+        if self.settings.certificate_fields:
+            self.fields_pub.publish(conversions.certificate_fields_cdr(
+                (*self.certificate.data, float(norm(out.force))), ns,
+                self.settings.world_frame, verdict.level))
+        self.flown_latest = (ns, state.position)
         self.last_state = state
         self.waiting_since = self.wall.now() if self.pending else None
         self.waiting_for = sample_stamp(min(self.pending), self.dt_ns) if self.pending else None
@@ -399,6 +418,28 @@ class FTSControllerNode(Node):
             values.update(reused_odometry=self.reused_ticks,
                           prediction_error=self.prediction_error)
         self.report(level, message, values)
+
+    # -- the flown path (docs/views.md) -----------------------------------------------------
+    def start_flown_timer(self):
+        """(Re)start the wall timer of flown_path at flown_path_period; none at 0."""
+        period = self.settings.flown_path_period
+        if self.flown_timer is not None:
+            if period > 0 and self.flown_timer.timer_period_ns == round(period * 1e9):
+                return
+            self.destroy_timer(self.flown_timer)
+            self.flown_timer = None
+        if period > 0:
+            self.flown_timer = self.create_timer(period, self.on_flown_timer, clock=self.wall)
+
+    def on_flown_timer(self):
+        """Add the last answered position to flown_path (if new) and publish the path."""
+        latest = self.flown_latest
+        if latest is None or (self.flown and self.flown[-1][0] == latest[0]):
+            return
+        self.flown.append(latest)
+        stamps = np.array([ns for ns, _ in self.flown], dtype=np.int64)  # exact: not floats
+        self.flown_pub.publish(conversions.path_cdr(
+            stamps, np.array([p for _, p in self.flown]), self.settings.world_frame, latest[0]))
 
     def on_watchdog(self):
         """Stale odometry or a missing reference: the failsafe output every Δt until both are back.
@@ -490,6 +531,9 @@ class FTSControllerNode(Node):
             return
         (self.settings, self.law), self.change = self.change, None
         self.timeline.max_gap = self.max_jump()
+        if self.flown.maxlen != self.settings.flown_path_length:
+            self.flown = collections.deque(self.flown, maxlen=self.settings.flown_path_length)
+        self.start_flown_timer()
         self.watchdog.timer_period_ns = (self.dt_ns if self.in_failsafe
                                          else round(self.watch_period() * 1e9))
         self.get_logger().info('parameters changed: ' + ', '.join(

@@ -22,12 +22,21 @@ and publishes it on /clock, and the controller looks the reference up by that st
 node's own clock, and so ``use_sim_time``, stays as given.) ``~/start`` (std_srvs/Trigger)
 starts the trajectory again from its t = 0, now. Changing a trajectory parameter at run time
 switches the trajectory at once.
+
+For the views (docs/views.md) it also publishes ``desired_path`` (nav_msgs/Path in the world
+frame): ``path_points`` poses of the trajectory from its t = 0 to ``path_duration``, each
+stamped with its time on the clock the windows use (t = 0 at the anchor), with transient
+local durability, so RViz or Foxglove opened later still get it. It goes out once, and again
+only when t = 0 moves (``~/start``, the first /clock, a reset of the simulation) or the
+trajectory changes: never per sample.
 """
 
 from __future__ import annotations
 
 import sys
 
+import numpy as np
+from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -58,6 +67,7 @@ class TrajectoryPublisherNode(Node):
         self.gap = 1                  # steps between the last two ticks
         self.window = None            # (first k, one past the last k) of the last window
         self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference', qos.CONTROL)
+        self.path_pub = self.create_publisher(Path, 'desired_path', qos.PATH)
         self.add_pre_set_parameters_callback(self.on_pre_set_parameters)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
@@ -76,6 +86,7 @@ class TrajectoryPublisherNode(Node):
             self.timer = self.create_timer(self.settings.dt, self.on_timer, clock=self.wall)
         self.clock_check = self.create_timer(CLOCK_PATIENCE, self.on_clock_check,
                                              clock=self.wall)
+        self.publish_path()
         self.get_logger().info(
             f'{self.settings.type} trajectory, {self.settings.preview_points} preview points, '
             + ('on /clock' if self.follows_clock else
@@ -93,6 +104,7 @@ class TrajectoryPublisherNode(Node):
             self.destroy_timer(self.timer)
             self.timer = None
             self.last_k, self.gap, self.window = None, 1, None
+            self.publish_path()
             self.get_logger().info(
                 f'/clock heard (t = {k * self.settings.dt:g} s): the reference now follows it '
                 'instead of wall time since start-up')
@@ -108,6 +120,7 @@ class TrajectoryPublisherNode(Node):
             self.anchor_ns = self.get_clock().now().nanoseconds
             now = f'{self.anchor_ns * 1e-9:.3f} s'
         self.last_k, self.gap, self.window = None, 1, None
+        self.publish_path()
         response.success, response.message = True, f'trajectory started at {now}'
         self.get_logger().info(response.message)
         if self.follows_clock:
@@ -139,7 +152,10 @@ class TrajectoryPublisherNode(Node):
                     f'preview_points above {self.gap + 3}', throttle_duration_sec=10.0)
         went_back = self.last_k is not None and k < self.last_k
         if went_back and self.follows_clock:
+            restarted = self.anchor_k != 0
             self.anchor_k = 0                  # the simulation restarted: so does its t = 0
+            if restarted:
+                self.publish_path()
         if (self.window is None or k == self.last_k or went_back or k < self.window[0]
                 or self.window[1] - k < max(3, n // 2, self.gap + 3)):
             self.publish_from(k)
@@ -159,6 +175,24 @@ class TrajectoryPublisherNode(Node):
             preview, stamp, self.dt_ns, self.settings.world_frame))
         self.window = (k, k + n)
 
+    def anchor_stamp(self) -> int:
+        """The trajectory's t = 0 on the clock its windows are stamped on (ns)."""
+        if self.follows_clock:
+            return sample_stamp(self.anchor_k, self.dt_ns)
+        return self.anchor_ns
+
+    def publish_path(self):
+        """desired_path: the trajectory from t = 0 to path_duration, stamped from the anchor."""
+        duration, n = self.settings.path_duration, self.settings.path_points
+        if duration <= 0.0:
+            return
+        times = np.linspace(0.0, duration, n)
+        positions = [self.trajectory.sample(float(t)).position for t in times]
+        start = self.anchor_stamp()
+        self.path_pub.publish(conversions.path_cdr(
+            start + np.round(times * 1e9).astype(np.int64), positions,
+            self.settings.world_frame, start))
+
     def on_pre_set_parameters(self, params):
         return as_declared_types(TrajectorySettings.table, params)
 
@@ -175,6 +209,7 @@ class TrajectoryPublisherNode(Node):
         self.get_logger().info(f'switched to a {self.settings.type} trajectory')
         if self.last_k is not None:
             self.publish_from(self.last_k)
+        self.publish_path()
 
 
 def main(args=None):

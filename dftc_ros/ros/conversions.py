@@ -10,6 +10,8 @@ messages get Python floats (``tolist``/``float``), so nothing is rounded on the 
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -31,6 +33,14 @@ CERTIFICATE_FIELDS = (
     't', 'ex', 'ey', 'ez', 'evx', 'evy', 'evz', 'lx', 'ly', 'lz',
     'V_position', 'V', 'V_next_predicted', 'dV', 'saturated')
 """Labels of the ``certificate`` Float64MultiArray, in order (also in its layout)."""
+
+CERTIFICATE_KEYS = (*CERTIFICATE_FIELDS, 'thrust')
+"""Keys of the named certificate (``certificate_fields``, docs/views.md): the certificate's
+fields by name, and the thrust ‖F‖ (N) of the force published for the same t_k."""
+
+#: ``DiagnosticStatus.name`` of the named certificate: PlotJuggler names its series
+#: ``/certificate_fields/certificate/<key>`` (topic/name/key: the hardware_id is empty).
+CERTIFICATE_STATUS = 'certificate'
 
 
 def to_time(ns: int) -> Time:
@@ -226,9 +236,7 @@ def certificate_message(out: LawOutput, ns: int, rise: float) -> Float64MultiArr
 
     ``rise`` (``dV``) is 𝒱_k - 𝒱_{k-1}, 0 when sample k-1 was not answered.
     """
-    data = [ns * 1e-9, *out.position_error.tolist(), *out.velocity_error.tolist(),
-            *out.surface.tolist(), float(out.position_lyapunov), float(out.lyapunov),
-            float(out.lyapunov_next), float(rise), 1.0 if out.saturated else 0.0]
+    data = certificate_values(out, ns, rise)
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label=','.join(CERTIFICATE_FIELDS),
                                           size=len(data), stride=len(data))]
@@ -250,3 +258,97 @@ def diagnostics(name: str, level: int, message: str, hardware_id: str, values: d
     array = DiagnosticArray(status=[status])
     array.header.stamp = stamp
     return array
+
+
+# -- the views (docs/views.md): the named certificate and the paths, as CDR bytes -----------
+# Both are built here without rclpy's message objects (which cost ~20 µs per PoseStamped and
+# per KeyValue): the controller publishes the named certificate every sample, and a Path of
+# thousands of poses would stall its loop. test/test_conversions.py reads the bytes back with
+# rclpy's deserializer.
+
+_CDR_LE = b'\x00\x01\x00\x00'                 # encapsulation: CDR, little endian
+_PAD = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')   # to the next multiple of 4, by length % 4
+
+
+def _cdr_string(text: str | bytes) -> bytes:
+    """A CDR string (uint32 length with the NUL, the bytes, NUL) padded to 4 bytes.
+
+    Starting on a multiple of 4, it ends on one, so such pieces can be concatenated.
+    """
+    data = text.encode() if isinstance(text, str) else text
+    return struct.pack('<I', len(data) + 1) + data + b'\x00' + _PAD[(len(data) + 1) % 4]
+
+
+_CERTIFICATE_KEY_BYTES = tuple(_cdr_string(key) for key in CERTIFICATE_KEYS)
+
+
+def certificate_fields_cdr(values, ns: int, frame: str, level: int = 0) -> bytes:
+    """diagnostic_msgs/DiagnosticArray bytes of the certificate by name (``certificate_fields``).
+
+    One status, ``name`` :data:`CERTIFICATE_STATUS`, empty ``message`` and ``hardware_id``,
+    ``level`` the certificate monitor's (OK, WARN, ERROR), and one KeyValue per
+    :data:`CERTIFICATE_KEYS`, in order, whose value is the float's ``repr`` (it reads back as
+    the same double); ``header.stamp`` is t_k = ``ns``. PlotJuggler plots each as
+    ``/certificate_fields/certificate/<key>``, Foxglove as
+    ``/certificate_fields.status[0].values[:]{key=="<key>"}.value``.
+    """
+    if len(values) != len(CERTIFICATE_KEYS):
+        raise ValueError(f'{len(values)} values for the {len(CERTIFICATE_KEYS)} keys')
+    head = (_CDR_LE + struct.pack('<iI', ns // NANOSECONDS, ns % NANOSECONDS)
+            + _cdr_string(frame) + struct.pack('<IB', 1, level)
+            # level is 1 byte: pad to 4 with the name string's length
+            + b'\x00\x00\x00' + _cdr_string(CERTIFICATE_STATUS) + _cdr_string('')
+            + _cdr_string('') + struct.pack('<I', len(values)))
+    return head + b''.join(key + _cdr_string(repr(float(value)))
+                           for key, value in zip(_CERTIFICATE_KEY_BYTES, values))
+
+
+def certificate_values(out: LawOutput, ns: int, rise: float) -> list[float]:
+    """The certificate's values in :data:`CERTIFICATE_FIELDS` order (``certificate_message``)."""
+    return [ns * 1e-9, *out.position_error.tolist(), *out.velocity_error.tolist(),
+            *out.surface.tolist(), float(out.position_lyapunov), float(out.lyapunov),
+            float(out.lyapunov_next), float(rise), 1.0 if out.saturated else 0.0]
+
+
+def path_cdr(stamps_ns, positions, frame: str, stamp_ns: int) -> bytes:
+    """nav_msgs/Path bytes: one PoseStamped per position (m, world frame), identity attitude.
+
+    ``stamps_ns`` (N integers) stamp the poses, ``stamp_ns`` the path; every header has the
+    frame ``frame``. The poses are built at once as a numpy record array: after the first
+    (whose padding depends on where it starts), each starts on a multiple of 8, so they all
+    share one layout.
+    """
+    stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
+    xyz = np.asarray(positions, dtype=float).reshape(-1, 3)
+    if len(stamps) != len(xyz):
+        raise ValueError(f'{len(stamps)} stamps for {len(xyz)} positions')
+    frame_bytes = _cdr_string(frame)
+    head = (struct.pack('<iI', stamp_ns // NANOSECONDS, stamp_ns % NANOSECONDS) + frame_bytes
+            + struct.pack('<I', len(stamps)))
+    body = bytearray(head)
+    if len(stamps):
+        body += _pose_stamped(int(stamps[0]), xyz[0], frame_bytes, len(body))  # where it falls
+        rest = len(stamps) - 1
+        if rest:
+            start = len(body)                   # a multiple of 8: the first pose ends on its z/w
+            pad = (-(start + 8 + len(frame_bytes))) % 8
+            offset = 8 + len(frame_bytes) + pad
+            record = np.dtype({'names': ['sec', 'nanosec', 'frame', 'pose'],
+                               'formats': ['<i4', '<u4', f'S{len(frame_bytes)}', ('<f8', 7)],
+                               'offsets': [0, 4, 8, offset], 'itemsize': offset + 56})
+            poses = np.zeros(rest, dtype=record)
+            poses['sec'] = stamps[1:] // NANOSECONDS
+            poses['nanosec'] = stamps[1:] % NANOSECONDS
+            poses['frame'] = frame_bytes
+            poses['pose'][:, 0:3] = xyz[1:]
+            poses['pose'][:, 6] = 1.0           # orientation w
+            body += poses.tobytes()
+    return _CDR_LE + bytes(body)
+
+
+def _pose_stamped(ns: int, xyz, frame_bytes: bytes, offset: int) -> bytes:
+    """One PoseStamped's CDR bytes starting at ``offset`` (a multiple of 4) of the stream."""
+    head = struct.pack('<iI', ns // NANOSECONDS, ns % NANOSECONDS) + frame_bytes
+    pad = b'\x00' * ((-(offset + len(head))) % 8)
+    x, y, z = (float(c) for c in xyz)
+    return head + pad + struct.pack('<7d', x, y, z, 0.0, 0.0, 0.0, 1.0)

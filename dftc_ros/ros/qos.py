@@ -24,3 +24,10 @@ DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 RECORDER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+
+#: desired_path and flown_path (nav_msgs/Path): the last one kept for late subscribers
+#: (RViz's Path display with durability "Transient Local", Foxglove's bridge, a recorder).
+#: Volatile subscribers (RViz's default) match too, and get the next one.
+PATH = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                  reliability=ReliabilityPolicy.RELIABLE,
+                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
