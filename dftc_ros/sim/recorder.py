@@ -56,15 +56,19 @@ ROS_DISTRO = 'jazzy'
 INFINITE = QosTime(9223372036, 854775807)
 #: Topics whose repeats of one stamp are re-sends of one sample (the lockstep plant's
 #: heartbeat and re-sends, and the controller's repeated answers): one is recorded.
-ONE_PER_STAMP = ('odom', 'force_setpoint', 'accel_setpoint', 'certificate')
+ONE_PER_STAMP = ('odom', 'force_setpoint', 'accel_setpoint', 'certificate',
+                 'certificate_fields')
+#: The views' paths (docs/views.md): published once (desired_path) or every flown_path_period
+#: with transient local durability; recorded with it, so a recorder that starts late has them.
+LATCHED = ('desired_path', 'flown_path')
 
 
 def offered_qos(topic_name: str) -> list[Qos]:
     """The QoS the topic's publisher offers (dftc_ros.ros.qos), as rosbag2 records it."""
     from dftc_ros.ros import qos as profiles
     base = topic_name.rsplit('/', 1)[-1]
-    profile = {'clock': profiles.CLOCK, 'diagnostics': profiles.DIAGNOSTICS}.get(
-        base, profiles.CONTROL)
+    profile = {'clock': profiles.CLOCK, 'diagnostics': profiles.DIAGNOSTICS,
+               **dict.fromkeys(LATCHED, profiles.PATH)}.get(base, profiles.CONTROL)
     if base == 'rosout':             # rclpy's /rosout: reliable, transient local, 1000 deep
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         profile = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
@@ -82,6 +86,21 @@ class Topic:
     name: str
     msgtype: str
     cls: type
+
+
+def view_topics(namespace: str) -> list[Topic]:
+    """The topics of the views (docs/views.md) under ``namespace``, to record beside the loop's.
+
+    ``certificate_fields`` (the certificate by name, one per sample), ``desired_path`` and
+    ``flown_path``: what the shipped Foxglove and PlotJuggler layouts show from a bag.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Path
+    ns = namespace.rstrip('/')
+    return [Topic(f'{ns}/certificate_fields', 'diagnostic_msgs/msg/DiagnosticArray',
+                  DiagnosticArray),
+            Topic(f'{ns}/desired_path', 'nav_msgs/msg/Path', Path),
+            Topic(f'{ns}/flown_path', 'nav_msgs/msg/Path', Path)]
 
 
 def sample_key(msgtype: str, data) -> int | float | None:
@@ -104,6 +123,20 @@ def header_stamp_ns(data) -> int:
     return sec * NANOSECONDS + nanosec
 
 
+def subscription_qos(topic: Topic, profile):
+    """``profile``, made transient local for the :data:`LATCHED` topics.
+
+    A volatile reader never gets what a transient-local writer sent before it matched: the
+    one desired_path of a run would be missing from the bag of a recorder that came late.
+    """
+    if topic.name.rsplit('/', 1)[-1] not in LATCHED:
+        return profile
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    return QoSProfile(history=profile.history, depth=profile.depth,
+                      reliability=profile.reliability,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 class BagRecorder:
     """Subscriptions of ``node`` to ``topics`` written into an MCAP rosbag2 at ``path``."""
 
@@ -124,7 +157,8 @@ class BagRecorder:
             self.counts[topic.name] = 0
             record = self._callback(topic, connection)
             self.subscriptions.append((node.create_subscription(
-                topic.cls, topic.name, record, qos(topic), raw=True), record))
+                topic.cls, topic.name, record, subscription_qos(topic, qos(topic)), raw=True),
+                record))
 
     def _callback(self, topic, connection):
         one_per_stamp = topic.name.rsplit('/', 1)[-1] in ONE_PER_STAMP
