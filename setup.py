@@ -1,8 +1,8 @@
 """ament_python set-up of dftc_ros: the nodes, dftc_sim, and the bundled configs."""
 
-import re
 from glob import glob
 from pathlib import Path
+import re
 
 from setuptools import find_packages, setup
 

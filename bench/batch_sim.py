@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 from common import Figure, median, print_figures
-
 from dftc_ros.core.laws import (
     ContinuousGains,
     DiscreteFTSLaw,
@@ -32,6 +30,7 @@ from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant
 from dftc_ros.core.simulate import simulate
 from dftc_ros.core.trajectory import Helix
+import numpy as np
 
 NAME = 'batch'
 TITLE = 'Batch simulation: N vehicles in one numpy closed loop, against one vehicle'

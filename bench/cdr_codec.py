@@ -28,15 +28,14 @@ DT_NS = 10_000_000
 
 
 def run(quick: bool = False) -> list[Figure]:
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import deserialize_message, serialize_message
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-
     from dftc_ros.core.model import State
     from dftc_ros.core.settings import TrajectorySettings
     from dftc_ros.core.trajectory import trajectory_from
     from dftc_ros.ros import conversions, wire
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     rng = random.Random(7)
 

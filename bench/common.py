@@ -8,13 +8,13 @@ reproduces it.
 
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass, field
 import gc
 import os
 import platform
 import statistics
 import sys
 import time
-from dataclasses import asdict, dataclass, field
 
 import numpy as np
 

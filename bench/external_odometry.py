@@ -21,12 +21,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 import random
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -59,15 +59,14 @@ class Vehicle:
 
 def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, offset: float,
         domain: int) -> dict:
-    import rclpy
-    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-
     from dftc_ros.core.trajectory import Hover
     from dftc_ros.ros import conversions as cv
     from dftc_ros.ros import qos
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -162,7 +161,6 @@ def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, off
 def run(quick: bool):
     """Figures for bench/run_all.py."""
     from common import Figure
-
     from dftc_ros.sim.domain import free_domain_id
     result = fly(6.0 if quick else 12.0, 100.0, 0.002, 0.05, 0.1, 0.5, free_domain_id())
     return [Figure('external_odometry_hover_error', result['hover_error_m'] * 100,

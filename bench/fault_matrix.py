@@ -22,13 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 import platform
 import subprocess
 import sys
 import tempfile
 import time
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 from common import machine
 

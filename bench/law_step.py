@@ -20,12 +20,10 @@ Run alone: ``python bench/law_step.py [--quick]`` prints the figures as JSON.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
+import sys
 
-import numpy as np
 from common import Figure, per_call_ns, percentile, print_figures
-
 from dftc_ros.core.laws import (
     ContinuousGains,
     DiscreteFTSLaw,
@@ -34,6 +32,7 @@ from dftc_ros.core.laws import (
 )
 from dftc_ros.core.model import VehicleModel
 from dftc_ros.core.trajectory import ReferencePoint
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
 import paper_form  # noqa: E402 - the test oracle lives in test/

@@ -17,18 +17,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
-
-import numpy as np
 
 from dftc_ros.config import scenario_of
 from dftc_ros.core.model import norm
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import metrics_of, run_scenario
-from dftc_ros.sim.cases import PAPER_CASES as CASES
 from dftc_ros.sim.cases import case_params
+from dftc_ros.sim.cases import PAPER_CASES as CASES
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_P = tuple(sorted({1.01, 1.02, 1.16, 1.18, 1.22, 1.24, 1.26, 1.28}

@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 import secrets
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 from dftc_ros.sim.domain import free_domain_id
 

@@ -33,28 +33,28 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+from pathlib import Path
 import sys
 import tempfile
 import threading
 import time
-from pathlib import Path
 
-import numpy as np
-import ros_pingpong
 from common import Figure
+import numpy as np
 from ros_common import (
-    ROOT,
-    UDP,
-    Child,
     busy_cores,
+    Child,
     cpu_seconds,
     isolated_env,
     last_json,
     machine_ticks,
+    ROOT,
     shm_transport,
     stop_all,
+    UDP,
     unique_namespace,
 )
+import ros_pingpong
 
 NAME = 'ros_latency'
 TITLE = ('Controller latency, realtime mode: odometry at 100 Hz and 1 kHz into a real '
@@ -203,18 +203,17 @@ def stats(values_ns) -> dict:
 
 
 def probe_main(args) -> int:
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.serialization import serialize_message
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-
     from dftc_ros.core.model import State
     from dftc_ros.core.timing import dt_nanoseconds
     from dftc_ros.ros import conversions, qos
     from dftc_ros.sim.recorder import header_stamp_ns
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     dt = 1.0 / args.rate
     dt_ns = dt_nanoseconds(dt)

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import re
 import resource
 import statistics
@@ -48,20 +49,19 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-import ros_pingpong
 from common import Figure
 from ros_common import (
-    ROOT,
-    UDP,
-    Child,
     busy_cores,
+    Child,
     isolated_env,
     machine_ticks,
+    ROOT,
     shm_transport,
+    UDP,
     wall_ns,
 )
+import ros_pingpong
 
 NAME = 'ros_loop'
 TITLE = ('ROS closed loop: dftc_sim steps/s against the two-process ping-pong ceiling, '
@@ -85,9 +85,8 @@ def bag_times(bag: Path, dt: float = DT) -> dict:
     whose bytes differ from the first one with the same stamp (the loop re-sends only identical
     samples, so these came from another run that drew the same domain).
     """
-    from rosbags.rosbag2 import Reader
-
     from dftc_ros.sim.recorder import header_stamp_ns
+    from rosbags.rosbag2 import Reader
     dt_ns = round(dt * 1e9)
     first, by_k, payload, foreign = {}, {}, {}, 0
     with Reader(bag) as reader:

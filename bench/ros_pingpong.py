@@ -25,23 +25,23 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import statistics
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 from common import Figure
 from ros_common import (
-    UDP,
-    Child,
     busy_cores,
+    Child,
     cpu_seconds,
     isolated_env,
     last_json,
     machine_ticks,
     shm_transport,
     stop_all,
+    UDP,
     unique_namespace,
     wall_ns,
 )
@@ -136,13 +136,12 @@ def run(quick: bool = False) -> list[Figure]:
 
 # -- the two processes ----------------------------------------------------------------------
 def ping_main(args) -> int:
-    import rclpy
+    from dftc_ros.ros import qos
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.task import Future
-
-    from dftc_ros.ros import qos
 
     rclpy.init()
     node = rclpy.create_node('pingpong_ping', namespace=args.namespace)
@@ -229,12 +228,11 @@ def ping_main(args) -> int:
 
 
 def pong_main(args) -> int:
-    import rclpy
+    from dftc_ros.ros import qos
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
+    import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-    from dftc_ros.ros import qos
 
     rclpy.init()
     node = rclpy.create_node('pingpong_pong', namespace=args.namespace)
@@ -266,12 +264,11 @@ def recorder_main(args) -> int:
     import signal
     import threading
 
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
     from dftc_ros.ros import qos
     from dftc_ros.sim.orchestrate import recorded_topics
     from dftc_ros.sim.recorder import BagRecorder, spin_recording
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
 
     rclpy.init()
     node = rclpy.create_node('pingpong_recorder', namespace=args.namespace)

@@ -19,9 +19,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
 from common import machine
 

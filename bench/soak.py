@@ -12,10 +12,10 @@ section of docs/reliability.md.
 
 import argparse
 import os
+from pathlib import Path
 import sys
 import threading
 import time
-from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -46,15 +46,14 @@ def main(argv=None):
     ap.add_argument('--no-doc', action='store_true', help='print only')
     args = ap.parse_args(argv)
 
-    import rclpy
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-
     from dftc_ros.config import NODES
     from dftc_ros.ros import conversions as cv
     from dftc_ros.ros import qos
     from dftc_ros.sim.orchestrate import NodeProcess
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
 
     dt = 0.01
     config = str(REPO / 'config' / 'enu_helix.yaml')

@@ -6,15 +6,14 @@ offline path and the orchestration script, so both see one set of values.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-
-import yaml
+import sys
 
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.params import NODE_TABLES, wildcard_typo
 from dftc_ros.core.settings import NODE_SETTINGS
 from dftc_ros.core.simulate import Scenario
+import yaml
 
 NODES = tuple(NODE_TABLES)
 

@@ -18,9 +18,8 @@ import os
 import threading
 import time
 
-import pytest
-
 from dftc_ros.sim.domain import free_domain_id
+import pytest
 
 # Before anything imports rclpy: the user's domain, else one of 10-99 that nobody on this
 # machine uses now.

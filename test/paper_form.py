@@ -17,12 +17,11 @@ is ``F = -φ`` with ``m v' = m g + F``.
 
 from __future__ import annotations
 
-import numpy as np
-from hypothesis import assume
-from hypothesis import strategies as st
-
 from dftc_ros.core.laws import ContinuousGains, DiscreteGains
 from dftc_ros.core.model import VehicleModel
+from hypothesis import assume
+from hypothesis import strategies as st
+import numpy as np
 
 
 def gain_array(P) -> np.ndarray:

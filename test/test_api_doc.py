@@ -3,8 +3,8 @@
 import contextlib
 import io
 import os
-import re
 from pathlib import Path
+import re
 
 ROOT = Path(__file__).resolve().parents[1]
 

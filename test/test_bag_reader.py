@@ -5,16 +5,16 @@ recorded once), the offered QoS of every topic and ``ros_distro: jazzy`` in meta
 ``ros2 bag play`` restores the reliable 1000-deep control topics.
 """
 
+from collections import Counter
 import os
 import subprocess
 import sys
-from collections import Counter
 
-import pytest
-import yaml
 from conftest import CONFIG
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+import pytest
+import yaml
 
 pytestmark = pytest.mark.ros
 

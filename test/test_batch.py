@@ -9,9 +9,6 @@ divergence).
 
 import json
 
-import numpy as np
-import pytest
-
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
 from dftc_ros.core.laws import (
     ContinuousGains,
@@ -24,6 +21,8 @@ from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import Disturbance, LGVIPlant
 from dftc_ros.core.simulate import simulate
 from dftc_ros.core.trajectory import Helix, Hover
+import numpy as np
+import pytest
 
 RTOL = 1e-12
 PAPER_GRAVITY = (0.0, 0.0, 9.81)

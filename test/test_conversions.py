@@ -2,12 +2,6 @@
 
 import math
 
-import numpy as np
-import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Quaternion
-from nav_msgs.msg import Odometry
-
 from dftc_ros.core.errors import InvalidStateError, PreviewError
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import State
@@ -16,6 +10,11 @@ from dftc_ros.core.settings import ControllerSettings
 from dftc_ros.core.timing import dt_nanoseconds
 from dftc_ros.core.trajectory import Helix
 from dftc_ros.ros import conversions as cv
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Quaternion
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 
 
 def test_identity_rotation_is_exact():
@@ -129,12 +128,11 @@ def test_diagnostics_values_are_plain_reprs():
 
 
 def test_the_recorder_reads_a_certificates_t_in_place():
-    from rclpy.serialization import serialize_message
-
     from dftc_ros.core.laws import law_from
     from dftc_ros.core.settings import ControllerSettings
     from dftc_ros.core.trajectory import Helix
     from dftc_ros.sim.recorder import CERTIFICATE_VALUES, sample_key
+    from rclpy.serialization import serialize_message
     assert CERTIFICATE_VALUES == len(cv.CERTIFICATE_FIELDS)
     out = law_from(ControllerSettings()).force((1.0, 0.0, 0.0), (0.0, 0.0, 0.0),
                                                Helix().preview(3, 0.01, 3))

@@ -4,11 +4,10 @@ import csv
 import json
 import math
 
-import numpy as np
-import pytest
-
 from dftc_ros.core.simulate import metrics_of
 from dftc_ros.sim.cli import main
+import numpy as np
+import pytest
 
 TABLE1_KEYS = {'scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust'}
 SUMMARY_KEYS = ['scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust',

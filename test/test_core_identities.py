@@ -13,10 +13,17 @@ misses by more than 10⁻³ relative (test_core_sensitivity.py runs the one-step
 mutants).
 """
 
-import numpy as np
-import paper_form as ref
+from dftc_ros.core.laws import (
+    DiscreteFTSLaw,
+    SampledContinuousFTSLaw,
+)
+from dftc_ros.core.model import State
+from dftc_ros.core.plant import LGVIPlant
+from dftc_ros.core.trajectory import ReferencePoint
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+import numpy as np
+import paper_form as ref
 from paper_form import (
     continuous_gains,
     discrete_gains,
@@ -26,14 +33,6 @@ from paper_form import (
     spd_matrices,
     vectors,
 )
-
-from dftc_ros.core.laws import (
-    DiscreteFTSLaw,
-    SampledContinuousFTSLaw,
-)
-from dftc_ros.core.model import State
-from dftc_ros.core.plant import LGVIPlant
-from dftc_ros.core.trajectory import ReferencePoint
 
 EXAMPLES = settings(max_examples=150, deadline=None)
 TOL = 1e-11

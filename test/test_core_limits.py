@@ -2,11 +2,6 @@
 
 import math
 
-import numpy as np
-import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.laws import (
     ContinuousGains,
@@ -18,6 +13,10 @@ from dftc_ros.core.laws import (
 from dftc_ros.core.model import VehicleModel
 from dftc_ros.core.params import CONTROLLER
 from dftc_ros.core.trajectory import ReferencePoint
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 
 def output_limit(max_thrust, max_tilt, gravity):

@@ -1,13 +1,12 @@
 """The logic the controller node reports, tested without processes: preview, certificate, time."""
 
+from dftc_ros.core.errors import PreviewError
+from dftc_ros.core.monitor import CertificateMonitor, ERROR, OK, Quantiles, WARN
+from dftc_ros.core.simulate import metrics_of
+from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp, Timeline
+from dftc_ros.core.trajectory import Helix, hermite, ReferencePoint, ReferenceTrack
 import numpy as np
 import pytest
-
-from dftc_ros.core.errors import PreviewError
-from dftc_ros.core.monitor import ERROR, OK, WARN, CertificateMonitor, Quantiles
-from dftc_ros.core.simulate import metrics_of
-from dftc_ros.core.timing import Timeline, dt_nanoseconds, sample_index, sample_stamp
-from dftc_ros.core.trajectory import Helix, ReferencePoint, ReferenceTrack, hermite
 
 
 def test_levels_are_the_diagnostic_status_bytes():

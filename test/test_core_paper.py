@@ -6,12 +6,11 @@ and the nodes read them, and run with the core only.
 
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import run_scenario
+import numpy as np
+import pytest
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 CASES = {0.01: ('paper_dt0p01.yaml', 5.0), 0.05: ('paper_dt0p05.yaml', 10.0),

@@ -10,16 +10,15 @@ met by a wrong law.
 import copy
 from pathlib import Path
 
-import numpy as np
-import paper_form as ref
-import pytest
-
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.laws import DiscreteFTSLaw, DiscreteGains, law_from
 from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant, plant_from
 from dftc_ros.core.simulate import run_scenario, simulate
 from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory, trajectory_from
+import numpy as np
+import paper_form as ref
+import pytest
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 CASES = {0.01: 'paper_dt0p01.yaml', 0.05: 'paper_dt0p05.yaml', 0.1: 'paper_dt0p1.yaml'}

@@ -2,19 +2,18 @@
 
 import dataclasses
 
-import numpy as np
-import pytest
-
 from dftc_ros.core.errors import InvalidParameterError
-from dftc_ros.core.laws import DiscreteFTSLaw, SampledContinuousFTSLaw, law_from
+from dftc_ros.core.laws import DiscreteFTSLaw, law_from, SampledContinuousFTSLaw
 from dftc_ros.core.params import NODE_TABLES
 from dftc_ros.core.settings import (
-    NODE_SETTINGS,
     ControllerSettings,
+    NODE_SETTINGS,
     PlantSettings,
     TrajectorySettings,
 )
 from dftc_ros.core.simulate import Scenario
+import numpy as np
+import pytest
 
 
 @pytest.mark.parametrize('node', sorted(NODE_TABLES))

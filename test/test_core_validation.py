@@ -6,24 +6,23 @@ Also: the parameter YAML files, the singular points of the laws, and thrust clip
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from dftc_ros.config import load_params
 from dftc_ros.core.errors import DftcError, InvalidParameterError, InvalidStateError, PreviewError
 from dftc_ros.core.laws import (
     ContinuousGains,
     DiscreteFTSLaw,
     DiscreteGains,
+    law_from,
     Limits,
     SampledContinuousFTSLaw,
-    law_from,
 )
 from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant
 from dftc_ros.core.simulate import simulate
 from dftc_ros.core.timing import dt_nanoseconds, sample_index
 from dftc_ros.core.trajectory import Circle, Helix, Hover, ReferencePoint
+import numpy as np
+import pytest
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 NAN, INF = math.nan, math.inf

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from dftc_ros.core.params import NODE_TABLES, markdown_table
+from dftc_ros.core.params import markdown_table, NODE_TABLES
 
 README = Path(__file__).resolve().parents[1] / 'README.md'
 

@@ -2,9 +2,8 @@
 
 import os
 
-import pytest
-
 from dftc_ros.sim.domain import domain_in_use, free_domain_id
+import pytest
 
 pytestmark = pytest.mark.ros
 

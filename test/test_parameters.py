@@ -2,13 +2,12 @@
 
 import re
 
-import pytest
-from rclpy.parameter import Parameter
-
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.settings import ControllerSettings, PlantSettings
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, startup_values
+import pytest
+from rclpy.parameter import Parameter
 
 YAML = """
 /**:

@@ -1,25 +1,24 @@
 """rotorpy's quadrotor as a plant: cmd_acc's meaning, wind, the FTS law on it, the comparison."""
 
+from dataclasses import replace
 import json
 import sys
-from dataclasses import replace
 
-import numpy as np
-import pytest
 from conftest import CONFIG
-
 from dftc_ros.config import load_params
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.sim import compare
 from dftc_ros.sim.quadrotor import (
     CASES,
+    fly,
     FTS_GAINS,
-    GRAVITY,
     FTSController,
+    GRAVITY,
     Quadrotor,
     Wind,
-    fly,
 )
+import numpy as np
+import pytest
 
 
 def test_a_zero_acceleration_setpoint_hovers_with_thrust_equal_to_weight():

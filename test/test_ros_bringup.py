@@ -6,9 +6,9 @@ import subprocess
 import sys
 import time
 
-import pytest
 from conftest import wait_until
 from nav_msgs.msg import Odometry
+import pytest
 
 pytestmark = pytest.mark.ros
 

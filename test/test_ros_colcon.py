@@ -5,8 +5,8 @@ import signal
 import subprocess
 import sys
 
-import pytest
 from conftest import REPO, wait_until
+import pytest
 
 pytestmark = pytest.mark.ros
 

@@ -11,13 +11,7 @@ import math
 import os
 import time
 
-import pytest
 from conftest import CONFIG, wait_until
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from trajectory_msgs.msg import MultiDOFJointTrajectory
-
 from dftc_ros.config import load_params
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import State
@@ -27,6 +21,11 @@ from dftc_ros.core.timing import dt_nanoseconds
 from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import pytest
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 pytestmark = pytest.mark.ros
 

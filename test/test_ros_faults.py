@@ -1,14 +1,14 @@
 """dftc_sim under process faults: a dead node ends the run at once, naming it."""
 
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import pytest
 from conftest import CONFIG, wait_until
+import pytest
 
 pytestmark = pytest.mark.ros
 
@@ -133,11 +133,10 @@ def test_lockstep_plant_without_controller_times_out(launch, fault_matrix):
 
 
 def test_lockstep_plant_ignores_wrong_duplicate_and_late_forces(launch, probe, fault_matrix):
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-
     from dftc_ros.ros import conversions as cv
     from dftc_ros.ros import qos
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
     launch('lgvi_plant', '--params-file', os.path.join(CONFIG, 'paper_dt0p01.yaml'),
            '-p', 'force_timeout:=30.0')
     odom_sub, odoms = probe.collect(Odometry, '/odom')

@@ -6,18 +6,17 @@ import re
 import signal
 import time
 
-import pytest
 from conftest import CONFIG, wait_until
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-
 from dftc_ros.config import load_params, with_overrides
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.timing import dt_nanoseconds, sample_index
 from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 
 pytestmark = pytest.mark.ros
 
@@ -227,10 +226,9 @@ def test_reference_windows_stay_ahead_of_a_decimated_clock(launch, probe, gap):
     # /clock every `gap` steps (the plant's clock_decimation): before the next tick the
     # controller answers up to k + gap - 1 and needs the preview to k + gap + 1. With 20-point
     # windows and a gap of 10, "re-publish when half is used" alone would fall short by 2.
+    from dftc_ros.ros import qos
     from rosgraph_msgs.msg import Clock
     from trajectory_msgs.msg import MultiDOFJointTrajectory
-
-    from dftc_ros.ros import qos
     launch('trajectory_publisher', '--params-file', PAPER, '-p', 'preview_points:=20')
     sub, windows = probe.collect(MultiDOFJointTrajectory, 'reference')
     clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)

@@ -4,15 +4,14 @@ import os
 import subprocess
 import sys
 
-import numpy as np
-import pytest
 from conftest import CONFIG
-from rosbags.rosbag2 import Reader
-
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.simulate import run_scenario
 from dftc_ros.sim.orchestrate import ros_run
 from dftc_ros.sim.recorder import header_stamp_ns
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
 
 pytestmark = pytest.mark.ros
 

@@ -11,16 +11,7 @@ import subprocess
 import threading
 import time
 
-import numpy as np
-import pytest
 from conftest import CONFIG, wait_until
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
-from std_srvs.srv import Trigger
-from trajectory_msgs.msg import MultiDOFJointTrajectory
-
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.settings import TrajectorySettings
 from dftc_ros.core.timing import dt_nanoseconds
@@ -28,6 +19,14 @@ from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
 from dftc_ros.ros.parameters import startup_values
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 pytestmark = pytest.mark.ros
 

@@ -8,21 +8,20 @@ in-process run.
 import errno
 import json
 import os
+from pathlib import Path
 import re
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import numpy as np
-import pytest
 from conftest import CONFIG, wait_until
-from test_ros_faults import alive, command_name
-
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.simulate import run_scenario
 from dftc_ros.sim.cli import main
+import numpy as np
+import pytest
+from test_ros_faults import alive, command_name
 
 pytestmark = pytest.mark.ros
 
@@ -126,9 +125,8 @@ def test_two_runs_started_together_each_report_their_own_numbers(tmp_path, fault
 
 def test_a_second_publisher_on_a_loop_topic_fails_the_run_naming_it(tmp_path, probe,
                                                                     fault_matrix):
-    from geometry_msgs.msg import WrenchStamped
-
     from dftc_ros.ros import qos
+    from geometry_msgs.msg import WrenchStamped
     domain = os.environ['ROS_DOMAIN_ID']  # the probe's: the stray node is on the run's domain
     out = tmp_path / 'out'
     process = sim(out, '--domain', domain, '--namespace', '/shared')

@@ -7,23 +7,22 @@ that jumps back (a simulator reset) is driven by the test.
 
 import json
 import os
+from pathlib import Path
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import pytest
 from conftest import wait_until
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
-from trajectory_msgs.msg import MultiDOFJointTrajectory
-
 from dftc_ros.core.model import State
 from dftc_ros.core.trajectory import Hover
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import pytest
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]

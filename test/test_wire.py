@@ -2,18 +2,17 @@
 
 import math
 
-import numpy as np
-import pytest
+from dftc_ros.core.model import State
+from dftc_ros.core.trajectory import ReferencePoint
+from dftc_ros.ros import conversions, wire
 from geometry_msgs.msg import WrenchStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
-
-from dftc_ros.core.model import State
-from dftc_ros.core.trajectory import ReferencePoint
-from dftc_ros.ros import conversions, wire
 
 DT_NS = 10_000_000
 finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)

@@ -20,12 +20,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numpy as np
-
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError, PreviewError
-from dftc_ros.core.model import VehicleModel, dot, gain_matrix, matvec, norm
+from dftc_ros.core.model import dot, gain_matrix, matvec, norm, VehicleModel
 from dftc_ros.core.params import CONTROLLER
 from dftc_ros.core.trajectory import Preview
+import numpy as np
 
 # A denominator (b̃ᵀPb̃)^{1-1/p} is floored here; it only matters when b̃_k is exactly zero,
 # where eq. (16) is singular (docs/model.md, "Singular points").

@@ -12,10 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
 from dftc_ros.core.params import DT, GRAVITY, MASS
+import numpy as np
 
 #: A state component beyond this (m, m/s) is a vehicle lost, not a vehicle flying.
 STATE_LIMIT = 1e6

@@ -7,13 +7,12 @@ disagree. Every entry names its unit; ranges are closed unless ``open_min``/``op
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import difflib
 import math
-from dataclasses import dataclass
-
-import numpy as np
 
 from dftc_ros.core.errors import InvalidParameterError
+import numpy as np
 
 DOUBLE = 'double'
 DOUBLE_ARRAY = 'double_array'

@@ -7,12 +7,11 @@ of shape (..., 3), one vehicle or N.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
+from dftc_ros.core.model import check_vector, State, VehicleModel
 import numpy as np
-
-from dftc_ros.core.model import State, VehicleModel, check_vector
 
 
 @dataclass(frozen=True, eq=False)

@@ -24,10 +24,10 @@ from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.model import gain_matrix
 from dftc_ros.core.params import (
     CONTROLLER,
+    ParamSpec,
     PLANT,
     ROS_PARAMETERS,
     TRAJECTORY,
-    ParamSpec,
     unknown_parameter,
 )
 

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.laws import law_from
-from dftc_ros.core.model import STATE_LIMIT, State, norm
+from dftc_ros.core.model import norm, State, STATE_LIMIT
 from dftc_ros.core.plant import LGVIPlant, plant_from
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.trajectory import Trajectory, trajectory_from
+import numpy as np
 
 #: ‖b̃‖ below this (m) counts as settled (the settling time of summary.json).
 SETTLING_TOLERANCE = 1e-6

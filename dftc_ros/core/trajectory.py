@@ -9,13 +9,12 @@ floats).
 from __future__ import annotations
 
 import bisect
-import math
 from dataclasses import dataclass, field
-
-import numpy as np
+import math
 
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.params import TRAJECTORY
+import numpy as np
 
 _ZERO = np.zeros(3)
 

@@ -8,8 +8,9 @@ it so until ``rclpy.init`` installs rclpy's handlers.
 
 # Only built-in modules here, which load in microseconds (``signal`` would first build its
 # enums: a SIGINT in that time was a traceback); ``_signal.signal`` raises off the main thread.
-import _signal
 import sys as _sys
+
+import _signal
 
 if (_sys.argv and _sys.argv[0].rsplit('/', 1)[-1] in
         ('lgvi_plant', 'fts_controller', 'trajectory_publisher')):

@@ -36,32 +36,31 @@ import math
 import sys
 import time
 
-import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
-from trajectory_msgs.msg import MultiDOFJointTrajectory
-
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.laws import feedforward_thrust, law_from
-from dftc_ros.core.model import State, norm
-from dftc_ros.core.monitor import ERROR, OK, WARN, CertificateMonitor, Quantiles
+from dftc_ros.core.model import norm, State
+from dftc_ros.core.monitor import CertificateMonitor, ERROR, OK, Quantiles, WARN
 from dftc_ros.core.settings import ControllerSettings
 from dftc_ros.core.timing import (
-    SampleClock,
-    Timeline,
     dt_nanoseconds,
     sample_index,
     sample_stamp,
+    SampleClock,
+    Timeline,
 )
 from dftc_ros.core.trajectory import ReferenceTrack
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 DIAGNOSTICS_PERIOD = 1.0  # s, wall: /diagnostics at least this often
 DIAGNOSTICS_MIN_PERIOD = 0.1  # s, wall: a change of message at the same level, at most this often

@@ -32,15 +32,6 @@ from __future__ import annotations
 
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rclpy.task import Future
-from rosgraph_msgs.msg import Clock as ClockMsg
-from std_srvs.srv import Trigger
-
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.monitor import ERROR, OK, WARN
 from dftc_ros.core.plant import plant_from
@@ -49,6 +40,14 @@ from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import EXIT_FAILED, EXIT_OK, run_node
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
 
 RESEND_PERIOD = 0.25  # s, wall time
 HEARTBEAT_PERIOD = 0.05  # s, wall time: sample 0 while waiting for ~/start

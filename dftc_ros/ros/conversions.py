@@ -10,20 +10,19 @@ messages get Python floats (``tolist``/``float``), so nothing is rounded on the 
 
 from __future__ import annotations
 
-import numpy as np
 from builtin_interfaces.msg import Duration, Time
+from dftc_ros.core.errors import InvalidStateError, PreviewError
+from dftc_ros.core.laws import LawOutput
+from dftc_ros.core.model import check_vector, State
+from dftc_ros.core.timing import dt_nanoseconds, NANOSECONDS, sample_index
+from dftc_ros.core.trajectory import ReferencePoint
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Transform, Twist, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
-
-from dftc_ros.core.errors import InvalidStateError, PreviewError
-from dftc_ros.core.laws import LawOutput
-from dftc_ros.core.model import State, check_vector
-from dftc_ros.core.timing import NANOSECONDS, dt_nanoseconds, sample_index
-from dftc_ros.core.trajectory import ReferencePoint
 
 __all__ = ['dt_nanoseconds']  # re-exported: the one rule lives in core.timing
 

@@ -25,10 +25,21 @@ like a typo of a parameter of ours (``core.params.wildcard_typo``).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 
-import yaml
+from dftc_ros.core.errors import DftcError, InvalidParameterError
+from dftc_ros.core.params import (
+    BOOL,
+    DOUBLE,
+    DOUBLE_ARRAY,
+    INTEGER,
+    ParamSpec,
+    ROS_PARAMETERS,
+    STRING,
+    unknown_parameter,
+    wildcard_typo,
+)
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -38,19 +49,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
-
-from dftc_ros.core.errors import DftcError, InvalidParameterError
-from dftc_ros.core.params import (
-    BOOL,
-    DOUBLE,
-    DOUBLE_ARRAY,
-    INTEGER,
-    ROS_PARAMETERS,
-    STRING,
-    ParamSpec,
-    unknown_parameter,
-    wildcard_typo,
-)
+import yaml
 
 _TYPES = {DOUBLE: ParameterType.PARAMETER_DOUBLE,
           DOUBLE_ARRAY: ParameterType.PARAMETER_DOUBLE_ARRAY,

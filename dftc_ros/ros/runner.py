@@ -7,15 +7,14 @@ import signal
 import sys
 import threading
 
+from dftc_ros.core.errors import DftcError
+from dftc_ros.ros.parameters import startup_values
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.signals import SignalHandlerOptions, install_signal_handlers
+from rclpy.signals import install_signal_handlers, SignalHandlerOptions
 from rclpy.task import Future
-
-from dftc_ros.core.errors import DftcError
-from dftc_ros.ros.parameters import startup_values
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
 MAX_DROPPED = 1000  # messages rclpy failed to take before the node gives up

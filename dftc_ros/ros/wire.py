@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import struct
 
+from dftc_ros.core.errors import DftcError
 import numpy as np
 from rosbags.serde import SerdeError
-from rosbags.typesys import Stores, get_typestore
-
-from dftc_ros.core.errors import DftcError
+from rosbags.typesys import get_typestore, Stores
 
 #: The message definitions of ROS 2 Jazzy, as rosbags ships them.
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

@@ -24,16 +24,16 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
 
-from dftc_ros.config import NODES, load_params
+from dftc_ros.config import load_params, NODES
 from dftc_ros.core.errors import DftcError
 from dftc_ros.sim import UsageError
 from dftc_ros.sim.cases import resolve_params_file
-from dftc_ros.sim.orchestrate import NodeProcess, dds_environment, stop_all
+from dftc_ros.sim.orchestrate import dds_environment, NodeProcess, stop_all
 
 POLL = 0.1  # s between supervision checks
 #: What the bring-up gives each node on top of the parameters file.
@@ -204,13 +204,12 @@ def start_recorder(out: Path, namespaces: list[str], say):
     """Record the vehicles' topics into ``out/bag`` in a thread; returns the stop function."""
     import threading
 
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
-
     from dftc_ros.ros import qos
     from dftc_ros.sim.orchestrate import recorded_topics
     from dftc_ros.sim.recorder import BagRecorder, spin_recording
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
     out.mkdir(parents=True, exist_ok=True)
     if (out / 'bag').exists():
         raise UsageError(f'{out / "bag"} exists: record into another folder')

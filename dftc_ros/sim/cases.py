@@ -8,14 +8,13 @@ another module of ``dftc_ros.sim``.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-
-import numpy as np
+import sys
 
 from dftc_ros.config import load_params, with_overrides
 from dftc_ros.core.laws import LAWS
 from dftc_ros.sim import UsageError
+import numpy as np
 
 #: Table I of the paper: (bundled parameter file, Δt in s, t_f in s).
 PAPER_CASES = (('paper_dt0p01.yaml', 0.01, 5.0), ('paper_dt0p05.yaml', 0.05, 10.0),

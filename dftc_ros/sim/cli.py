@@ -19,17 +19,17 @@ import errno
 import faulthandler
 import json
 import math
+from pathlib import Path
 import re
 import sys
-from pathlib import Path
 
 from dftc_ros.config import scenario_of
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.simulate import Run, run_scenario
-from dftc_ros.sim import RunFailedError, UsageError, plots
-from dftc_ros.sim.cases import PAPER_CASES, SCHEMES, SWEEP_STEPS, case_params
-from dftc_ros.sim.outputs import RUN_OUTPUTS, clear_outputs, write_run, write_table1
+from dftc_ros.sim import plots, RunFailedError, UsageError
+from dftc_ros.sim.cases import case_params, PAPER_CASES, SCHEMES, SWEEP_STEPS
+from dftc_ros.sim.outputs import clear_outputs, RUN_OUTPUTS, write_run, write_table1
 
 #: A ROS namespace: '/' or '/name[/name...]' of letters, digits and underscores.
 NAMESPACE = re.compile(r'/|(/[A-Za-z_][A-Za-z0-9_]*)+')

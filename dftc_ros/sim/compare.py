@@ -10,18 +10,17 @@ the command that made it). ``--quick`` flies a small subset in seconds, for the 
 from __future__ import annotations
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 import json
 import os
+from pathlib import Path
 import shlex
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
-from pathlib import Path
 
+from dftc_ros.sim.quadrotor import CASES, CONTROLLERS, controllers, fly, FTS_GAINS
 import numpy as np
-
-from dftc_ros.sim.quadrotor import CASES, CONTROLLERS, FTS_GAINS, controllers, fly
 
 #: The controller periods Δt flown, s.
 DTS = (0.002, 0.005, 0.01, 0.02, 0.05, 0.1)

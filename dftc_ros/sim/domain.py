@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+from pathlib import Path
 import random
 import socket
 import tempfile
-from pathlib import Path
 
 PORT_BASE, DOMAIN_GAIN, METATRAFFIC_UNICAST = 7400, 250, 10
 LOW, HIGH = 10, 100  # 0-101 are the domain ids that are safe on Linux; 0-9 are often taken

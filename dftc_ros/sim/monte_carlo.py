@@ -15,34 +15,33 @@ Examples
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict, dataclass
 import json
 import math
+from pathlib import Path
 import sys
 import time
-from dataclasses import asdict, dataclass
-from pathlib import Path
-
-import matplotlib
-import numpy as np
 
 from dftc_ros.core.errors import DftcError, InvalidParameterError
 from dftc_ros.core.laws import (
-    SCHEME_TITLES,
     ContinuousGains,
     DiscreteFTSLaw,
     DiscreteGains,
     Limits,
     SampledContinuousFTSLaw,
+    SCHEME_TITLES,
 )
-from dftc_ros.core.model import State, VehicleModel, gain_matrix
+from dftc_ros.core.model import gain_matrix, State, VehicleModel
 from dftc_ros.core.plant import Disturbance, LGVIPlant
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import Run, simulate
 from dftc_ros.core.trajectory import trajectory_from
-from dftc_ros.sim.cases import SCHEMES, case_params
+from dftc_ros.sim.cases import case_params, SCHEMES
+import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402, I100 - after the backend is chosen
 
 COLOURS = {'discrete': 'tab:blue', 'continuous': 'tab:red'}
 # A ΔV_max above this is a rise of 𝒱, not float noise (Table I: ~1e-38 vs 1e-6 ... 1e-2).

@@ -27,13 +27,13 @@ import ctypes
 import errno
 import json
 import os
+from pathlib import Path
 import shutil
 import signal
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 from dftc_ros.config import NODES, scenario_of, write_params
 from dftc_ros.core.settings import steps_for
@@ -193,6 +193,7 @@ class Progress:
 
 
 def recorded_topics(namespace: str):
+    from dftc_ros.sim.recorder import Topic
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from nav_msgs.msg import Odometry
@@ -200,8 +201,6 @@ def recorded_topics(namespace: str):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import MultiDOFJointTrajectory
-
-    from dftc_ros.sim.recorder import Topic
     ns = namespace.rstrip('/')
     return [Topic(f'{ns}/odom', 'nav_msgs/msg/Odometry', Odometry),
             Topic(f'{ns}/force_setpoint', 'geometry_msgs/msg/WrenchStamped', WrenchStamped),
@@ -237,13 +236,6 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     KeyboardInterrupt
         After SIGINT, SIGTERM or SIGHUP, once every node is stopped and the bag closed.
     """
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.serialization import deserialize_message
-    from rclpy.signals import SignalHandlerOptions
-    from std_msgs.msg import Float64MultiArray
-    from std_srvs.srv import Trigger
-
     from dftc_ros.ros import qos as qos_profiles
     from dftc_ros.sim.recorder import (
         BagRecorder,
@@ -254,6 +246,12 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         run_from_bag,
         spin_recording,
     )
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import deserialize_message
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
 
     out = Path(out)
     plant = scenario_of(params).plant  # checked: one dt, at least one step

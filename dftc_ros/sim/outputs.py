@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 from pathlib import Path
-
-import numpy as np
+import shutil
 
 from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.simulate import CSV_COLUMNS, Run
+import numpy as np
 
 TABLE1_KEYS = ('scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust')
 #: What one run writes into its folder (files, then folders): cleared before it starts.

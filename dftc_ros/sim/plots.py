@@ -4,15 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-import numpy as np
-
 from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.model import norm
 from dftc_ros.core.simulate import Run
+import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402, I100 - after the backend is chosen
 
 COMPONENTS = (('x', 'tab:blue'), ('y', 'tab:orange'), ('z', 'tab:green'))
 

@@ -26,25 +26,24 @@ and velocity at t_k: an **idealised odometry** (no noise, no delay, no estimator
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import importlib.util
 import math
 import sys
 import types
-from dataclasses import dataclass, field
 
+from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
+from dftc_ros.core.laws import law_from, Limits
+from dftc_ros.core.model import norm
+from dftc_ros.core.settings import ControllerSettings, steps_for
+from dftc_ros.core.simulate import metrics_of
+from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory
 import numpy as np
 from rotorpy.controllers.quadrotor_control import SE3Control
 from rotorpy.vehicles.crazyflie_params import quad_params as crazyflie
 from rotorpy.vehicles.hummingbird_params import quad_params as hummingbird
 from rotorpy.vehicles.multirotor import Multirotor
 from rotorpy.wind.default_winds import ConstantWind, NoWind
-
-from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
-from dftc_ros.core.laws import Limits, law_from
-from dftc_ros.core.model import norm
-from dftc_ros.core.settings import ControllerSettings, steps_for
-from dftc_ros.core.simulate import metrics_of
-from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory
 
 #: rotorpy's vehicles by name: its parameter dictionaries, as shipped.
 VEHICLES = {'hummingbird': hummingbird, 'crazyflie': crazyflie}

@@ -22,13 +22,19 @@ kept in :attr:`BagRecorder.error` for the supervisor, which ends the run.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
 import shutil
 import struct
 import threading
 import time
-from dataclasses import dataclass
-from pathlib import Path
 
+from dftc_ros.core.errors import PreviewError
+from dftc_ros.core.settings import steps_for
+from dftc_ros.core.simulate import metrics_of, Run
+from dftc_ros.core.timing import dt_nanoseconds, NANOSECONDS, sample_index
+from dftc_ros.ros import wire
+from dftc_ros.sim import RunFailedError
 import numpy as np
 from rosbags.interfaces import (
     Qos,
@@ -39,13 +45,6 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
-
-from dftc_ros.core.errors import PreviewError
-from dftc_ros.core.settings import steps_for
-from dftc_ros.core.simulate import Run, metrics_of
-from dftc_ros.core.timing import NANOSECONDS, dt_nanoseconds, sample_index
-from dftc_ros.ros import wire
-from dftc_ros.sim import RunFailedError
 
 TYPESTORE = wire.TYPESTORE
 #: The certificate's number of fields (ros.conversions.CERTIFICATE_FIELDS).
