@@ -1,4 +1,5 @@
-"""Batch simulation: vehicle-steps per second of ``simulate`` over N vehicles against one.
+"""
+Batch simulation: vehicle-steps per second of ``simulate`` over N vehicles against one.
 
 Ours: ``core.simulate.simulate`` over N random vehicles held in arrays (initial state (N, 3),
 mass (N,), gains β, κ, p (N,) and P as (N, 3) diagonals, drawn around the paper's values as
@@ -69,7 +70,8 @@ def one_vehicle(scheme: str, i: int, law, initial: State):
 
 
 def rates(scheme: str, n: int, repeats: int) -> tuple[dict, dict]:
-    """Vehicle-steps/s of ``repeats`` batch runs and of as many one-vehicle runs, interleaved.
+    """
+    Vehicle-steps/s of ``repeats`` batch runs and of as many one-vehicle runs, interleaved.
 
     Each repeat runs the batch once and then one vehicle of it alone, so that a busy spell
     of a shared machine slows both alike.

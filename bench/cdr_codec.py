@@ -1,4 +1,5 @@
-"""CDR codec: the nodes' messages through dftc_ros.ros.wire (rosbags) against rclpy's objects.
+"""
+CDR codec: the nodes' messages through dftc_ros.ros.wire (rosbags) against rclpy's objects.
 
 Ours: ``wire.decode`` of the CDR bytes of a nav_msgs/Odometry, a geometry_msgs/WrenchStamped
 and a 50-point trajectory_msgs/MultiDOFJointTrajectory window (what the controller and the

@@ -1,4 +1,5 @@
-"""What every benchmark shares: the Figure record, per-call timing, and the machine description.
+"""
+What every benchmark shares: the Figure record, per-call timing, and the machine description.
 
 A benchmark module in bench/ defines ``NAME`` (its key for ``run_all.py --only``), a
 one-line ``TITLE`` and ``run(quick: bool) -> list[Figure]``; it measures and never asserts a
@@ -21,7 +22,8 @@ import numpy as np
 
 @dataclass
 class Figure:
-    """One measured figure and its baseline.
+    """
+    One measured figure and its baseline.
 
     Attributes
     ----------
@@ -43,6 +45,7 @@ class Figure:
         The command that reproduces the figure.
     details : dict
         Method and secondary numbers (p99, repeats, spread, sizes).
+
     """
 
     name: str
@@ -58,7 +61,11 @@ class Figure:
 
     @property
     def ratio(self) -> float:
-        """Times better than the baseline: baseline/value for a time, value/baseline for a rate."""
+        """
+        How many times better than the baseline the value is.
+
+        baseline/value for a time, value/baseline for a rate.
+        """
         if self.better == 'lower':
             return self.baseline / self.value
         return self.value / self.baseline
@@ -70,7 +77,8 @@ class Figure:
 
 
 def per_call_ns(calls, inputs, rounds: int, block: int = 50, warmup: int = 200) -> dict:
-    """Time each call separately: {label: sorted array of ns per call}.
+    """
+    Time each call separately: {label: sorted array of ns per call}.
 
     ``calls`` is {label: function}. The input sets are taken ``block`` at a time and each
     function runs on the block in turn (a warm loop of its own, as in a control loop), so
@@ -106,7 +114,7 @@ def per_call_ns(calls, inputs, rounds: int, block: int = 50, warmup: int = 200) 
 
 
 def percentile(sorted_values: np.ndarray, q: float) -> float:
-    """The q-th percentile (0-100) of already sorted values."""
+    """Return the q-th (0-100) percentile of already sorted values."""
     return float(np.percentile(sorted_values, q))
 
 
@@ -148,7 +156,7 @@ def machine() -> dict:
 
 
 def print_figures(run, doc: str, argv=None) -> None:
-    """``main()`` of a benchmark module: ``[--quick]``, then its figures as JSON."""
+    """Run ``main()`` of a benchmark module: ``[--quick]``, then its figures as JSON."""
     import argparse
     import json
     ap = argparse.ArgumentParser(description=doc.split('\n\n')[0])

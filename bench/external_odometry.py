@@ -1,4 +1,5 @@
-"""fts_controller in timer sampling next to an odometry source that is not ours: a mocap-like run.
+"""
+fts_controller in timer sampling next to an odometry source that is not ours: a mocap-like run.
 
 The source is a vehicle the law was not designed for: a point mass whose applied force lags
 the commanded one (first order, ``--lag`` s, as an attitude loop makes a thrust vector), with
@@ -173,7 +174,7 @@ def run(quick: bool):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.lstrip().splitlines()[0])
     parser.add_argument('--seconds', type=float, default=12.0)
     parser.add_argument('--rate', type=float, default=100.0, help='odometry rate, Hz')
     parser.add_argument('--jitter', type=float, default=0.002, help='publication jitter, s')

@@ -1,4 +1,5 @@
-"""Run the fault tests and write the fault matrix at the end of docs/reliability.md.
+"""
+Run the fault tests and write the fault matrix at the end of docs/reliability.md.
 
 Usage::
 
@@ -42,7 +43,7 @@ MARKER_PREFIX = '<!-- fault-matrix'  # also what bench/soak.py looks for
 
 
 def fault_test_files() -> list[Path]:
-    """The test files of test/ that add rows to the fault matrix."""
+    """Return the test files of test/ that add rows to the fault matrix."""
     return sorted(p for p in TESTS.glob('test_*.py') if 'fault_matrix.add(' in p.read_text())
 
 
@@ -55,7 +56,7 @@ def run_tests(files: list[Path], rows_file: Path, junit: Path) -> int:
 
 
 def skipped(junit: Path) -> int:
-    """Tests skipped in the run (their rows would be missing)."""
+    """Count the tests skipped in the run (their rows would be missing)."""
     try:
         root = ET.parse(junit).getroot()
     except (OSError, ET.ParseError):
@@ -65,7 +66,7 @@ def skipped(junit: Path) -> int:
 
 
 def markdown(rows: list[dict], files: list[Path], status: int) -> str:
-    """The generated part of docs/reliability.md, from the marker on."""
+    """Return the generated part of docs/reliability.md, from the marker on."""
     m = machine()
     names = ', '.join(f'`{f.relative_to(ROOT)}`' for f in files)
     lines = [MARKER, '',

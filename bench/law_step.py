@@ -1,4 +1,5 @@
-"""Law step: the cost of one φ_k (core only, CPython), p50 and p99; information only.
+"""
+Law step: the cost of one φ_k (core only, CPython), p50 and p99; information only.
 
 Ours: ``DiscreteFTSLaw.force`` and ``SampledContinuousFTSLaw.force`` (a ``LawOutput``: the
 force and its certificate, what the controller node gets), on one vehicle (arrays of shape

@@ -1,4 +1,5 @@
-"""Sweep the FTS exponent p over the three paper cases and write docs/p_sweep.md.
+"""
+Sweep the FTS exponent p over the three paper cases and write docs/p_sweep.md.
 
 The paper does not state p. This runs the discrete law (offline core, the bundled
 config/paper_dt0p*.yaml files with only p changed) for each p, checks the issue's targets,
@@ -41,7 +42,7 @@ CONTINUOUS_RATIO = 10.0  # its ΔV_max at Δt = 0.1 over Δt = 0.01
 
 
 def run_case(file_name: str, dt: float, p: float, scheme: str, steps: int):
-    """The bundled case ``file_name`` (step ``dt``) with p and the scheme set, ``steps`` long."""
+    """Run the bundled case ``file_name`` (step ``dt``), p and scheme set, ``steps`` long."""
     return run_scenario(scenario_of(case_params(file_name, p=p, scheme=scheme,
                                                 t_final=steps * dt)))
 
@@ -54,7 +55,8 @@ def dv_max(run, samples: int) -> float:
 
 
 def discrete_case(file_name: str, dt: float, t_final: float, p: float) -> dict:
-    """Table I figures at the paper's t_f, and the step after which ‖b̃_k‖ ≤ 1e-9 for good.
+    """
+    Table I figures at the paper's t_f, and the step after which ‖b̃_k‖ ≤ 1e-9 for good.
 
     One run of max(N, HORIZON) steps: its first N + 1 samples are the paper-horizon run.
     """
@@ -107,12 +109,12 @@ SHOWN = (1.05, 1.1, 1.2, 1.3, 1.5, 1.9)
 
 
 def tail_exponent(p: float) -> float:
-    """q of the power-law tail ‖b̃_k‖ ~ k^{-q} below the deadbeat point: 1/(2(1 - 1/p))."""
+    """Return q of the power-law tail ‖b̃_k‖ ~ k^{-q} below the deadbeat point: 1/(2(1 - 1/p))."""
     return 1.0 / (2.0 * (1.0 - 1.0 / p))
 
 
 def result_text(rows: list[dict], passing: list[float], default) -> list[str]:
-    """The conclusion, from the numbers of this sweep."""
+    """Return the conclusion, from the numbers of this sweep."""
     if not passing:
         return ['No p meets every target.']
     text = ['p meeting every target: ' + ', '.join(f'{p:g}' for p in passing)
@@ -142,7 +144,7 @@ def result_text(rows: list[dict], passing: list[float], default) -> list[str]:
 
 
 def certificate_text(rows: list[dict]) -> str:
-    """What ΔV_max of the discrete scheme does over p, apart from the runs the limit clipped."""
+    """Describe ΔV_max of the discrete scheme over p, apart from the runs the limit clipped."""
     free = [c['dV_max'] for row in rows for c in row['cases'].values() if not c['saturated']]
     clipped = [(row['p'], dt, c['dV_max']) for row in rows for dt, c in row['cases'].items()
                if c['saturated']]
@@ -162,7 +164,7 @@ def certificate_text(rows: list[dict]) -> str:
 
 
 def continuous_text(rows: list[dict]) -> str:
-    """What p does to the sampled continuous scheme, from the numbers of this sweep."""
+    """Tell what p does to the sampled continuous scheme, from the numbers of this sweep."""
     unstable = [row['p'] for row in rows if max(row['continuous_dV_max'].values()) >= 1.0]
     tame = [row for row in rows if row['p'] not in unstable]
     low = min(min(row['continuous_dV_max'].values()) for row in tame)
@@ -177,7 +179,7 @@ def continuous_text(rows: list[dict]) -> str:
 
 
 def k_star(rows: list[dict], p: float, dt: float):
-    """The step from which ‖b̃_k‖ ≤ 1e-9 m for good, for one p and case; '?' if not swept."""
+    """Give the step from which ‖b̃_k‖ ≤ 1e-9 m for good, for one p and case; '?' if not swept."""
     row = next((row for row in rows if row['p'] == p), None)
     k = row['cases'][dt]['steps_to_1e-9'] if row else None
     return '?' if row is None else (f'more than {HORIZON}' if k is None else str(k))
@@ -189,7 +191,7 @@ def peak_thrust(rows: list[dict], p: float) -> float:
 
 
 def low_end_text(rows: list[dict]) -> str:
-    """The largest p below the passing band, and how many steps it needed at Δt = 0.05 s."""
+    """Tell the largest p below the passing band, and how many steps it needed at Δt = 0.05 s."""
     passing = [row['p'] for row in rows if row['all_ok']]
     below = [row for row in rows if passing and row['p'] < min(passing)]
     if not below:

@@ -1,4 +1,5 @@
-"""What the ROS benchmarks share: an isolated DDS environment, child processes, CPU time.
+"""
+What the ROS benchmarks share: an isolated DDS environment, child processes, CPU time.
 
 Every rclpy part of a ROS benchmark runs in a child process started here with its own
 environment: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a ``ROS_DOMAIN_ID`` drawn at random
@@ -34,7 +35,8 @@ STOP_GRACE = (4.0, 2.0)  # s after SIGINT, then after SIGTERM, before SIGKILL
 
 
 def isolated_env(transport: str | None = UDP) -> dict:
-    """os.environ on a fresh random domain, localhost discovery, the given Fast DDS transport.
+    """
+    os.environ on a fresh random domain, localhost discovery, the given Fast DDS transport.
 
     ``transport`` None removes ``FASTDDS_BUILTIN_TRANSPORTS`` (Fast DDS defaults). Either way
     rmw_fastrtps puts its own shared memory + UDPv4 transports in place of the built-in ones
@@ -60,12 +62,13 @@ def isolated_env(transport: str | None = UDP) -> dict:
 
 
 def unique_namespace() -> str:
-    """A ROS namespace no other run uses, e.g. ``/bench_3fa9c2d1``."""
+    """Return a ROS namespace no other run uses, e.g. ``/bench_3fa9c2d1``."""
     return f'/bench_{secrets.token_hex(4)}'
 
 
 def shm_transport(pid: int | str = 'self') -> bool:
-    """True if the process maps Fast DDS shared-memory segments: its SHM transport is on.
+    """
+    Tell whether the process maps Fast DDS shared-memory segments: its SHM transport is on.
 
     Under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps replaces Fast DDS's
     built-in transports by its own shared memory + UDPv4 pair, so ``FASTDDS_BUILTIN_TRANSPORTS``
@@ -153,7 +156,7 @@ class Child:
 
 
 def last_json(child: Child) -> dict:
-    """The last line of the child's output that is a JSON object (its result)."""
+    """Return the last line of the child's output that is a JSON object (its result)."""
     for line in reversed(child.text().splitlines()):
         line = line.strip()
         if line.startswith('{'):

@@ -1,4 +1,5 @@
-"""Controller latency in realtime mode: odometry at 100 Hz and 1 kHz into a real fts_controller.
+"""
+Controller latency in realtime mode: odometry at 100 Hz and 1 kHz into a real fts_controller.
 
 A probe process publishes nav_msgs/Odometry on ``odom`` every Δt (a thread sleeping to
 absolute deadlines) and, half a period later, when trajectory_publisher would, the preview
@@ -71,7 +72,7 @@ MATCH_TIMEOUT = 30.0
 
 
 def controller_command(rate: float) -> list[str]:
-    """The fts_controller of this benchmark at ``rate`` Hz (Δt = 1/rate)."""
+    """Return the command of this benchmark's fts_controller at ``rate`` Hz (Δt = 1/rate)."""
     argv = ['fts_controller', '--ros-args', '--params-file', str(CONFIG),
             '-p', 'use_sim_time:=false']
     if rate != 100:

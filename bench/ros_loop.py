@@ -1,4 +1,5 @@
-"""ROS closed loop: dftc_sim steps/s against the ping-pong ceiling, start-up, Table I end to end.
+"""
+ROS closed loop: dftc_sim steps/s against the ping-pong ceiling, start-up, Table I end to end.
 
 Loop: ``dftc_sim --params-file paper_dt0p01.yaml --t-final 30 --no-plots --quiet`` (three node
 processes and the recorder, lockstep, a fresh random domain, the DDS environment of
@@ -78,7 +79,8 @@ def loop_command(out: Path, t_final: float = T_FINAL) -> list[str]:
 
 
 def bag_times(bag: Path, dt: float = DT) -> dict:
-    """Receive stamps (ns) from the bag, read without deserialising (stamps from the CDR header).
+    """
+    Receive stamps (ns) from the bag, read without deserialising (stamps from the CDR header).
 
     ``by_k[(topic, k)]``: first reception of /odom and /force_setpoint stamped t_k;
     ``first[topic]``: first reception on each topic; ``foreign``: messages of those two topics
@@ -168,7 +170,8 @@ def loop_run_clean(attempts: int = 3) -> dict:
 
 
 def table1_run(offline: bool = False) -> dict:
-    """``dftc_sim --table1 --no-plots --quiet`` (or ``--offline``): wall time from launch to exit.
+    """
+    ``dftc_sim --table1 --no-plots --quiet`` (or ``--offline``): wall time from launch to exit.
 
     Over ROS the six bags also split the time, run by run in the order they ran:
     ``between_s`` from launch or the previous run's last force to this run's first /odom
@@ -213,7 +216,7 @@ def table1_run(offline: bool = False) -> dict:
 
 
 def source_state() -> str:
-    """The commit measured, with ``-dirty`` if the working tree had changes."""
+    """Return the commit measured, with ``-dirty`` if the working tree had changes."""
     try:
         return subprocess.run(['git', 'describe', '--always', '--dirty'], cwd=ROOT,
                               capture_output=True, text=True, check=True).stdout.strip()

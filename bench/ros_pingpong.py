@@ -1,4 +1,5 @@
-"""ROS ceiling: a minimal two-process rclpy ping-pong of Odometry out, WrenchStamped back.
+"""
+ROS ceiling: a minimal two-process rclpy ping-pong of Odometry out, WrenchStamped back.
 
 Two bare processes, no dftc_ros node code: ``ping`` publishes nav_msgs/Odometry on ``odom``
 stamped k·Δt (Δt = 10 ms) and publishes k+1 from the callback that receives the
@@ -58,7 +59,8 @@ MATCH_TIMEOUT = 30.0  # s
 
 def measure(round_trips: int = 5000, warmup: int = 500, transport: str | None = UDP,
             timeout: float = 120.0, recorded: bool = False) -> dict:
-    """One ping-pong on a fresh domain; ping's result (rates, percentiles, CPU, start-up).
+    """
+    One ping-pong on a fresh domain; ping's result (rates, percentiles, CPU, start-up).
 
     ``startup_s`` is the time from launching the two processes to the first answer: the
     floor of any two-process rclpy start-up on this machine. With ``recorded``, a third

@@ -1,4 +1,5 @@
-"""Run the benchmarks of bench/, write bench/results.json and refresh docs/benchmarks.md.
+"""
+Run the benchmarks of bench/, write bench/results.json and refresh docs/benchmarks.md.
 
 Usage::
 

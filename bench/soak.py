@@ -1,4 +1,5 @@
-"""Soak: the closed loop in realtime mode at 100 Hz for a long run (not part of CI).
+"""
+Soak: the closed loop in realtime mode at 100 Hz for a long run (not part of CI).
 
 Starts the three nodes as processes (realtime plant, isolated domain), records
 from a probe node: the odometry inter-arrival times (a missed deadline = a gap above

@@ -1,4 +1,5 @@
-"""Read ROS 2 parameter YAML files (``/**/node_name: ros__parameters: ...``) without ROS.
+"""
+Read ROS 2 parameter YAML files (``/**/node_name: ros__parameters: ...``) without ROS.
 
 The same files are passed to the nodes with ``--ros-args --params-file``; here they feed the
 offline path and the orchestration script, so both see one set of values.
@@ -24,7 +25,8 @@ def warn_on_stderr(text: str) -> None:
 
 
 def load_params(path, warn=warn_on_stderr) -> dict:
-    """Return {node: settings} for the three nodes, defaults filled in, all checked.
+    """
+    Return {node: settings} for the three nodes, defaults filled in, all checked.
 
     A key of a wildcard section (``/**``) that no node of ours declares is ignored, as the
     nodes and ROS ignore it (``robot_name``, ``qos_overrides.*`` are for others); one that
@@ -36,6 +38,7 @@ def load_params(path, warn=warn_on_stderr) -> dict:
     InvalidParameterError
         If the file is missing, not a parameters YAML, names an unknown node, has an unknown
         key in a node's own section, or holds a value outside its range.
+
     """
     path = Path(path)
     try:
@@ -86,7 +89,7 @@ def load_params(path, warn=warn_on_stderr) -> dict:
 
 
 def _yaml_problem(error: yaml.YAMLError) -> str:
-    """PyYAML's several-line message as one line: the problem and where it is."""
+    """Put PyYAML's several-line message on one line: the problem and where it is."""
     problem = getattr(error, 'problem', None)
     mark = getattr(error, 'problem_mark', None)
     if problem and mark is not None:
@@ -95,7 +98,7 @@ def _yaml_problem(error: yaml.YAMLError) -> str:
 
 
 def scenario_of(params: dict) -> Scenario:
-    """The :class:`Scenario` of {node: settings}, checked to fit together."""
+    """Return the :class:`Scenario` of {node: settings}, checked to fit together."""
     return Scenario(params['lgvi_plant'], params['fts_controller'],
                     params['trajectory_publisher'])
 
@@ -117,7 +120,8 @@ def with_overrides(params: dict, overrides: dict) -> dict:
 
 
 def write_params(params: dict, path, sim_time: dict | None = None) -> None:
-    """Write {node: settings} as a ROS 2 parameters YAML that ``--params-file`` accepts.
+    """
+    Write {node: settings} as a ROS 2 parameters YAML that ``--params-file`` accepts.
 
     ``use_sim_time`` is true for every node unless ``sim_time`` says otherwise by node name.
     """

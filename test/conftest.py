@@ -1,4 +1,5 @@
-"""Shared fixtures: an isolated DDS domain, a test-side rclpy node, and node processes.
+"""
+Shared fixtures: an isolated DDS domain, a test-side rclpy node, and node processes.
 
 A test session keeps discovery on localhost and runs on the ROS_DOMAIN_ID you set; unset (or
 empty), it picks a free one of its own, so parallel runs on one machine never see each other.
@@ -96,7 +97,11 @@ def probe():
 
 @pytest.fixture
 def launch(tmp_path):
-    """``launch(name, *ros_args)`` starts a node process; all are stopped at teardown."""
+    """
+    Start node processes by name and ROS arguments; all are stopped at teardown.
+
+    ``launch(name, *ros_args)`` starts one and returns its ``NodeProcess``.
+    """
     from dftc_ros.sim.orchestrate import NodeProcess
     started = []
 
@@ -123,7 +128,8 @@ if FAULT_MATRIX:
 
 
 class FaultMatrix:
-    """Rows of the fault matrix: (category, fault, detected in [s] or None, outcome).
+    """
+    Rows of the fault matrix: (category, fault, detected in [s] or None, outcome).
 
     Without ``DFTC_FAULT_MATRIX`` a row goes nowhere; with it, it is appended to that file as
     one JSON line, which ``bench/fault_matrix.py`` turns into the table of docs/reliability.md.

@@ -1,4 +1,5 @@
-"""The test oracle: the paper's equations as printed, and the hypothesis strategies of the tests.
+"""
+The test oracle: the paper's equations as printed, and the hypothesis strategies of the tests.
 
 ``dftc_ros.core.laws`` evaluates eq. (27) in a rearranged form that stays finite at l_k = 0.
 This module writes the same law the way the paper prints it, eq. by eq., on numpy arrays,
@@ -25,7 +26,7 @@ import numpy as np
 
 
 def gain_array(P) -> np.ndarray:
-    """A gain stored as the row-major 9-tuple of ``gain_matrix``, as a 3×3 array."""
+    """Unpack a gain stored as the row-major 9-tuple of ``gain_matrix`` into a 3×3 array."""
     return np.asarray(P, dtype=float).reshape(3, 3)
 
 
@@ -35,7 +36,8 @@ def quadratic(P: np.ndarray, x: np.ndarray) -> np.float64:
 
 
 def position_contraction(position_error, P, beta: float, p: float) -> float:
-    """𝓑(b̃_k) of eq. (17): ((b̃ᵀPb̃)^{1-1/p} - β) / ((b̃ᵀPb̃)^{1-1/p} + β).
+    """
+    𝓑(b̃_k) of eq. (17): ((b̃ᵀPb̃)^{1-1/p} - β) / ((b̃ᵀPb̃)^{1-1/p} + β).
 
     Parameters
     ----------
@@ -52,13 +54,15 @@ def position_contraction(position_error, P, beta: float, p: float) -> float:
     -------
     float
         The factor with b̃_{k+1} = 𝓑 b̃_k on the manifold l_k = 0; in (-1, 1).
+
     """
     s = quadratic(gain_array(P), np.asarray(position_error, dtype=float)) ** (1.0 - 1.0 / p)
     return (s - beta) / (s + beta)
 
 
 def decrease_rate(value: float, gain: float, p: float) -> float:
-    """γ_k of eq. (23) (gain β, value V_k) or, the same formula, λ_k of eq. (33) (κ, 𝒱_k).
+    """
+    γ_k of eq. (23) (gain β, value V_k) or, the same formula, λ_k of eq. (33) (κ, 𝒱_k).
 
     γ_k = 4β · 2^{1-1/p} V_k^{2-2/p} / ((2V_k)^{1-1/p} + β)², so that eq. (22) reads
     V_{k+1} - V_k = -γ_k V_k^{1/p}.
@@ -68,7 +72,8 @@ def decrease_rate(value: float, gain: float, p: float) -> float:
 
 
 def surface(position_error, position_error_next, P, beta: float, p: float) -> np.ndarray:
-    """l_k of eq. (16), m.
+    """
+    l_k of eq. (16), m.
 
     l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀ P b̃_k)^{1-1/p}, with ṽ_k Δt = b̃_{k+1} - b̃_k
     (Lemma 3.2).
@@ -88,6 +93,7 @@ def surface(position_error, position_error_next, P, beta: float, p: float) -> np
     -------
     numpy.ndarray, shape (3,)
         l_k; ``inf``/``nan`` at b̃_k = 0.
+
     """
     e0 = np.asarray(position_error, dtype=float)
     e1 = np.asarray(position_error_next, dtype=float)
@@ -105,7 +111,8 @@ def surface_contraction(surface_value, kappa: float, p: float) -> float:
 
 def velocity_error_next(position_error, position_error_next, surface_value, P,
                         beta: float, kappa: float, p: float, dt: float) -> np.ndarray:
-    """ṽ_{k+1} of eq. (27), exactly as the paper prints it, m/s.
+    """
+    ṽ_{k+1} of eq. (27), exactly as the paper prints it, m/s.
 
     ṽ_{k+1} = (1/Δt) [(1 + κ/(lᵀl)^{1-1/p}) (1 + β/(b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p})]^{-1}
               · { (1 - κ/(lᵀl)^{1-1/p}) ṽ_k Δt
@@ -131,6 +138,7 @@ def velocity_error_next(position_error, position_error_next, surface_value, P,
     -------
     numpy.ndarray, shape (3,)
         ṽ_{k+1}; ``nan`` where l_k, b̃_k or b̃_{k+1} is zero.
+
     """
     e0 = np.asarray(position_error, dtype=float)
     e1 = np.asarray(position_error_next, dtype=float)
@@ -148,7 +156,8 @@ def velocity_error_next(position_error, position_error_next, surface_value, P,
 
 
 def discrete_force(model: VehicleModel, gains: DiscreteGains, b, v, d0, d1, d2) -> np.ndarray:
-    """F_k = -φ_k of eq. (26) with ṽ_{k+1} of eq. (27), N, world frame.
+    """
+    F_k = -φ_k of eq. (26) with ṽ_{k+1} of eq. (27), N, world frame.
 
     Parameters
     ----------
@@ -172,6 +181,7 @@ def discrete_force(model: VehicleModel, gains: DiscreteGains, b, v, d0, d1, d2) 
     b̃_{k+1} = b_{k+1} - b^d_{k+1} (eq. 4); l_k (eq. 16); ṽ_{k+1} (eq. 27); the discrete
     desired velocity v^d_{k+1} = (b^d_{k+2} - b^d_{k+1})/Δt; then
     φ_k = (m/Δt)(v_k + Δt g - ṽ_{k+1} - v^d_{k+1}) (eq. 26) and F_k = -φ_k.
+
     """
     m, dt = model.mass, model.dt
     g = np.asarray(model.gravity, dtype=float)
@@ -188,7 +198,8 @@ def discrete_force(model: VehicleModel, gains: DiscreteGains, b, v, d0, d1, d2) 
 
 def continuous_force(model: VehicleModel, gains: ContinuousGains, b, v, bd, vd, ad
                      ) -> np.ndarray:
-    """F of the sampled continuous FTS law at t_k (held over the step), N, world frame.
+    """
+    F of the sampled continuous FTS law at t_k (held over the step), N, world frame.
 
     Parameters
     ----------
@@ -212,6 +223,7 @@ def continuous_force(model: VehicleModel, gains: ContinuousGains, b, v, bd, vd, 
     s = ṽ + P_r b̃ w^{-r}; its derivative along the motion is
     ṡ = ṽ' + P_r ṽ w^{-r} - 2r w^{-r-1} (b̃ᵀP_r ṽ) P_r b̃. Imposing ṡ = -κ_t s (sᵀs)^{-r} on
     m ṽ' = m g + F - m a_d gives F = m (ṽ' + a_d - g).
+
     """
     m = model.mass
     g = np.asarray(model.gravity, dtype=float)
@@ -236,7 +248,7 @@ def log_uniform(lo: float, hi: float):
 
 @st.composite
 def vectors(draw, lo: float = 1e-3, hi: float = 10.0):
-    """A 3-vector whose norm is log-uniform in [lo, hi] and whose direction is random."""
+    """Draw a 3-vector whose norm is log-uniform in [lo, hi] and whose direction is random."""
     direction = np.array(draw(st.tuples(*[st.floats(-1.0, 1.0)] * 3)))
     assume(np.linalg.norm(direction) > 0.1)
     return direction / np.linalg.norm(direction) * draw(log_uniform(lo, hi))
@@ -244,7 +256,7 @@ def vectors(draw, lo: float = 1e-3, hi: float = 10.0):
 
 @st.composite
 def spd_matrices(draw):
-    """A symmetric positive definite 3×3 gain, condition ≤ ~1e3."""
+    """Draw a symmetric positive definite 3×3 gain, condition ≤ ~1e3."""
     a = np.array(draw(st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9))).reshape(3, 3)
     scale = draw(log_uniform(0.1, 10.0))
     matrix = scale * (a @ a.T + draw(st.floats(0.05, 2.0)) * np.eye(3))

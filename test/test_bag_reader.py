@@ -1,4 +1,5 @@
-"""dftc_sim's bag read back with Foxglove's MCAP reader, which we do not write it with.
+"""
+dftc_sim's bag read back with Foxglove's MCAP reader, which we do not write it with.
 
 One message per sample on odom and force_setpoint (the heartbeat and re-sends of a sample are
 recorded once), the offered QoS of every topic and ``ros_distro: jazzy`` in metadata.yaml, so

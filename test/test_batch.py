@@ -1,4 +1,5 @@
-"""N vehicles in one ``simulate`` call against N one-vehicle calls, and ``dftc_monte_carlo``.
+"""
+N vehicles in one ``simulate`` call against N one-vehicle calls, and ``dftc_monte_carlo``.
 
 Vehicle i of a run over arrays of shape (N, 3) (gains, masses and limits one per vehicle)
 must be the run ``simulate`` gives for vehicle i alone (arrays of shape (3,)): every sample

@@ -1,4 +1,5 @@
-"""The identities the stability proofs rest on, on random states, gains and Δt (hypothesis).
+"""
+The identities the stability proofs rest on, on random states, gains and Δt (hypothesis).
 
 - eqs. (17), (21)-(23): on b̃_{k+1} = 𝓑 b̃_k, V_{k+1} - V_k = -γ_k V_k^{1/p};
 - eqs. (29)-(33): law + LGVI plant give l_{k+1} = 𝓛 l_k and 𝒱_{k+1} - 𝒱_k = -λ_k 𝒱_k^{1/p};
@@ -39,13 +40,13 @@ TOL = 1e-11
 
 
 def discrete(law, b, v, d0, d1, d2):
-    """The discrete law's output for b_k, v_k and b^d at t_k, t_{k+1}, t_{k+2}."""
+    """Return the discrete law's output for b_k, v_k and b^d at t_k, t_{k+1}, t_{k+2}."""
     return law.force(b, v, tuple(ReferencePoint(np.asarray(d, dtype=float))
                                  for d in (d0, d1, d2)))
 
 
 def continuous(law, b, v, bd, vd, ad):
-    """The continuous law's output for b, v and b_d, v_d, a_d at t_k."""
+    """Return the continuous law's output for b, v and b_d, v_d, a_d at t_k."""
     point = ReferencePoint(*(np.asarray(x, dtype=float) for x in (bd, vd, ad)))
     return law.force(b, v, (point,))
 
@@ -151,7 +152,8 @@ def test_certificate_is_eq16_of_the_reference(model, gains, b, v, d):
 # eq. (27) in both forms, and eq. (34) ------------------------------------------------------
 
 def eq34_residual(e0, e1, e2, dt, P, beta, kappa, p):
-    """LHS - RHS of eq. (34) from b̃_k, b̃_{k+1}, b̃_{k+2}, with the scale of its rounding.
+    """
+    LHS - RHS of eq. (34) from b̃_k, b̃_{k+1}, b̃_{k+2}, with the scale of its rounding.
 
     Returns the residual, the largest term added in it, and the factor by which an error
     in b̃_{k+2} reaches the residual, (1 + κ/(lᵀl)^{1-1/p}) (1 + β/(b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}).

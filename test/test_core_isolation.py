@@ -1,4 +1,5 @@
-"""dftc_ros.core imports only the standard library and numpy: never rclpy (STYLE.md, habit 1).
+"""
+dftc_ros.core imports only the standard library and numpy: never rclpy (STYLE.md, habit 1).
 
 Each module is imported in a fresh interpreter, so a module that pulls in rclpy cannot hide
 behind one imported earlier in the pytest process.

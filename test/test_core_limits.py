@@ -20,7 +20,7 @@ import pytest
 
 
 def output_limit(max_thrust, max_tilt, gravity):
-    """The limit as a function of one force: (fx, fy, fz, clipped)."""
+    """Return the limit as a function of one force: (fx, fy, fz, clipped)."""
     def limit(*force):
         f, clipped = Limits(max_thrust, max_tilt).apply(np.array(force, dtype=float),
                                                          np.array(gravity, dtype=float))

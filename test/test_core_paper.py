@@ -1,4 +1,5 @@
-"""The paper's results, offline (issue 2, "Targets"): Table I and the 46 N bound of Fig. 1.
+"""
+The paper's results, offline (issue 2, "Targets"): Table I and the 46 N bound of Fig. 1.
 
 The three paper cases are read from the bundled parameter files, exactly as ``dftc_sim``
 and the nodes read them, and run with the core only.
@@ -19,7 +20,7 @@ _runs = {}
 
 
 def run(file_name: str, scheme: str):
-    """The closed-loop run of one parameter file and scheme (cached: runs are deterministic)."""
+    """Run one parameter file and scheme in closed loop (cached: runs are deterministic)."""
     key = (file_name, scheme)
     if key not in _runs:
         params = with_overrides(load_params(CONFIG / file_name), {'scheme': scheme})

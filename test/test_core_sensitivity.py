@@ -1,4 +1,5 @@
-"""Tests that fail on the mistakes an implementation of the paper can make.
+"""
+Tests that fail on the mistakes an implementation of the paper can make.
 
 Each test builds the mistake on purpose (a "mutant": analytic v_d, gravity or force sign
 flipped, the exponent 1 - 1/p written 1/p, a sign lost in eq. 16/30, β and κ swapped) and
@@ -29,7 +30,7 @@ def paper(dt: float, **overrides) -> dict:
 
 
 def run(params: dict, law=None, trajectory=None):
-    """A paper-case run, optionally with another law or another preview source."""
+    """Run a paper case, optionally with another law or another preview source."""
     if law is None and trajectory is None:
         return run_scenario(scenario_of(params))
     law = law or law_from(params['fts_controller'])
@@ -43,7 +44,8 @@ def final_error(result) -> float:
 
 
 class AnalyticVelocityPreview(Trajectory):
-    """Mutant preview: b^d_{k+1}, b^d_{k+2} rebuilt from the analytic v_d, as if v^d = v_d(t).
+    """
+    Mutant preview: b^d_{k+1}, b^d_{k+2} rebuilt from the analytic v_d, as if v^d = v_d(t).
 
     ``both``: the law then uses ṽ_k = v_k - v_d(t_k) and v^d_{k+1} = v_d(t_{k+1}) (the naive
     implementation); ``next``: only v^d_{k+1} = v_d(t_{k+1}). b^d_k stays exact, so the run's
@@ -76,7 +78,7 @@ class NegatedForce:
 
 
 def mutated_gains(gains: DiscreteGains, **fields) -> DiscreteGains:
-    """A copy of ``gains`` with fields set past validation (only mutants need this)."""
+    """Return a copy of ``gains`` with fields set past validation (only mutants need this)."""
     mutant = copy.copy(gains)
     for name, value in fields.items():
         object.__setattr__(mutant, name, value)
@@ -151,7 +153,8 @@ HELIX = Helix()
 
 def surface_defect(law, model=MODEL, gains=GAINS, k=7, offset=(0.05, -0.03, 0.02),
                    velocity_offset=(0.1, 0.0, -0.2), preview_source=HELIX) -> float:
-    """‖l_{k+1} - 𝓛 l_k‖ / ‖l_k‖ for one step of ``law`` on the LGVI plant of ``model``.
+    """
+    ‖l_{k+1} - 𝓛 l_k‖ / ‖l_k‖ for one step of ``law`` on the LGVI plant of ``model``.
 
     l_k and l_{k+1} are computed by eq. (16) of the reference from the states and the exact
     grid positions of the helix, not taken from the law, so a mutant cannot vouch for itself.

@@ -1,4 +1,5 @@
-"""Bad input to the core raises a ``ValueError`` subclass that names the value and the rule.
+"""
+Bad input to the core raises a ``ValueError`` subclass that names the value and the rule.
 
 Also: the parameter YAML files, the singular points of the laws, and thrust clipping.
 """
@@ -322,7 +323,7 @@ def test_start_on_the_helix_gives_the_feed_forward_force():
 
 
 def singular_start(name: str, dt: float):
-    """(initial state, trajectory) of three ways to meet b̃_k = 0 with b̃_{k+1} ≠ 0."""
+    """Return (initial state, trajectory) of way ``name`` to meet b̃_k = 0 with b̃_{k+1} ≠ 0."""
     helix = Helix()
     d0, d1 = (p.position for p in helix.preview(0, dt, 2))
     return {

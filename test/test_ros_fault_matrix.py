@@ -1,4 +1,5 @@
-"""The fault matrix: bad inputs injected into a real fts_controller process.
+"""
+The fault matrix: bad inputs injected into a real fts_controller process.
 
 The test plays plant and trajectory publisher itself, so each fault is injected exactly: a
 valid run-up, the faulty message, then valid samples again. For every fault it asserts that

@@ -14,7 +14,7 @@ pytestmark = pytest.mark.ros
 
 
 def children(pid):
-    """PIDs of the direct children of ``pid`` (Linux /proc)."""
+    """List the PIDs of the direct children of ``pid`` (Linux /proc)."""
     found = []
     for task in Path(f'/proc/{pid}/task').iterdir():
         found += [int(c) for c in (task / 'children').read_text().split()]

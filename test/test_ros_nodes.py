@@ -41,7 +41,8 @@ def by_stamp(messages):
 
 
 def call(request, timeout=15.0, attempts=3):
-    """``request()`` (a parameter client call) until it is answered; return the answer.
+    """
+    ``request()`` (a parameter client call) until it is answered; return the answer.
 
     A service can be matched on its request side before its response reaches this client
     (DDS discovers the two topics apart), so a first request can go unanswered: ask again,

@@ -1,4 +1,5 @@
-"""The nodes from their defaults: waiting for a controller, finishing, resetting, Ctrl-C, files.
+"""
+The nodes from their defaults: waiting for a controller, finishing, resetting, Ctrl-C, files.
 
 Real node processes over the session's DDS domain (issue 10 B), except the parameters-file
 checks at the end, which need no rclpy.init.
@@ -233,7 +234,8 @@ def _stop_once(name, args, delay, sig, log_path):
 
 
 def _before_our_code(traceback: str) -> bool:
-    """A KeyboardInterrupt raised in Python's own start-up, before dftc_ros was imported.
+    """
+    Tell whether it is a KeyboardInterrupt raised in Python's own start-up, before dftc_ros ran.
 
     A SIGINT in the first ~0.1 s lands in the interpreter (``site``: "Fatal Python error:
     init_import_site", exit 1) or the entry-point script (importlib.metadata); no code of

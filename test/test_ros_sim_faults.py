@@ -1,4 +1,5 @@
-"""dftc_sim cannot mix or lose runs: isolation, killed runs, data loss, bad configurations.
+"""
+dftc_sim cannot mix or lose runs: isolation, killed runs, data loss, bad configurations.
 
 The runs are real ``dftc_sim`` processes with their three node processes over DDS, except
 where the fault is a failing disk write, which is injected into the recorder of an
@@ -29,7 +30,7 @@ NODE_NAMES = ('lgvi_plant', 'fts_controller', 'trajectory_publisher')
 
 
 def sim(out, *args, config='paper_dt0p01.yaml', t_final='60'):
-    """A dftc_sim process on ``config`` (from config/), writing into ``out``."""
+    """Start a dftc_sim process on ``config`` (from config/), writing into ``out``."""
     return subprocess.Popen(
         [sys.executable, '-m', 'dftc_ros.sim.cli', '--params-file', os.path.join(CONFIG, config),
          '--t-final', t_final, '--out', str(out), '--no-plots', *args],
@@ -78,7 +79,7 @@ def finish(process, timeout=60):
 
 
 def error_line(err):
-    """The one ``dftc_sim: error:`` line of stderr (progress lines aside)."""
+    """Return the one ``dftc_sim: error:`` line of stderr (progress lines aside)."""
     assert 'Traceback' not in err, err
     lines = [line for line in err.splitlines() if line.startswith('dftc_sim: error:')]
     assert len(lines) == 1, err

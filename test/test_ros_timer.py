@@ -1,4 +1,5 @@
-"""Timer sampling: fts_controller on odometry that is not on its grid (issue 11).
+"""
+Timer sampling: fts_controller on odometry that is not on its grid (issue 11).
 
 A mocap-like source runs as a separate process (bench/external_odometry.py: a vehicle with a
 force lag and drag, 100 Hz odometry with wall-clock stamps and jitter); a simulated clock

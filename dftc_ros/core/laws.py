@@ -1,4 +1,5 @@
-"""The two position tracking laws: the paper's discrete FTS law and the sampled continuous one.
+"""
+The two position tracking laws: the paper's discrete FTS law and the sampled continuous one.
 
 Each law is written once, in numpy over arrays of shape (..., 3): the state of one vehicle
 is shape (3,), of N vehicles (N, 3), and the gains may be one value or one per vehicle, so
@@ -32,7 +33,8 @@ DENOMINATOR_FLOOR = 1e-100
 
 
 class LawOutput(NamedTuple):
-    """F_k and the certificate of sample k; arrays of shape (...) or (..., 3).
+    """
+    F_k and the certificate of sample k; arrays of shape (...) or (..., 3).
 
     Attributes
     ----------
@@ -54,6 +56,7 @@ class LawOutput(NamedTuple):
         first-order 𝒱 + Δt·d𝒱/dt for the continuous one.
     saturated : numpy.ndarray of bool
         True where a limit changed the force; the certificate does not hold there.
+
     """
 
     force: np.ndarray
@@ -72,7 +75,8 @@ class LawOutput(NamedTuple):
 
 
 def _gain(name: str, value) -> np.ndarray:
-    """A matrix gain as (3, 3), or one per vehicle as (N, 3, 3); each checked SPD.
+    """
+    Return a matrix gain as (3, 3), or one per vehicle as (N, 3, 3); each checked SPD.
 
     One per vehicle is given as (N, 3) diagonals or (N, 3, 3) matrices.
     """
@@ -87,7 +91,8 @@ def _gain(name: str, value) -> np.ndarray:
 
 
 def _product(P: np.ndarray):
-    """The map x ↦ P x of a gain of shape (..., 3, 3); for a diagonal one, one product.
+    """
+    Return the map x ↦ P x of a gain of shape (..., 3, 3); for a diagonal one, one product.
 
     The diagonal form drops only products with P's zeros, which add exact zeros, so the two
     forms give the same numbers; it is 5-10 times cheaper over a batch.
@@ -106,7 +111,8 @@ def _positive_power(x: np.ndarray, r) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Limits:
-    """Output limits: ``max_thrust`` (N) on ‖F‖ and ``max_tilt`` (deg) on its angle from up.
+    """
+    Output limits: ``max_thrust`` (N) on ‖F‖ and ``max_tilt`` (deg) on its angle from up.
 
     0 means no limit; each may be one value or one per vehicle.
     """
@@ -119,7 +125,8 @@ class Limits:
             object.__setattr__(self, name, CONTROLLER[name].check_each(getattr(self, name)))
 
     def apply(self, force: np.ndarray, gravity: np.ndarray):
-        """F limited: tilt first, then thrust; returns (F, saturated).
+        """
+        F limited: tilt first, then thrust; returns (F, saturated).
 
         The tilt is the angle between F and u = -g/‖g‖ (up, against gravity). Beyond
         ``max_tilt`` the component of F along u is kept and the rest shrunk to tan(max_tilt)
@@ -171,7 +178,8 @@ class _Law:
                                         'measured from the direction opposite to it')
 
     def force(self, position, velocity, preview: Preview) -> LawOutput:
-        """F_k and the certificate from b_k (m), v_k (m/s) and the preview from t_k.
+        """
+        F_k and the certificate from b_k (m), v_k (m/s) and the preview from t_k.
 
         Raises
         ------
@@ -179,6 +187,7 @@ class _Law:
             If the preview has fewer points than the law needs.
         InvalidStateError
             If the force is not finite (a state far outside any flight envelope).
+
         """
         if len(preview) < self.preview_points:
             raise PreviewError(f'preview has {len(preview)} points; the {self.scheme} law '
@@ -194,7 +203,7 @@ class _Law:
         return out
 
     def step(self, b: np.ndarray, v: np.ndarray, preview: Preview) -> LawOutput:
-        """The law on arrays, unchecked: non-finite forces are returned as they come."""
+        """Apply the law on arrays, unchecked: non-finite forces are returned as they come."""
         raise NotImplementedError  # pragma: no cover - interface
 
     def _limited(self, force, *certificate) -> LawOutput:
@@ -205,7 +214,8 @@ class _Law:
 
 @dataclass(frozen=True, eq=False)
 class DiscreteGains:
-    """Gains of the discrete law: P (SPD, eq. 5), β > 0, κ > 0, p ∈ (1, 2).
+    """
+    Gains of the discrete law: P (SPD, eq. 5), β > 0, κ > 0, p ∈ (1, 2).
 
     ``P`` is 1, 3 or 9 numbers (scalar, diagonal, row-major), stored as a (3, 3) matrix; or
     one per vehicle, (N, 3) diagonals or (N, 3, 3). β, κ, p: a number or one per vehicle.
@@ -224,7 +234,8 @@ class DiscreteGains:
 
 
 class DiscreteFTSLaw(_Law):
-    """φ_k of Theorem 3.1, returned as the world-frame force F_k = -φ_k (docs/model.md).
+    """
+    φ_k of Theorem 3.1, returned as the world-frame force F_k = -φ_k (docs/model.md).
 
     Parameters
     ----------
@@ -234,6 +245,7 @@ class DiscreteFTSLaw(_Law):
         P, β, κ, p.
     limits : Limits, optional
         ``max_thrust``, ``max_tilt``; a limited force is flagged in the certificate.
+
     """
 
     preview_points = 3
@@ -291,7 +303,8 @@ class ContinuousGains:
 
 
 class SampledContinuousFTSLaw(_Law):
-    """The continuous FTS law sampled at t_k and held for Δt (docs/model.md).
+    """
+    The continuous FTS law sampled at t_k and held for Δt (docs/model.md).
 
         s = ṽ + P_r b̃ / (b̃ᵀP_r b̃)^{1-1/p}          (sliding vector)
         ṡ = -κ_t s / (sᵀs)^{1-1/p}                   (its FTS dynamics)
@@ -341,13 +354,13 @@ SCHEME_TITLES = {'discrete': 'Discrete-time FTS', 'continuous': 'Sampled continu
 
 
 def max_thrust_of(settings) -> float:
-    """The thrust limit, N, that ``thrust_to_weight`` gives: that multiple of m‖g‖."""
+    """Return the thrust limit, N, that ``thrust_to_weight`` gives: that multiple of m‖g‖."""
     return settings.thrust_to_weight * settings.mass * float(np.sqrt(sum(
         g * g for g in settings.gravity)))
 
 
 def law_from(settings) -> DiscreteFTSLaw | SampledContinuousFTSLaw:
-    """The law that a ``ControllerSettings`` selects: ``scheme`` picks it, here only."""
+    """Return the law that a ``ControllerSettings`` selects: ``scheme`` picks it, here only."""
     model = VehicleModel(settings.mass, settings.dt, settings.gravity)
     limits = Limits(settings.max_thrust or max_thrust_of(settings), settings.max_tilt)
     if settings.scheme == 'continuous':
@@ -358,7 +371,8 @@ def law_from(settings) -> DiscreteFTSLaw | SampledContinuousFTSLaw:
 
 
 def discrete_gains_of(settings) -> tuple[float, float]:
-    """(β, κ) of a ``ControllerSettings``: from the rates where given, else the raw gains.
+    """
+    (β, κ) of a ``ControllerSettings``: from the rates where given, else the raw gains.
 
     The discrete law's β and κ act per step. On l = 0 the error shrinks by about 2β/s_k of
     itself each step (eq. 19), s_k = (b̃_kᵀPb̃_k)^{1-1/p} independent of Δt: β = beta_rate·Δt

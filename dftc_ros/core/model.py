@@ -1,4 +1,5 @@
-"""The vehicle model of eq. (4): mass, sampling period, gravity; states and gain matrices.
+"""
+The vehicle model of eq. (4): mass, sampling period, gravity; states and gain matrices.
 
 Force convention (docs/model.md): ``F`` is the world-frame control force on the vehicle,
 ``m v' = m g + F``. The paper writes ``m v' = m g e3 - φ``, i.e. ``F = -φ`` with gravity
@@ -22,7 +23,8 @@ STATE_LIMIT = 1e6
 
 @dataclass(frozen=True, eq=False)
 class VehicleModel:
-    """Point-mass translational model shared by the laws and the LGVI plant.
+    """
+    Point-mass translational model shared by the laws and the LGVI plant.
 
     Attributes
     ----------
@@ -32,6 +34,7 @@ class VehicleModel:
         Δt, s, > 0: the sampling period of eq. (4).
     gravity : numpy.ndarray, shape (3,)
         g, m/s², world frame. ENU (REP-103) default ``(0, 0, -9.81)``.
+
     """
 
     mass: float = MASS.default
@@ -44,11 +47,12 @@ class VehicleModel:
         object.__setattr__(self, 'gravity', np.array(GRAVITY.check(tuple(self.gravity))))
 
     def acceleration(self, force) -> np.ndarray:
-        """The kinematic acceleration a = F/m + g (m/s²) that the force F (N) gives."""
+        """Return the kinematic acceleration a = F/m + g (m/s²) that the force F (N) gives."""
         return np.asarray(force) / np.asarray(self.mass)[..., None] + self.gravity
 
     def predict(self, position, velocity, force, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        """(b, v) after ``tau`` s under the constant force F (N): the continuous model, exact.
+        """
+        (b, v) after ``tau`` s under the constant force F (N): the continuous model, exact.
 
         b(t + τ) = b + v τ + ½ (g + F/m) τ², v(t + τ) = v + (g + F/m) τ. At τ = 0 it returns
         the state as it is, bit for bit.
@@ -66,13 +70,15 @@ class VehicleModel:
 
 
 def gain_matrix(name: str, value) -> np.ndarray:
-    """A gain given as 1, 3 or 9 numbers (or 3×3 nested) as an SPD matrix of shape (3, 3).
+    """
+    Return a gain given as 1, 3 or 9 numbers (or 3×3 nested) as an SPD matrix of shape (3, 3).
 
     Raises
     ------
     InvalidParameterError
         If the length is wrong, a value is not finite, or the matrix is not symmetric
         positive definite.
+
     """
     try:
         flat = np.array(value, dtype=float).reshape(-1)
@@ -118,7 +124,7 @@ def check_vector(name: str, value, limit: float = STATE_LIMIT) -> np.ndarray:
 
 
 def _shown(array: np.ndarray, spec: str = '') -> str:
-    """A vector as '(x, y, z)' (the first offending row of several)."""
+    """Show a vector as '(x, y, z)' (the first offending row of several)."""
     if array.ndim > 1:
         bad = ~np.isfinite(array).all(-1) | (np.abs(array) > STATE_LIMIT).any(-1)
         array = array.reshape(-1, 3)[int(np.argmax(bad.reshape(-1)))]
@@ -128,7 +134,8 @@ def _shown(array: np.ndarray, spec: str = '') -> str:
 
 @dataclass(frozen=True, eq=False)
 class State:
-    """Translational state at t_k: position b_k (m) and velocity v_k (m/s), world frame.
+    """
+    Translational state at t_k: position b_k (m) and velocity v_k (m/s), world frame.
 
     Arrays of shape (3,) for one vehicle or (N, 3) for N, finite and within ``STATE_LIMIT``.
     """

@@ -1,4 +1,5 @@
-"""Where the certificate is judged: each answered sample becomes a level and a reason.
+"""
+Where the certificate is judged: each answered sample becomes a level and a reason.
 
 The controller node reports what :class:`CertificateMonitor` says on /diagnostics: OK while
 𝒱 does not rise beyond float noise between consecutive samples, WARN when it does, when a
@@ -43,7 +44,8 @@ class CertificateMonitor:
 
     def judge(self, k: int, lyapunov: float, saturated: bool, t: float,
               recovering: bool = False) -> Verdict:
-        """The verdict on sample k (at t s) with 𝒱_k = ``lyapunov``.
+        """
+        Return the verdict on sample k (at t s) with 𝒱_k = ``lyapunov``.
 
         ``recovering`` says the sample ends an ERROR or a failsafe, whose gap is no news.
         """

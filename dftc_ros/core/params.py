@@ -1,4 +1,5 @@
-"""The one parameter table of dftc_ros: names, defaults, ranges and units.
+"""
+The one parameter table of dftc_ros: names, defaults, ranges and units.
 
 Both the ROS nodes (their ``ParameterDescriptor``s and set-parameter checks) and the core
 (the constructors of gains, models and trajectories) read this table, so the two cannot
@@ -60,12 +61,14 @@ class ParamSpec:
         return ', '.join(parts) if parts else 'any'
 
     def check(self, value: object) -> object:
-        """Return ``value`` normalised (floats, tuples) or raise naming the rule it breaks.
+        """
+        Return ``value`` normalised (floats, tuples) or raise naming the rule it breaks.
 
         Raises
         ------
         InvalidParameterError
             If the type, length, range or choice is wrong, or a number is not finite.
+
         """
         where = f"parameter '{self.name}'"
         if self.kind == STRING:
@@ -103,7 +106,8 @@ class ParamSpec:
         raise AssertionError(f'unknown parameter kind {self.kind!r}')  # pragma: no cover
 
     def check_each(self, values) -> object:
-        """``values`` (a number or an array of one per vehicle) checked element by element.
+        """
+        ``values`` (a number or an array of one per vehicle) checked element by element.
 
         Returns a float, or a float array of the same shape; the error names the first
         vehicle that breaks the rule.
@@ -286,7 +290,7 @@ ROS_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
 
 
 def unknown_parameter(node: str, name: str) -> InvalidParameterError:
-    """The error for a key that ``node``'s table does not know, with the closest known name."""
+    """Return the error for a key unknown to ``node``'s table, with the closest known name."""
     table = NODE_TABLES[node]
     close = difflib.get_close_matches(name, table, n=1)
     hint = f'; did you mean {close[0]!r}?' if close else f'; known: {", ".join(sorted(table))}'
@@ -294,7 +298,7 @@ def unknown_parameter(node: str, name: str) -> InvalidParameterError:
 
 
 def markdown_table(node: str) -> str:
-    """The parameters of ``node`` as a Markdown table (name, default, unit, range, meaning)."""
+    """Tabulate the parameters of ``node`` in Markdown (name, default, unit, range, meaning)."""
     rows = ['| parameter | default | unit | allowed | read-only | meaning |',
             '|---|---|---|---|---|---|']
     for spec in NODE_TABLES[node].values():
@@ -310,7 +314,8 @@ if __name__ == '__main__':  # python -m dftc_ros.core.params: the README's param
 
 
 def wildcard_typo(name: str) -> str | None:
-    """The warning for a ``/**`` key that looks like a typo of one of our parameters, or None.
+    """
+    Return the warning for a ``/**`` key that looks like a typo of one of our parameters, or None.
 
     ROS accepts unknown keys in a wildcard section (``robot_name`` or ``qos_overrides.*`` are
     meant for others), so they are never refused; a key close to one that some node of ours

@@ -1,4 +1,5 @@
-"""The translational LGVI plant: b_{k+1} = b_k + Δt v_k, m v_{k+1} = m v_k + Δt (m g + F_k).
+"""
+The translational LGVI plant: b_{k+1} = b_k + Δt v_k, m v_{k+1} = m v_k + Δt (m g + F_k).
 
 This is the discrete model of eq. (4) (refs. [11], [18] of the paper), with an optional
 disturbance force added to F_k: constant plus a sinusoid, world frame, N. States are arrays
@@ -29,11 +30,11 @@ class Disturbance:
 
     @property
     def acts(self) -> bool:
-        """False when d(t) is zero at every t."""
+        """Whether any disturbance acts: False when d(t) is zero at every t."""
         return bool(np.any(self.constant) or np.any(self.amplitude))
 
     def at(self, t: float) -> np.ndarray:
-        """The disturbance force at time t (s)."""
+        """Return the disturbance force at time t (s)."""
         return self.constant + self.amplitude * math.sin(2.0 * math.pi * self.frequency * t)
 
 
@@ -54,13 +55,13 @@ class LGVIPlant:
         return position + dt * velocity, velocity + dt * (g + force / self._m)
 
     def step(self, state: State, force, t: float = 0.0) -> State:
-        """The state at t_{k+1} from the state at t_k = ``t`` and F_k (N), checked."""
+        """Return the state at t_{k+1} from the state at t_k = ``t`` and F_k (N), checked."""
         return State(*self.advance(state.position, state.velocity,
                                    np.asarray(force, dtype=float), t))
 
 
 def plant_from(settings) -> tuple[LGVIPlant, State]:
-    """The LGVI plant and initial state of a ``PlantSettings``."""
+    """Return the LGVI plant and initial state of a ``PlantSettings``."""
     disturbance = Disturbance(settings.disturbance_force, settings.disturbance_amplitude,
                               settings.disturbance_frequency)
     model = VehicleModel(settings.mass, settings.dt, settings.gravity)

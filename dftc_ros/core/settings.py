@@ -1,4 +1,5 @@
-"""Typed settings of the three nodes: one frozen dataclass per node, made from its table.
+"""
+Typed settings of the three nodes: one frozen dataclass per node, made from its table.
 
 Each class has one field per entry of its table in ``dftc_ros.core.params`` (same name,
 default and rule), and checks every field, and the rules that tie fields together, once,
@@ -14,6 +15,7 @@ Examples
 Traceback (most recent call last):
 ...
 dftc_ros.core.errors.InvalidParameterError: parameter 'p' = 2.5 is outside (1, 2)
+
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from dftc_ros.core.params import (
 
 def _settings_class(name: str, node: str, table: dict[str, ParamSpec], doc: str,
                     cross_check=None):
-    """A frozen dataclass with one checked field per table entry."""
+    """Make a frozen dataclass with one checked field per table entry."""
     def __post_init__(self):  # noqa: N807 - the dataclass hook
         for spec in table.values():
             object.__setattr__(self, spec.name, spec.check(getattr(self, spec.name)))
@@ -42,13 +44,15 @@ def _settings_class(name: str, node: str, table: dict[str, ParamSpec], doc: str,
             cross_check(self)
 
     def changed(self, changes: dict, running: bool = True):
-        """A copy with ``changes`` ({name: value}) applied and checked as a whole.
+        """
+        Return a copy with ``changes`` ({name: value}) applied and checked as a whole.
 
         Raises
         ------
         InvalidParameterError
             For an unknown name, a read-only one while ``running``, a value that breaks its
             rule, or a combination that does (a non-SPD P, a tilt limit without gravity).
+
         """
         for key in changes:
             if key not in table:
@@ -60,7 +64,8 @@ def _settings_class(name: str, node: str, table: dict[str, ParamSpec], doc: str,
 
     @classmethod
     def from_parameters(cls, values: dict):
-        """Settings from a ``ros__parameters`` mapping: unknown keys refused, defaults filled.
+        """
+        Make settings from a ``ros__parameters`` mapping: unknown keys refused, defaults filled.
 
         ROS's own parameters (``use_sim_time``, ...) are ignored.
         """

@@ -1,4 +1,5 @@
-"""Closed-loop runs of a law on the LGVI plant, offline (no ROS): one vehicle or N at once.
+"""
+Closed-loop runs of a law on the LGVI plant, offline (no ROS): one vehicle or N at once.
 
 :func:`simulate` is the one loop: the state is an array of shape (3,) for one vehicle or
 (N, 3) for N, and the law, the plant and the metrics are the same functions either way, so
@@ -32,7 +33,8 @@ SERIES = ('t', 'position', 'velocity', 'desired', 'force', 'position_error', 've
 
 
 class Metrics:
-    """Figures of merit accumulated sample by sample, per vehicle (arrays of shape (...)).
+    """
+    Figures of merit accumulated sample by sample, per vehicle (arrays of shape (...)).
 
     ΔV_max of eq. (35) (the largest positive, finite 𝒱_k - 𝒱_{k-1} of consecutive samples;
     0 if 𝒱 never rises), the settling time (first t_k after which ‖b̃_j‖ ≤ ``tolerance``
@@ -75,7 +77,7 @@ class Metrics:
             self.samples = self.samples + alive
 
     def settling(self) -> np.ndarray:
-        """The settling time, NaN where the error was still outside at the last sample."""
+        """Return the settling time, NaN where the error was still outside at the last sample."""
         return np.where(self.settling_time > self.last_t, np.nan, self.settling_time)
 
 
@@ -92,7 +94,8 @@ def metrics_of(t, lyapunov, position_error, force,
 
 @dataclass(eq=False)
 class Run:
-    """One run of one vehicle or N: its figures of merit and, if recorded, its signals.
+    """
+    One run of one vehicle or N: its figures of merit and, if recorded, its signals.
 
     Attributes
     ----------
@@ -112,6 +115,7 @@ class Run:
         The signals of ``SERIES`` with the time axis first (samples 0 ... N; a one-vehicle
         run that diverged stops at its last valid sample, a batch holds NaN after it);
         empty unless recorded.
+
     """
 
     scheme: str
@@ -130,7 +134,7 @@ class Run:
         raise AttributeError(name)
 
     def summary(self, i=()) -> dict:
-        """The Table I keys of vehicle ``i`` (the only one of a one-vehicle run), JSON-ready."""
+        """Return vehicle ``i``'s Table I keys (the only one of a one-vehicle run), JSON-ready."""
         m = self.metrics
 
         def number(array):
@@ -151,7 +155,7 @@ class Run:
         }
 
     def table(self) -> np.ndarray:
-        """The rows of run.csv (one-vehicle run), columns in the order of ``CSV_COLUMNS``."""
+        """Return the rows of run.csv (one-vehicle run), columns ordered as ``CSV_COLUMNS``."""
         s = self.series
         return np.column_stack([
             s['t'], s['position'], s['velocity'], s['desired'], s['force'], s['lyapunov'],
@@ -161,7 +165,8 @@ class Run:
 
 def simulate(law, plant: LGVIPlant, trajectory: Trajectory, initial: State, t_final: float,
              record: bool = True, tolerance: float = SETTLING_TOLERANCE) -> Run:
-    """Run ``law`` in closed loop on ``plant`` from ``initial`` for N = round(t_final/Δt) steps.
+    """
+    Run ``law`` in closed loop on ``plant`` from ``initial`` for N = round(t_final/Δt) steps.
 
     The force is computed at every sample k = 0 ... N (the last one for the certificate) and
     applied for k < N. A vehicle whose force is not finite, or whose state leaves

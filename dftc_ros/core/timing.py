@@ -1,4 +1,5 @@
-"""Where a stamp becomes a sample index: t_k = k·Δt in integer nanoseconds, one rule.
+"""
+Where a stamp becomes a sample index: t_k = k·Δt in integer nanoseconds, one rule.
 
 Every stamp on a control topic is ``k·Δt_ns`` with ``Δt_ns = round(Δt·1e9)``, and every
 process (the nodes, the recorder, the offline path) maps it back to k with
@@ -18,17 +19,19 @@ def dt_nanoseconds(dt: float) -> int:
 
 
 def sample_stamp(k: int, dt_ns: int) -> int:
-    """The stamp of sample k, ns."""
+    """Return the stamp of sample k, ns."""
     return k * dt_ns
 
 
 def sample_index(ns: int, dt_ns: int) -> int:
-    """K with ns = k·Δt_ns (to within Δt/1000, at least 1 ns).
+    """
+    K with ns = k·Δt_ns (to within Δt/1000, at least 1 ns).
 
     Raises
     ------
     PreviewError
         If the stamp is off the Δt grid.
+
     """
     k, rest = divmod(ns, dt_ns)
     if rest > dt_ns // 2:
@@ -40,7 +43,8 @@ def sample_index(ns: int, dt_ns: int) -> int:
 
 
 class Timeline:
-    """Which samples of a stream continue it: the rule for stamps that jump.
+    """
+    Which samples of a stream continue it: the rule for stamps that jump.
 
     A sample at or after the last one, less than ``max_gap`` samples ahead, continues the
     stream. One far ahead of it or behind it (a simulator reset, a clock that jumped, a
@@ -77,7 +81,8 @@ class Timeline:
 
 
 class SampleClock:
-    """A controller's own sample times t_k = t_0 + k·Δt (ns), from the ticks of a timer.
+    """
+    A controller's own sample times t_k = t_0 + k·Δt (ns), from the ticks of a timer.
 
     The first tick sets t_0. Each later tick is mapped to the nearest k; a tick that maps to
     a k already sampled is ``None`` (a timer that fired twice); one more than ``max_jump``

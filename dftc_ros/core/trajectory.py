@@ -1,4 +1,5 @@
-"""Desired trajectories b_d(t), their preview on the Δt grid, and the buffer of received points.
+"""
+Desired trajectories b_d(t), their preview on the Δt grid, and the buffer of received points.
 
 Each trajectory gives position (m), velocity (m/s) and acceleration (m/s²) in the world frame
 at a time t (s). ``preview(k, dt, n)`` samples t_k, t_{k+1}, ..., t_{k+n-1} with
@@ -91,7 +92,7 @@ class Hover(Trajectory):
 
 
 def trajectory_from(settings) -> Trajectory:
-    """The trajectory that a ``TrajectorySettings`` describes (``type`` picks it)."""
+    """Return the trajectory that a ``TrajectorySettings`` describes (``type`` picks it)."""
     if settings.type == 'hover':
         return Hover(settings.centre)
     if settings.type == 'circle':
@@ -102,7 +103,8 @@ def trajectory_from(settings) -> Trajectory:
 
 def hermite(t: float, t0: float, t1: float, p0: ReferencePoint, p1: ReferencePoint
             ) -> ReferencePoint:
-    """The quintic Hermite segment through p0 at t0 and p1 at t1 (s), sampled at t.
+    """
+    Sample at t the quintic Hermite segment through p0 at t0 and p1 at t1 (s).
 
     It matches position, velocity and acceleration at both ends, so it is exact for
     polynomials up to degree 5 and, for a smooth b_d, off by O(h⁶) between points h apart
@@ -136,7 +138,8 @@ def hermite(t: float, t0: float, t1: float, p0: ReferencePoint, p1: ReferencePoi
 
 
 class ReferenceTrack:
-    """Reference points received with their times (integer ns), sampled at any time.
+    """
+    Reference points received with their times (integer ns), sampled at any time.
 
     A point is returned as it came when a time falls on it (so a reference on the
     controller's own grid gives the exact preview the paper's law needs); between two points
@@ -188,7 +191,7 @@ class ReferenceTrack:
         return hermite(t * 1e-9, t0 * 1e-9, t1 * 1e-9, self.points[t0], self.points[t1])
 
     def window(self, t: int, dt_ns: int, n: int) -> Preview | None:
-        """The points at t, t + Δt, ..., t + (n-1)Δt (ns), or None while one is not held."""
+        """Return the points at t, t + Δt, ..., t + (n-1)Δt (ns), or None while one is not held."""
         preview = tuple(self.sample(t + i * dt_ns) for i in range(n))
         return None if any(p is None for p in preview) else preview
 

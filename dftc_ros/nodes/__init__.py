@@ -1,4 +1,5 @@
-"""The three ROS 2 nodes: thin adapters between topics and the core.
+"""
+The three ROS 2 nodes: thin adapters between topics and the core.
 
 Imported as a node's executable, before the half second of imports of its module: a Ctrl-C
 in that time ends the process at once and quietly (the default action, as for SIGTERM),

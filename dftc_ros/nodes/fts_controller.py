@@ -1,4 +1,5 @@
-"""fts_controller: odom + reference in, force_setpoint out, with its stability certificate.
+"""
+fts_controller: odom + reference in, force_setpoint out, with its stability certificate.
 
 For each valid odometry sample (stamp t_k) it publishes one geometry_msgs/WrenchStamped
 stamped t_k in the world frame, the certificate (std_msgs/Float64MultiArray labelled by
@@ -290,7 +291,7 @@ class FTSControllerNode(Node):
         self.odometry_refused = None
 
     def resynchronise(self, before: int, k: int):
-        """The stream's time jumped (a simulator reset, a clock jump): restart the recursion."""
+        """Restart the recursion: the stream's time jumped (a simulator reset, a clock jump)."""
         way = 'back' if k < before else 'forward'
         self.monitor.restart()
         self.monitor.last_k = None
@@ -333,7 +334,8 @@ class FTSControllerNode(Node):
     # -- the law ----------------------------------------------------------------------------
     def answer(self, k: int, state, arrived: int, preview, waited: bool = False,
                ns: int | None = None):
-        """Compute and publish F_k and the certificate; report.
+        """
+        Compute and publish F_k and the certificate; report.
 
         ``arrived`` is the time (system clock, ns) at which the middleware received odom_k:
         the time to the force's publication, so with rclpy's wake-up, take and decode and any
@@ -400,7 +402,8 @@ class FTSControllerNode(Node):
         self.report(level, message, values)
 
     def on_watchdog(self):
-        """Stale odometry or a missing reference: the failsafe output every Δt until both are back.
+        """
+        Stale odometry or a missing reference: the failsafe output every Δt until both are back.
 
         Odometry is stale when none was valid for ``odom_timeout`` on the node clock or on the
         steady clock; the reference is missing when a sample waited ``reference_timeout``
@@ -466,7 +469,7 @@ class FTSControllerNode(Node):
         return None
 
     def max_jump(self) -> int:
-        """Samples beyond which a stamp is a jump of the stream, not a gap in it."""
+        """Return the samples beyond which a stamp is a jump of the stream, not a gap in it."""
         return max(1, math.ceil(max(MAX_JUMP, 10 * self.settings.odom_timeout)
                                 / self.settings.dt))
 

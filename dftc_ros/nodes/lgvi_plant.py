@@ -1,4 +1,5 @@
-"""lgvi_plant: the LGVI translational simulator; publishes odom and /clock, takes force_setpoint.
+"""
+lgvi_plant: the LGVI translational simulator; publishes odom and /clock, takes force_setpoint.
 
 Modes
 -----
@@ -112,7 +113,8 @@ class LGVIPlantNode(Node):
 
     # -- the phases of a run ----------------------------------------------------------------
     def begin(self):
-        """Start a run at k = 0 from the initial state: wait for ~/start or a controller, or run.
+        """
+        Start a run at k = 0 from the initial state: wait for ~/start or a controller, or run.
 
         Called at start-up and by ``~/reset``.
         """
@@ -331,7 +333,7 @@ class LGVIPlantNode(Node):
 
     @staticmethod
     def steps(settings) -> int | None:
-        """The step after which the run ends, or None for ``t_final`` 0 (until stopped)."""
+        """Return the step after which the run ends, or None for ``t_final`` 0 (until stopped)."""
         return steps_for(settings.t_final, settings.dt) if settings.t_final > 0 else None
 
 

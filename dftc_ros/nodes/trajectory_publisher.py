@@ -1,4 +1,5 @@
-"""trajectory_publisher: the desired trajectory with its preview, on the simulation clock.
+"""
+trajectory_publisher: the desired trajectory with its preview, on the simulation clock.
 
 It publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory) whose points are b_d,
 v_d, a_d at t_k, t_{k+1}, ..., t_{k+n-1} (n = ``preview_points``), driven by the /clock:

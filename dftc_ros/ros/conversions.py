@@ -1,4 +1,5 @@
-"""The only place where ROS message types and core types meet.
+"""
+The only place where ROS message types and core types meet.
 
 Times travel as integer nanoseconds: sample k of a loop with period Δt has the stamp
 k·Δt_ns, and every node maps a stamp back to k with ``core.timing.sample_index``, so the
@@ -47,7 +48,8 @@ def _xyz(v) -> tuple[float, float, float]:
 
 
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate v by the unit quaternion q = (x, y, z, w): R(q) v.
+    """
+    Rotate v by the unit quaternion q = (x, y, z, w): R(q) v.
 
     Uses v' = v + w t + u × t with u = (x, y, z), t = 2 u × v, so the identity quaternion
     returns v bit for bit.
@@ -70,7 +72,8 @@ def unit_quaternion(orientation) -> np.ndarray:
 
 def odometry_to_state(msg: Odometry, position_limit: float = 1e6,
                       speed_limit: float = 1e6) -> State:
-    """World-frame State from nav_msgs/Odometry.
+    """
+    World-frame State from nav_msgs/Odometry.
 
     The pose is in ``header.frame_id`` (the world frame, checked by the caller); the twist is
     in ``child_frame_id``, as the message defines it: when that is the world frame itself the
@@ -82,6 +85,7 @@ def odometry_to_state(msg: Odometry, position_limit: float = 1e6,
     InvalidStateError
         On a non-finite or absurd (beyond the limits, m and m/s) value, a quaternion that is
         not of unit norm, or an empty child_frame_id.
+
     """
     if not msg.child_frame_id:
         raise InvalidStateError('odometry child_frame_id is empty: the frame of its twist is '
@@ -133,7 +137,7 @@ def acceleration_setpoint(acceleration, ns: int, frame: str,
 
 
 def wrench_to_force(msg: WrenchStamped) -> np.ndarray:
-    """The world-frame force (N) of a WrenchStamped, checked finite."""
+    """Return the world-frame force (N) of a WrenchStamped, checked finite."""
     return check_vector('force setpoint', _xyz(msg.wrench.force))
 
 
@@ -144,7 +148,7 @@ def clock(ns: int) -> Clock:
 
 def preview_to_trajectory(points, start_ns: int, dt_ns: int, frame: str,
                           joint: str = 'base_link') -> MultiDOFJointTrajectory:
-    """MultiDOFJointTrajectory whose i-th point is b_d, v_d, a_d at start + i·Δt."""
+    """Build the MultiDOFJointTrajectory whose i-th point is b_d, v_d, a_d at start + i·Δt."""
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = to_time(start_ns)
     msg.header.frame_id = frame
@@ -170,7 +174,8 @@ def preview_to_trajectory(points, start_ns: int, dt_ns: int, frame: str,
 
 def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1e6
                          ) -> dict[int, ReferencePoint]:
-    """{t_ns: ReferencePoint} of a reference message, t = header.stamp + time_from_start.
+    """
+    {t_ns: ReferencePoint} of a reference message, t = header.stamp + time_from_start.
 
     The message's own convention: ``header.stamp`` is the trajectory's start and each point
     carries its time in ``time_from_start``, on any grid or none.
@@ -181,6 +186,7 @@ def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1
         If a point has no transform, or is not after the one before it.
     InvalidStateError
         If a value is not finite or absurd.
+
     """
     start = from_time(msg.header.stamp)
     result, last = {}, None
@@ -207,7 +213,8 @@ def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1
 
 def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
                           position_limit: float = 1e6) -> dict[int, ReferencePoint]:
-    """{k: ReferencePoint} of a reference message whose every point sits on the Δt grid.
+    """
+    {k: ReferencePoint} of a reference message whose every point sits on the Δt grid.
 
     Raises
     ------
@@ -215,13 +222,15 @@ def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
         If a point is off the grid, or as :func:`trajectory_to_points`.
     InvalidStateError
         As :func:`trajectory_to_points`.
+
     """
     return {sample_index(t, dt_ns): point
             for t, point in trajectory_to_points(msg, position_limit).items()}
 
 
 def certificate_message(out: LawOutput, ns: int, rise: float) -> Float64MultiArray:
-    """std_msgs/Float64MultiArray of the certificate at t_k = ``ns`` (``CERTIFICATE_FIELDS``).
+    """
+    std_msgs/Float64MultiArray of the certificate at t_k = ``ns`` (``CERTIFICATE_FIELDS``).
 
     ``rise`` (``dV``) is 𝒱_k - 𝒱_{k-1}, 0 when sample k-1 was not answered.
     """
@@ -237,7 +246,8 @@ def certificate_message(out: LawOutput, ns: int, rise: float) -> Float64MultiArr
 
 def diagnostics(name: str, level: int, message: str, hardware_id: str, values: dict,
                 stamp) -> DiagnosticArray:
-    """diagnostic_msgs/DiagnosticArray of one status; ``level`` is OK, WARN or ERROR.
+    """
+    diagnostic_msgs/DiagnosticArray of one status; ``level`` is OK, WARN or ERROR.
 
     Each value goes out as its ``repr`` (``KeyValue`` holds strings).
     """

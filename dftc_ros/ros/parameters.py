@@ -1,4 +1,5 @@
-"""A node's parameters the Jazzy way: declared from the table, one settings object, checked once.
+"""
+A node's parameters the Jazzy way: declared from the table, one settings object, checked once.
 
 A node calls :func:`declare_settings` once: every entry of its table is declared with its
 :func:`descriptor`, the declared values become the node's settings object
@@ -62,7 +63,7 @@ _WITH_VALUE = ('-e', '--enclave', '--log-level', '--log-file-name', '--log-confi
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """ParameterDescriptor of a table entry: type, description with unit, range, read-only."""
+    """Describe a table entry to ROS: type, description with unit, range, read-only."""
     unit = f' [{spec.unit}]' if spec.unit else ''
     desc = ParameterDescriptor(
         name=spec.name, type=_TYPES[spec.kind], description=spec.description + unit,
@@ -88,7 +89,8 @@ class StartupValues:
 
 
 def startup_values(argv, name: str) -> StartupValues:
-    """The start-up parameters that ``argv`` gives a node whose default name is ``name``.
+    """
+    Return the start-up parameters that ``argv`` gives a node whose default name is ``name``.
 
     Reads every ``--ros-args`` block: ``--params-file F`` (YAML), ``-p``/``--param
     key:=value`` (the value read as YAML, as rcl does) and the ``__node``/``__ns`` remaps
@@ -99,6 +101,7 @@ def startup_values(argv, name: str) -> StartupValues:
     InvalidParameterError
         In one line, if a parameters file is missing, unreadable or malformed, or a ``-p``
         is not ``key:=value``.
+
     """
     params, files, remaps = [], [], []
     inside, i, argv = False, 0, list(argv or [])
@@ -167,7 +170,8 @@ def _sections(path: str):
 
 
 def _node_sections(path: str, key: str, body):
-    """The sections under ``key``: ``key: ros__parameters: ...`` or nested namespaces.
+    """
+    Yield the sections under ``key``: ``key: ros__parameters: ...`` or nested namespaces.
 
     ``uav1: trajectory_publisher: ros__parameters: ...`` is the section
     ``uav1/trajectory_publisher``, as rcl reads it. What rcl would refuse ("Cannot have a
@@ -216,7 +220,8 @@ def _yaml_value(text: str, where: str):
 
 
 def declare_settings(node, settings_class, startup: StartupValues | None = None):
-    """Declare every parameter of ``settings_class.table`` on ``node``; return its settings.
+    """
+    Declare every parameter of ``settings_class.table`` on ``node``; return its settings.
 
     ``startup`` (:func:`startup_values` of the node's command line) is checked first: a key
     of the node's own sections or ``-p`` that the table does not know is refused with the
@@ -226,6 +231,7 @@ def declare_settings(node, settings_class, startup: StartupValues | None = None)
     ------
     InvalidParameterError
         Naming the first unknown key or invalid start-up value, in the table's words.
+
     """
     startup = startup or StartupValues()
     table = settings_class.table
@@ -263,7 +269,8 @@ def _ros_value(spec: ParamSpec, value):
 
 
 def as_declared_types(table: dict[str, ParamSpec], params: list) -> list:
-    """Pre-set callback: an integer, or a number written as text, sent for a double is that double.
+    """
+    Pre-set callback: an integer, or a number written as text, sent for a double is that double.
 
     ``ros2 param set /fts_controller beta 1`` sends an integer, and ``... beta 1e6`` the
     string '1e6' (YAML 1.1 reads a float only with a dot, ``1.0e6``); the declared type is
@@ -287,7 +294,7 @@ def as_declared_types(table: dict[str, ParamSpec], params: list) -> list:
 
 
 def _number(text: str) -> float | None:
-    """The float that ``text`` spells ('1e6', ' 2.5 '), or None (also for nan and inf)."""
+    """Return the float that ``text`` spells ('1e6', ' 2.5 '), or None (also for nan and inf)."""
     try:
         value = float(text)
     except ValueError:
@@ -296,7 +303,8 @@ def _number(text: str) -> float | None:
 
 
 def changed_settings(settings, params, build=None):
-    """On-set validation: (SetParametersResult, (new settings, build(new)) or None).
+    """
+    On-set validation: (SetParametersResult, (new settings, build(new)) or None).
 
     ``params`` are rclpy Parameters; ROS's own (``use_sim_time``) are left to rclpy.
     ``build(new)`` (e.g. ``law_from``) is called once, so a combination it refuses is refused

@@ -22,7 +22,8 @@ WAKE_PERIOD = 0.25  # s, wall: the longest the loop sleeps without looking at th
 
 
 class _StopRequests:
-    """SIGINT/SIGTERM received while the node is being built, before rclpy handles them.
+    """
+    SIGINT/SIGTERM received while the node is being built, before rclpy handles them.
 
     A Python handler only notes the signal: raising KeyboardInterrupt there (Python's
     default) would unwind whatever the main thread is doing, half-built rclpy objects
@@ -44,7 +45,8 @@ class _StopRequests:
 
 
 def run_node(node_class, name: str, args=None) -> int:
-    """Build ``node_class(startup)`` and spin it until Ctrl-C, SIGTERM or its ``finished`` future.
+    """
+    Build ``node_class(startup)`` and spin it until Ctrl-C, SIGTERM or its ``finished`` future.
 
     ``startup`` is :func:`~dftc_ros.ros.parameters.startup_values` of the command line
     (``args``, else ``sys.argv``), read before ``rclpy.init``. A node sets ``self.finished``

@@ -1,4 +1,5 @@
-"""The hot topics as serialized CDR, decoded and encoded by rosbags' generated codec.
+"""
+The hot topics as serialized CDR, decoded and encoded by rosbags' generated codec.
 
 rclpy turns every nested message it takes into a Python object through checked
 constructors and setters: on the benchmark machine a 50-point ``reference`` window costs
@@ -46,12 +47,14 @@ class UndecodableMessageError(DftcError):
 
 
 def decode(data, msgtype: str):
-    """The message object of CDR ``data`` of type ``msgtype`` (a rosbags dataclass).
+    """
+    Decode CDR ``data`` of type ``msgtype`` into its message object (a rosbags dataclass).
 
     Raises
     ------
     UndecodableMessageError
         If the bytes are too short or not of that type.
+
     """
     try:
         return TYPESTORE.deserialize_cdr(data, msgtype)
@@ -63,7 +66,8 @@ def decode(data, msgtype: str):
 
 def preview_to_trajectory_cdr(points, start_ns: int, dt_ns: int, frame: str,
                               joint: str = 'base_link') -> bytes:
-    """The CDR bytes of ``conversions.preview_to_trajectory(...)``, built without rclpy.
+    """
+    Return the CDR bytes of ``conversions.preview_to_trajectory(...)``, built without rclpy.
 
     Point i holds b_d (transform translation, identity rotation), v_d and a_d (linear parts)
     at start + i·Δt; ``time_from_start`` is i·Δt.

@@ -1,4 +1,5 @@
-"""``dftc_bringup``: the three nodes up in realtime, supervised, until Ctrl-C (``ros2 launch``).
+"""
+``dftc_bringup``: the three nodes up in realtime, supervised, until Ctrl-C (``ros2 launch``).
 
 Examples
 --------
@@ -18,6 +19,7 @@ SIGTERM stops every node (SIGINT, then SIGTERM, then SIGKILL) and the recorder, 
 process behind; the nodes also die with this process (``PR_SET_PDEATHSIG``).
 
 Exit codes: 0 stopped by a signal, 1 a node kept dying, 2 a mistake in the arguments.
+
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ LIVE = {'lgvi_plant': ['-p', 'mode:=realtime', '-p', 't_final:=0.0'],
 
 def node_arguments(node: str, params_file: Path, namespace: str, sets: list[str],
                    ros_args: list[str]) -> list[str]:
-    """The ``--ros-args`` of one node of one vehicle."""
+    """Return the ``--ros-args`` of one node of one vehicle."""
     args = ['--ros-args', '--params-file', str(params_file), *LIVE.get(node, [])]
     if namespace:
         args += ['-r', f'__ns:={namespace}', '-r', f'/clock:={namespace}/clock']
@@ -126,9 +128,9 @@ class Supervisor:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='dftc_bringup', description=__doc__.splitlines()[0],
+    p = argparse.ArgumentParser(prog='dftc_bringup', description=__doc__.lstrip().splitlines()[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog='\n'.join(__doc__.splitlines()[2:11]))
+                                epilog='\n'.join(__doc__.lstrip().splitlines()[2:11]))
     p.add_argument('--params-file', default='enu_helix.yaml',
                    help='a ROS 2 parameters YAML for the nodes (a path, or a bundled config '
                         'by name; default enu_helix.yaml)')

@@ -1,4 +1,5 @@
-"""The paper's cases, the bundled config/ folder, and the settings of one case.
+"""
+The paper's cases, the bundled config/ folder, and the settings of one case.
 
 One place for what ``dftc_sim``, ``dftc_monte_carlo`` and ``bench/`` share: the three cases
 of Table I (file, Δt, t_f), the schemes, the Δt sweep, and where the bundled parameter files
@@ -26,12 +27,14 @@ SWEEP_STEPS = tuple(float(x) for x in np.round(np.geomspace(0.005, 0.2, 24), 6))
 
 
 def config_dir() -> Path:
-    """The folder holding the bundled configs: the source tree's or the installed share/.
+    """
+    Find the folder holding the bundled configs: the source tree's or the installed share/.
 
     Raises
     ------
     UsageError
         If no such folder is found.
+
     """
     here = Path(__file__).resolve()
     share = Path('share') / 'dftc_ros' / 'config'
@@ -44,7 +47,7 @@ def config_dir() -> Path:
 
 
 def resolve_params_file(name) -> Path:
-    """A path as given, or a bundled config by file name (``paper_dt0p05.yaml``)."""
+    """Resolve a path, as given, or a bundled config's file name (``paper_dt0p05.yaml``)."""
     path = Path(name)
     if path.exists() or path.is_absolute() or len(path.parts) > 1:
         return path
@@ -52,7 +55,8 @@ def resolve_params_file(name) -> Path:
 
 
 def case_params(params_file, **overrides) -> dict:
-    """{node: settings} of a parameter file (a path or a bundled name), with overrides.
+    """
+    {node: settings} of a parameter file (a path or a bundled name), with overrides.
 
     ``overrides`` are parameter names and values set in every node that declares them
     (``dt``, ``t_final``, ``scheme``, ``p``, ...); a value of None leaves the file's.

@@ -1,4 +1,5 @@
-"""``dftc_sim``: run a scenario, Table I or a Δt sweep, offline or through the ROS 2 nodes.
+"""
+``dftc_sim``: run a scenario, Table I or a Δt sweep, offline or through the ROS 2 nodes.
 
 Examples
 --------
@@ -10,6 +11,7 @@ Examples
 
 A ROS run is isolated: it picks a free ROS_DOMAIN_ID of its own (printed) unless given
 --domain, and fails (exit 1) if another node publishes on a topic of its loop.
+
 """
 
 from __future__ import annotations
@@ -46,7 +48,8 @@ def scenario_params(args, params_file, dt=None, t_final=None, scheme=None) -> di
 
 
 def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]:
-    """Run one scenario in the chosen mode; write run.csv, summary.json and the plot.
+    """
+    Run one scenario in the chosen mode; write run.csv, summary.json and the plot.
 
     Returns the summary (as written to summary.json) and the :class:`Run`.
 
@@ -58,6 +61,7 @@ def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]
         If the three nodes' settings do not fit together (:class:`Scenario`).
     RunFailedError
         If the ROS run did not complete.
+
     """
     scenario = scenario_of(params)  # checked: one dt, at least one step, a reachable start
     if not scenario.plant.t_final > 0.0:
@@ -79,7 +83,7 @@ def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]
 
 
 def table1(args, out: Path) -> list[dict]:
-    """The six runs of Table I and Figs. 1-4."""
+    """Make the six runs of Table I and Figs. 1-4."""
     rows = []
     figures = plots.figure_paths(out)
     clear_outputs(out, TABLE1_OUTPUTS + tuple(str(path.relative_to(out))
@@ -142,11 +146,11 @@ def _say(args, text):
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line of dftc_sim."""
+    """Build the command line of dftc_sim."""
     ap = argparse.ArgumentParser(
-        prog='dftc_sim', description=__doc__.split('\n\n')[0],
+        prog='dftc_sim', description=__doc__.lstrip().split('\n\n')[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog='\n'.join(__doc__.split('\n')[2:]))
+        epilog='\n'.join(__doc__.lstrip().split('\n')[2:]))
     what = ap.add_mutually_exclusive_group()
     what.add_argument('--table1', action='store_true',
                       help='run the six cases of Table I and write table1.md/json and Figs. 1-4')

@@ -1,4 +1,5 @@
-"""The comparison of docs/comparison.md: every controller on rotorpy's quadrotor, offline.
+"""
+The comparison of docs/comparison.md: every controller on rotorpy's quadrotor, offline.
 
 ``python -m dftc_ros.sim.compare --out docs/comparison`` flies each controller of
 ``quadrotor.CONTROLLERS`` through each case of ``quadrotor.CASES`` at each Δt of ``DTS``
@@ -65,7 +66,7 @@ def _mm(value):
 
 
 def table(flights) -> str:
-    """The markdown tables, one per case."""
+    """Return the markdown tables, one per case."""
     lines = []
     for case in dict.fromkeys(f.case for f in flights):
         lines += [f'### {CASE_TITLES.get(case, case)}', '',
@@ -82,7 +83,7 @@ def table(flights) -> str:
 
 
 def targets(flights) -> list[str]:
-    """The issue's targets for the chosen FTS gains, each judged from the flights."""
+    """Return the issue's targets for the chosen FTS gains, each judged from the flights."""
     fts, se3 = 'discrete FTS, per-second gains', 'SE3Control (rotorpy)'
     by = {(f.controller, f.case, f.dt): f for f in flights}
     out = []
@@ -197,7 +198,7 @@ def write(flights, out: Path, doc: Path | None, command: str, seconds: float) ->
 
 
 def _dryden() -> str:
-    """What the Dryden case's gust is, measured on its series."""
+    """Tell what the Dryden case's gust is, measured on its series."""
     case = CASES['helix_dryden']
     wind = case.wind
     gust = wind.series(case.t_final)

@@ -1,4 +1,5 @@
-"""A ROS_DOMAIN_ID that no participant on this machine is using now.
+"""
+A ROS_DOMAIN_ID that no participant on this machine is using now.
 
 A random domain in 10-99 collides with another run on the same machine once in 90 draws,
 and a foreign run on the same Δt grid would pass every screening of the controller. Fast DDS
@@ -28,7 +29,7 @@ LOW, HIGH = 10, 100  # 0-101 are the domain ids that are safe on Linux; 0-9 are 
 
 
 def domain_in_use(domain: int) -> bool:
-    """True when the first participant's metatraffic unicast port of ``domain`` is bound."""
+    """Tell whether the first participant's metatraffic unicast port of ``domain`` is bound."""
     port = PORT_BASE + DOMAIN_GAIN * domain + METATRAFFIC_UNICAST
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
         try:
@@ -39,7 +40,8 @@ def domain_in_use(domain: int) -> bool:
 
 
 def free_domain_id(low: int = LOW, high: int = HIGH, rng: random.Random | None = None) -> int:
-    """A random domain id in [low, high) that :func:`domain_in_use` says is free.
+    """
+    Pick a random domain id in [low, high) that :func:`domain_in_use` says is free.
 
     If every one is in use (or the check cannot bind at all), a random one of the range.
     """
@@ -58,7 +60,8 @@ LOCK_PATH = Path(tempfile.gettempdir()) / 'dftc_ros-domain.lock'
 
 @contextlib.contextmanager
 def claimed_domain(domain: int | None = None, lock_path: Path = LOCK_PATH):
-    """Yield ``domain``, or a free one, while holding the machine-wide picker lock.
+    """
+    Yield ``domain``, or a free one, while holding the machine-wide picker lock.
 
     Create the run's first DDS participant inside the ``with``: once it exists the domain's
     port is bound and the next picker, which waited for the lock, sees the domain in use.

@@ -1,4 +1,5 @@
-"""``dftc_monte_carlo``: settling-time and ΔV_max distributions over many random vehicles.
+"""
+``dftc_monte_carlo``: settling-time and ΔV_max distributions over many random vehicles.
 
 Draws N vehicles around a parameter file's values (initial state, mass, gains), runs each of
 them with both laws at each Δt through ``core.simulate.simulate`` with one array entry per
@@ -10,6 +11,7 @@ Examples
     python -m dftc_ros.sim.monte_carlo --out results/monte_carlo   # 10 000 vehicles, 3 Δt
     python -m dftc_ros.sim.monte_carlo --vehicles 1000 --dt 0.02 --scheme discrete
     python -m dftc_ros.sim.monte_carlo --params-file config/enu_helix.yaml --csv --out res/e
+
 """
 
 from __future__ import annotations
@@ -52,7 +54,8 @@ OVERFLOW = 3
 
 @dataclass(frozen=True)
 class Spread:
-    """How far the random vehicles lie from the parameter file's values.
+    """
+    How far the random vehicles lie from the parameter file's values.
 
     Attributes
     ----------
@@ -68,6 +71,7 @@ class Spread:
         m = file value · U(1-s, 1+s), kg.
     p : tuple of 2 float
         p = U(p_lo, p_hi), within (1, 2).
+
     """
 
     position: float = 1.0
@@ -89,7 +93,8 @@ class Spread:
 
 @dataclass
 class Draw:
-    """The random inputs of one Monte Carlo run, shared by every scheme and Δt.
+    """
+    The random inputs of one Monte Carlo run, shared by every scheme and Δt.
 
     Arrays with one entry per vehicle: the initial state (N, 3), the mass (N,) and the gains
     of both laws (P and P_r as (N, 3, 3) matrices).
@@ -107,7 +112,8 @@ class Draw:
 
 
 def scaled(name: str, matrix, factors: np.ndarray) -> np.ndarray:
-    """D^½ M D^½ for each row of ``factors`` (N, 3): M_ab·√(f_a f_b), shape (N, 3, 3).
+    """
+    D^½ M D^½ for each row of ``factors`` (N, 3): M_ab·√(f_a f_b), shape (N, 3, 3).
 
     Symmetric by construction and SPD when M is; its diagonal is M_aa·f_a exactly.
     """
@@ -147,7 +153,7 @@ def quantiles(values: np.ndarray) -> dict:
 
 
 def summarise(run: Run, seconds: float) -> dict:
-    """The figures of one (scheme, Δt) group."""
+    """Return the figures of one (scheme, Δt) group."""
     m = run.metrics
     n = run.diverged.size
     ok = ~run.diverged
@@ -170,7 +176,7 @@ def summarise(run: Run, seconds: float) -> dict:
 
 
 def group_law(scheme: str, model: VehicleModel, draw_: Draw, limits: Limits):
-    """The law of ``scheme`` with the drawn per-vehicle gains."""
+    """Return the law of ``scheme`` with the drawn per-vehicle gains."""
     if scheme == 'discrete':
         return DiscreteFTSLaw(model, draw_.discrete, limits)
     return SampledContinuousFTSLaw(model, draw_.continuous, limits)
@@ -178,7 +184,8 @@ def group_law(scheme: str, model: VehicleModel, draw_: Draw, limits: Limits):
 
 def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
             tolerance: float) -> dict:
-    """Run every (scheme, Δt) group; return {(scheme, dt): (Run, summary)}.
+    """
+    Run every (scheme, Δt) group; return {(scheme, dt): (Run, summary)}.
 
     Every vehicle has the file's gravity, disturbance, trajectory and limits (``max_thrust``
     or ``thrust_to_weight``, ``max_tilt``) and its own drawn mass, gains and initial state.
@@ -207,14 +214,15 @@ def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
 
 
 def percent(fraction: float) -> str:
-    """A share as a percentage with the digits that make a small one visible: 0.3 %, 12 %."""
+    """Show a share as a percentage with the digits that make a small one visible: 0.3 %, 12 %."""
     if fraction == 0.0 or fraction >= 0.1:
         return f'{fraction:.0%}'
     return f'{fraction:.1%}' if fraction >= 0.001 else f'{fraction:.2%}'
 
 
 def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> None:
-    """Settling-time histograms (top row) and ΔV_max histograms (bottom row), one column per Δt.
+    """
+    Settling-time histograms (top row) and ΔV_max histograms (bottom row), one column per Δt.
 
     Bars are in percent of the vehicles of a group; vehicles that never settle (or diverge)
     are counted in the legends. ΔV_max = 0 (𝒱 never rises at all) has its own bar at the
@@ -290,7 +298,8 @@ def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> 
 
 
 def write_csv(results: dict, draw_: Draw, path) -> None:
-    """One row per vehicle and group: inputs and metrics.
+    """
+    One row per vehicle and group: inputs and metrics.
 
     P1, P2, P3 are the diagonal of the vehicle's P (discrete) or P_r (continuous).
     """
@@ -316,11 +325,11 @@ def write_csv(results: dict, draw_: Draw, path) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line of dftc_monte_carlo."""
+    """Build the command line of dftc_monte_carlo."""
     ap = argparse.ArgumentParser(
-        prog='dftc_monte_carlo', description=__doc__.split('\n\n')[0],
+        prog='dftc_monte_carlo', description=__doc__.lstrip().split('\n\n')[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog='\n'.join(__doc__.split('\n')[6:]))
+        epilog='\n'.join(__doc__.lstrip().split('\n')[6:]))
     ap.add_argument('--params-file', metavar='YAML', default='paper_dt0p01.yaml',
                     help='the values the vehicles are drawn around (default: the bundled '
                          'paper_dt0p01.yaml)')

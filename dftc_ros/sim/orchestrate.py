@@ -1,4 +1,5 @@
-"""Start the three nodes as separate processes, record the run, stop them, read the bag.
+"""
+Start the three nodes as separate processes, record the run, stop them, read the bag.
 
 This is what ``ros2 launch`` would do, written out because launch is not on PyPI: every node
 is its own process started as ``<prefix>/lib/dftc_ros/<node> --ros-args --params-file ...``;
@@ -76,7 +77,8 @@ def node_command(name: str) -> list[str]:
 
 
 def die_with_parent():
-    """A ``preexec_fn`` that has Linux send the child SIGTERM when its parent dies, or None.
+    """
+    Return a ``preexec_fn`` that has Linux send the child SIGTERM when its parent dies, or None.
 
     ``prctl(PR_SET_PDEATHSIG)`` is kept across ``exec``, so it holds for the node executable;
     it fires when the *thread* that started the child ends, so start nodes from the thread
@@ -100,7 +102,8 @@ def die_with_parent():
 
 
 class NodeProcess:
-    """One node in its own process (own session, so a terminal Ctrl-C reaches us first).
+    """
+    One node in its own process (own session, so a terminal Ctrl-C reaches us first).
 
     The node gets SIGTERM if this process dies without stopping it (:func:`die_with_parent`).
     """
@@ -215,7 +218,8 @@ def recorded_topics(namespace: str):
 
 def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             namespace: str = '', quiet: bool = False, domain: int | None = None) -> Run:
-    """Run one scenario through the three node processes and return it as read from the bag.
+    """
+    Run one scenario through the three node processes and return it as read from the bag.
 
     ``params`` is {node: settings} (``dftc_ros.config.load_params``). Writes
     ``out/params.yaml`` (what the nodes were given), ``out/logs/<node>.log``, the bag
@@ -235,6 +239,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         samples, the run exceeds ``timeout`` s, or the bag lacks a sample.
     KeyboardInterrupt
         After SIGINT, SIGTERM or SIGHUP, once every node is stopped and the bag closed.
+
     """
     from dftc_ros.ros import qos as qos_profiles
     from dftc_ros.sim.recorder import (
@@ -440,7 +445,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
 
 def lost_all_told(state: dict, last_k: dict, settle: float = 0.25,
                   limit: float = 2.0) -> bool:
-    """After a lost sample: True once every watched topic has passed the gap, plus ``settle``.
+    """
+    After a lost sample: True once every watched topic has passed the gap, plus ``settle``.
 
     A recorder that resumes gets the samples its writers still hold one topic after the
     other (a retransmission each); stopping at the first gap would count the others' late
@@ -457,12 +463,14 @@ def lost_all_told(state: dict, last_k: dict, settle: float = 0.25,
 
 
 def check_disk_space(out: Path, steps: int) -> None:
-    """Refuse a run whose estimated outputs do not fit on the disk of ``out``.
+    """
+    Refuse a run whose estimated outputs do not fit on the disk of ``out``.
 
     Raises
     ------
     RunFailedError
         If the free space is below ``steps`` × BYTES_PER_STEP + BYTES_FIXED.
+
     """
     probe = Path(out).absolute()
     while not probe.exists():
@@ -475,7 +483,8 @@ def check_disk_space(out: Path, steps: int) -> None:
 
 
 def foreign_publishers(node, namespace: str) -> list[tuple[str, str | None]]:
-    """(endpoint GID, words) of each publisher of a loop topic that is not the run's own node.
+    """
+    (endpoint GID, words) of each publisher of a loop topic that is not the run's own node.
 
     The words read ``a second publisher on /force_setpoint: node /probe (the run's is
     /fts_controller)``, from the DDS graph (``Node.get_publishers_info_by_topic``). A
@@ -509,7 +518,8 @@ def _write_failure(error: OSError, bag_path: Path, sim_time: float) -> str:
 
 
 def stale_shared_memory(directory='/dev/shm') -> list[Path]:
-    """Fast DDS shared-memory lock files that no live process holds.
+    """
+    Fast DDS shared-memory lock files that no live process holds.
 
     Fast DDS keeps each segment ``fastrtps_*`` with a lock file ``fastrtps_*_el`` that its
     owning process holds locked (flock) while it lives. A process killed with SIGKILL leaves

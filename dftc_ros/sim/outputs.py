@@ -18,7 +18,8 @@ RUN_OUTPUTS = ('run.csv', 'summary.json', 'errors_thrust.png', 'timing.json', 'p
 
 
 def clear_outputs(directory, names=RUN_OUTPUTS) -> None:
-    """Delete ``names`` (files or folders) in ``directory``, if there.
+    """
+    Delete ``names`` (files or folders) in ``directory``, if there.
 
     A run clears its outputs before it starts: when it fails, the folder holds only what it
     wrote (its logs, its bag), never the results of an earlier run beside them.
@@ -33,7 +34,8 @@ def clear_outputs(directory, names=RUN_OUTPUTS) -> None:
 
 
 def write_run(run: Run, directory, mode: str) -> dict:
-    """Write ``run.csv`` and ``summary.json`` into ``directory``; return the summary.
+    """
+    Write ``run.csv`` and ``summary.json`` into ``directory``; return the summary.
 
     The summary is ``run.summary()`` with ``mode`` (``offline`` or ``ros``) added; run.csv
     holds the recorded samples at full precision (%.17g), columns ``CSV_COLUMNS``.

@@ -17,7 +17,8 @@ COMPONENTS = (('x', 'tab:blue'), ('y', 'tab:orange'), ('z', 'tab:green'))
 
 
 def plot_run(run: Run, title: str, path) -> None:
-    """Position errors, velocity errors, ‖b̃‖ and 𝒱 (log), and thrust over time of a run.
+    """
+    Position errors, velocity errors, ‖b̃‖ and 𝒱 (log), and thrust over time of a run.
 
     ``run`` is a one-vehicle :class:`Run` with its series recorded.
     """

@@ -1,4 +1,5 @@
-"""rotorpy's quadrotor as a second plant, the controllers compared on it, and one flight loop.
+"""
+rotorpy's quadrotor as a second plant, the controllers compared on it, and one flight loop.
 
 The plant is ``rotorpy.vehicles.multirotor.Multirotor`` (rotor speeds with a first-order
 motor lag, rigid-body attitude, parasitic and rotor drag, translational lift) driven through
@@ -56,7 +57,8 @@ WIND_STEP = 0.002
 
 
 def _dryden_wind_class():
-    """Rotorpy's ``DrydenWind`` (numpy), loaded without torch.
+    """
+    Rotorpy's ``DrydenWind`` (numpy), loaded without torch.
 
     ``rotorpy/wind/dryden_utils.py`` starts with ``import torch`` for its batched classes;
     its ``GustModelBase`` and ``DrydenWind`` use numpy only. The module is executed from
@@ -81,7 +83,8 @@ def _dryden_wind_class():
 
 @dataclass(frozen=True)
 class Wind:
-    """Wind from rotorpy's models, world frame: none, constant, or Dryden gusts.
+    """
+    Wind from rotorpy's models, world frame: none, constant, or Dryden gusts.
 
     Attributes
     ----------
@@ -96,6 +99,7 @@ class Wind:
         Dryden operating altitude, m (its length scales).
     seed : int
         Seed of the Dryden noise: the same seed, the same gust for every controller and Δt.
+
     """
 
     kind: str = 'none'
@@ -110,7 +114,8 @@ class Wind:
                                         f'got {self.kind!r}')
 
     def series(self, duration: float) -> np.ndarray:
-        """The wind velocity (m/s) on the grid j·``WIND_STEP`` over [0, duration], (J, 3).
+        """
+        Return the wind velocity (m/s) on the grid j·``WIND_STEP`` over [0, duration], (J, 3).
 
         rotorpy's Dryden model draws from numpy's global generator; it is seeded with
         ``seed`` here and put back as it was.
@@ -130,7 +135,8 @@ class Wind:
 
 @dataclass(frozen=True, eq=False)
 class QuadState:
-    """The quadrotor at time t: what the plant knows of itself (world frame, rotorpy's).
+    """
+    The quadrotor at time t: what the plant knows of itself (world frame, rotorpy's).
 
     Attributes
     ----------
@@ -144,6 +150,7 @@ class QuadState:
         rad/s, body frame.
     rotor_speeds : numpy.ndarray, shape (4,)
         rad/s.
+
     """
 
     t: float
@@ -175,7 +182,8 @@ class Hold:
 
 
 class Quadrotor:
-    """rotorpy's ``Multirotor`` on ``cmd_acc``, advanced by zero-order-hold intervals.
+    """
+    rotorpy's ``Multirotor`` on ``cmd_acc``, advanced by zero-order-hold intervals.
 
     Parameters
     ----------
@@ -192,6 +200,7 @@ class Quadrotor:
         m, m/s, world frame; level attitude, rotors at the hover speed.
     aero : bool
         rotorpy's aerodynamic forces (drag, translational lift); on by default.
+
     """
 
     def __init__(self, vehicle: str = 'hummingbird', step: float = 0.002,
@@ -226,11 +235,12 @@ class Quadrotor:
                          s['rotor_speeds'].copy())
 
     def wind_at(self, t: float) -> np.ndarray:
-        """The wind velocity at t, m/s (held over each ``WIND_STEP``)."""
+        """Return the wind velocity at t, m/s (held over each ``WIND_STEP``)."""
         return self._wind[min(int(t / WIND_STEP + 1e-9), len(self._wind) - 1)]
 
     def hold(self, acceleration, duration: float) -> Hold:
-        """Fly the acceleration setpoint a (m/s², world frame) for ``duration`` s.
+        """
+        Fly the acceleration setpoint a (m/s², world frame) for ``duration`` s.
 
         rotorpy gets ``cmd_acc = a - g`` (F/m, see the module docstring). A step counts as
         saturated when a rotor speed that rotorpy's allocation asks for is outside
@@ -271,7 +281,8 @@ class StepHover(Trajectory):
 
 
 def flat_output(trajectory: Trajectory, t: float) -> dict:
-    """Rotorpy's flat outputs of ``trajectory`` at t: x … x_ddddot (m, m/s … m/s⁴), yaw 0.
+    """
+    Rotorpy's flat outputs of ``trajectory`` at t: x … x_ddddot (m, m/s … m/s⁴), yaw 0.
 
     Jerk and snap of a helix are analytic (-ω² times velocity and acceleration, in the
     plane); a setpoint has none.
@@ -290,7 +301,8 @@ def flat_output(trajectory: Trajectory, t: float) -> dict:
 
 @dataclass
 class Command:
-    """A controller's answer at t_k: the acceleration setpoint a (m/s², world frame).
+    """
+    A controller's answer at t_k: the acceleration setpoint a (m/s², world frame).
 
     ``lyapunov`` and ``saturated`` are the FTS laws' certificate (𝒱_k, and whether their
     limit clipped the force); None for the others.
@@ -302,7 +314,8 @@ class Command:
 
 
 class Controller:
-    """Interface: ``start(dt, trajectory, vehicle)`` once, then ``command(k, state)`` per tick.
+    """
+    Interface: ``start(dt, trajectory, vehicle)`` once, then ``command(k, state)`` per tick.
 
     ``vehicle`` is the :class:`Quadrotor` flown (its ``mass``, ``max_thrust``, ``params``).
     """
@@ -318,7 +331,8 @@ class Controller:
 
 @dataclass(frozen=True)
 class PerSecondGains:
-    """FTS gains per second with κ scaled so that both loops keep their rate in seconds.
+    """
+    FTS gains per second with κ scaled so that both loops keep their rate in seconds.
 
         β = beta_rate · Δt,        κ = kappa_rate · Δt^(3 - 2/p)        (Δt in s)
 
@@ -341,7 +355,7 @@ class PerSecondGains:
     linear_kappa: bool = False
 
     def settings(self, dt: float) -> ControllerSettings:
-        """The ``ControllerSettings`` (raw β, κ) of these gains at the period Δt = ``dt``."""
+        """Return the ``ControllerSettings`` (raw β, κ) of these gains at period Δt = ``dt``."""
         exponent = 1.0 if self.linear_kappa else 3.0 - 2.0 / self.p
         return self.base.changed({'beta': self.beta_rate * dt, 'beta_rate': 0.0,
                                   'kappa': self.kappa_rate * dt ** exponent,
@@ -349,7 +363,8 @@ class PerSecondGains:
 
 
 class FTSController(Controller):
-    """A law of ``core.laws`` (discrete or sampled continuous FTS): a = F/m + g.
+    """
+    A law of ``core.laws`` (discrete or sampled continuous FTS): a = F/m + g.
 
     ``settings`` is a ``ControllerSettings`` (its raw β, κ or its ``beta_rate``,
     ``kappa_rate``) or a :class:`PerSecondGains`. The run's Δt and mass replace those of
@@ -377,7 +392,8 @@ class FTSController(Controller):
 
 
 class SE3Controller(Controller):
-    """rotorpy's ``SE3Control`` (Lee et al.), its default gains, on the full flat outputs.
+    """
+    rotorpy's ``SE3Control`` (Lee et al.), its default gains, on the full flat outputs.
 
     Its ``cmd_acc`` output (F_des/m) is turned back into a = cmd_acc + g, so rotorpy's
     ``cmd_acc`` path (the same attitude loop as SE3Control's own) flies it like the others.
@@ -397,7 +413,8 @@ class SE3Controller(Controller):
 
 @dataclass(frozen=True)
 class CascadeGains:
-    """Gains of :class:`CascadeController`: PX4 v1.14's multicopter defaults (1/s, 1/s², …).
+    """
+    Gains of :class:`CascadeController`: PX4 v1.14's multicopter defaults (1/s, 1/s², …).
 
     ``position`` MPC_XY_P / MPC_Z_P (1/s); ``velocity_p``, ``velocity_i``, ``velocity_d``
     MPC_{XY,Z}_VEL_{P,I,D}_ACC (1/s, 1/s², 1); ``integral_limit`` (m/s²) bounds the integral
@@ -413,7 +430,8 @@ class CascadeGains:
 
 
 class CascadeController(Controller):
-    """A PX4-style cascade: P on position, PID on velocity, acceleration out.
+    """
+    A PX4-style cascade: P on position, PID on velocity, acceleration out.
 
         v_sp = K_p (b_d - b) + v_d
         a    = K_vp (v_sp - v) + K_vi ∫(v_sp - v) dt - K_vd (v_k - v_{k-1})/Δt + a_d
@@ -454,7 +472,8 @@ class CascadeController(Controller):
 
 @dataclass(frozen=True)
 class Case:
-    """A scenario on the quadrotor.
+    """
+    A scenario on the quadrotor.
 
     Attributes
     ----------
@@ -467,6 +486,7 @@ class Case:
     wind : Wind
     transient : float
         s; the errors are taken over t ≥ transient (default: the second half).
+
     """
 
     name: str
@@ -501,7 +521,8 @@ CASES = {
 
 @dataclass
 class Flight:
-    """One closed-loop flight: figures of merit and the signals at the controller's ticks.
+    """
+    One closed-loop flight: figures of merit and the signals at the controller's ticks.
 
     Attributes
     ----------
@@ -523,6 +544,7 @@ class Flight:
         ΔV_max of eq. (35) from the FTS law's 𝒱_k (0 if it never rose); None for the others.
     series : dict
         ``t``, ``position``, ``desired``, ``thrust``, ``lyapunov`` (ticks 0 … K).
+
     """
 
     controller: str
@@ -545,7 +567,8 @@ class Flight:
 
 def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbird',
         step: float = 0.002) -> Flight:
-    """Fly ``controller`` on rotorpy's ``vehicle`` through ``case`` at the period Δt = ``dt``.
+    """
+    Fly ``controller`` on rotorpy's ``vehicle`` through ``case`` at the period Δt = ``dt``.
 
     At every tick t_k = kΔt, k = 0 … round(t_final/Δt), the controller reads the true
     position and velocity and answers an acceleration setpoint, held until t_{k+1}.
@@ -603,7 +626,8 @@ FTS_GAINS = PerSecondGains()
 
 
 def controllers(names=None) -> list[Controller]:
-    """Fresh controllers of the comparison (each keeps state over a flight), by ``CONTROLLERS``.
+    """
+    Fresh controllers of the comparison (each keeps state over a flight), by ``CONTROLLERS``.
 
     ``names`` picks some of them (all by default).
     """

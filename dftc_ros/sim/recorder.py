@@ -1,4 +1,5 @@
-"""Record topics into a rosbag2 bag (MCAP storage) and read a run back from it.
+"""
+Record topics into a rosbag2 bag (MCAP storage) and read a run back from it.
 
 The recorder subscribes with ``raw=True`` and writes the serialized CDR bytes as they came
 off the wire, so the bag holds exactly what crossed DDS; ``rosbags`` writes the rosbag2
@@ -59,7 +60,7 @@ ONE_PER_STAMP = ('odom', 'force_setpoint', 'accel_setpoint', 'certificate')
 
 
 def offered_qos(topic_name: str) -> list[Qos]:
-    """The QoS the topic's publisher offers (dftc_ros.ros.qos), as rosbag2 records it."""
+    """Return the QoS the topic's publisher offers (dftc_ros.ros.qos), as rosbag2 records it."""
     from dftc_ros.ros import qos as profiles
     base = topic_name.rsplit('/', 1)[-1]
     profile = {'clock': profiles.CLOCK, 'diagnostics': profiles.DIAGNOSTICS}.get(
@@ -84,7 +85,8 @@ class Topic:
 
 
 def sample_key(msgtype: str, data) -> int | float | None:
-    """What tells one sample from the next: the header stamp, or the certificate's t.
+    """
+    Return what tells one sample from the next: the header stamp, or the certificate's t.
 
     The certificate's ``data`` (its fields, t first) is the message's last member, so t is
     the float64 ``len(CERTIFICATE_FIELDS)`` from the end: read in place, not decoded.
@@ -149,7 +151,8 @@ class BagRecorder:
         return record
 
     def drain(self) -> int:
-        """Record every message now waiting on any topic, in order per topic; return the count.
+        """
+        Record every message now waiting on any topic, in order per topic; return the count.
 
         It takes from the subscriptions' handles as rclpy's own executor and
         ``wait_for_message`` do, so it must run on the thread that spins the node.
@@ -166,7 +169,7 @@ class BagRecorder:
         return taken
 
     def heard(self, topics) -> bool:
-        """True when at least one message of each of ``topics`` has been recorded."""
+        """Tell whether at least one message of each of ``topics`` has been recorded."""
         return not self.silent(topics)
 
     def silent(self, topics) -> list[str]:
@@ -175,7 +178,8 @@ class BagRecorder:
             return [t for t in topics if self.counts.get(t, 0) == 0]
 
     def flush(self) -> None:
-        """Write the pending chunk to the file now: a killed recorder loses only what came later.
+        """
+        Write the pending chunk to the file now: a killed recorder loses only what came later.
 
         rosbags' MCAP writer (pinned in .ci/requirements.txt) keeps the chunk being filled in
         ``storage.chunk`` and writes it with ``storage.close_chunk()``; this calls that early.
@@ -219,7 +223,8 @@ LOOP_SAMPLES = ('odom', 'force_setpoint', 'reference', 'certificate')
 
 
 def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -> Run:
-    """Rebuild a :class:`Run` from the messages of a bag, so run.csv shows the wire.
+    """
+    Rebuild a :class:`Run` from the messages of a bag, so run.csv shows the wire.
 
     It reads odom, force_setpoint, reference and certificate; a stamp becomes the sample
     index k by ``core.timing.sample_index``, the rule of the nodes, and the figures of merit
@@ -232,6 +237,7 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
     RunFailedError
         If a sample k = 0 ... N is missing for any of those topics (the message counts how
         many of each), or a stamp is off the Δt grid.
+
     """
     n = steps_for(t_final, dt)
     samples = read_samples(path, namespace, dt)
@@ -261,12 +267,14 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
 
 
 def read_samples(path, namespace: str, dt: float) -> dict:
-    """{topic: {k: sample}} of the :data:`LOOP_SAMPLES` topics in a bag, first sample per k.
+    """
+    {topic: {k: sample}} of the :data:`LOOP_SAMPLES` topics in a bag, first sample per k.
 
     Raises
     ------
     RunFailedError
         If a stamp is off the Δt grid or a certificate lacks one of its labels.
+
     """
     dt_ns = dt_nanoseconds(dt)
     prefix = namespace.rstrip('/')
@@ -329,7 +337,8 @@ def _index(stamp, dt_ns: int) -> int:
 
 def spin_recording(executor, recorder: BagRecorder, stop: threading.Event,
                    period: float = 0.005, flush_period: float = 1.0) -> None:
-    """Spin ``executor`` for a recorder until ``stop``: one wake, then a drain, per ``period`` s.
+    """
+    Spin ``executor`` for a recorder until ``stop``: one wake, then a drain, per ``period`` s.
 
     The subscriber queues (qos.RECORDER, 1000 deep) hold far more than ``period`` s of a loop.
     Every ``flush_period`` s the pending chunk goes to the file (:meth:`BagRecorder.flush`).
@@ -370,7 +379,8 @@ def _string(body, offset: int) -> tuple[str, int]:
 
 
 def unfinished_messages(mcap_path):
-    """(topic, msgtype, log time in ns, CDR bytes) of every complete message in an MCAP file.
+    """
+    (topic, msgtype, log time in ns, CDR bytes) of every complete message in an MCAP file.
 
     Reads the records one after the other, as they were written, without the summary that
     a killed writer never wrote: schemas, channels and messages at the top level or inside
@@ -380,6 +390,7 @@ def unfinished_messages(mcap_path):
     ------
     RunFailedError
         If the file is not MCAP or holds compressed chunks (dftc_sim writes none).
+
     """
     data = memoryview(Path(mcap_path).read_bytes())
     if bytes(data[:8]) != MCAP_MAGIC:
@@ -410,7 +421,8 @@ def unfinished_messages(mcap_path):
 
 
 def recover_bag(path) -> dict:
-    """Rewrite an unfinished bag (its writer killed) as a complete one; return {topic: count}.
+    """
+    Rewrite an unfinished bag (its writer killed) as a complete one; return {topic: count}.
 
     ``path`` is the bag folder. Every message that reached the MCAP file is kept (with
     :meth:`BagRecorder.flush`, all but the last second of a run); the new bag replaces the old
@@ -420,6 +432,7 @@ def recover_bag(path) -> dict:
     ------
     RunFailedError
         If ``path`` holds no MCAP file, or one that cannot be read.
+
     """
     from rosbags.rosbag2 import Reader as BagReader
 
