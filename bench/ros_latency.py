@@ -110,7 +110,7 @@ def measure(rate: float, seconds: float, target: str = 'controller') -> dict:
         finally:
             stop_all(children)
     result.update(target=target, command=' '.join(argv[:1] + [a.replace(str(ROOT) + '/', '')
-                                                             for a in argv[1:]]),
+                                                              for a in argv[1:]]),
                   domain_id=int(env['ROS_DOMAIN_ID']), namespace=namespace)
     return result
 

@@ -129,7 +129,7 @@ def write_params(params: dict, path, sim_time: dict | None = None) -> None:
     # '/**/name' matches the node in any namespace (``-r __ns:=/uav1``), as a plain
     # 'name' key would not.
     document = {f'/**/{node}': {'ros__parameters': {'use_sim_time': sim_time.get(node, True)}
-                       | {k: _plain(v) for k, v in settings.as_parameters().items()}}
+                                | {k: _plain(v) for k, v in settings.as_parameters().items()}}
                 for node, settings in params.items()}
     Path(path).write_text(yaml.safe_dump(document, sort_keys=False))
 

@@ -23,9 +23,10 @@ def output_limit(max_thrust, max_tilt, gravity):
     """Return the limit as a function of one force: (fx, fy, fz, clipped)."""
     def limit(*force):
         f, clipped = Limits(max_thrust, max_tilt).apply(np.array(force, dtype=float),
-                                                         np.array(gravity, dtype=float))
+                                                        np.array(gravity, dtype=float))
         return (*f.tolist(), bool(clipped))
     return limit
+
 
 forces = st.tuples(*(st.floats(-500.0, 500.0) for _ in range(3)))
 gravities = st.sampled_from([(0.0, 0.0, -9.81), (0.0, 0.0, 9.81), (1.0, -2.0, -9.0)])

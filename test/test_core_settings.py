@@ -68,7 +68,7 @@ def test_a_change_is_a_new_checked_whole():
 def test_from_parameters_ignores_ros_own_and_refuses_typos():
     settings = PlantSettings.from_parameters({'use_sim_time': True, 't_final': 2})
     assert settings.t_final == 2.0
-    with pytest.raises(InvalidParameterError, match=r"lgvi_plant: unknown parameter "
+    with pytest.raises(InvalidParameterError, match=r'lgvi_plant: unknown parameter '
                                                     r"'t_finale'; did you mean 't_final'"):
         PlantSettings.from_parameters({'t_finale': 2.0})
 

@@ -219,8 +219,8 @@ def test_a_typo_in_a_section_names_the_closest_parameter(tmp_path):
 
 @pytest.mark.parametrize('old, new, message', [
     ('    beta: 0.01\n', '    betta: 0.01\n', r"fts_controller: unknown parameter 'betta'"),
-    ('fts_controller:\n', 'fts_controler:\n', r"unknown node '(/\*\*/)?fts_controler'; "
-                                               r'expected one of lgvi_plant, fts_controller'),
+    ('fts_controller:\n', 'fts_controler:\n', (r"unknown node '(/\*\*/)?fts_controler'; "
+                                               r'expected one of lgvi_plant, fts_controller')),
     ('    beta: 0.01\n', '    beta: -0.01\n', r"parameter 'beta' = -0.01 is outside \(0"),
     ('    p: 1.2\n', '    p: 2.0\n', r"parameter 'p' = 2 is outside \(1, 2\)"),
     ('    p: 1.2\n', '    p: fast\n', r"parameter 'p' must be a number, got 'fast'"),

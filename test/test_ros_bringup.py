@@ -19,7 +19,7 @@ def pids(pattern: str) -> list[int]:
 
 
 def test_two_vehicles_fly_until_one_ctrl_c_and_a_dead_node_comes_back(tmp_path, probe,
-                                                                        fault_matrix):
+                                                                      fault_matrix):
     tag = f'b{os.getpid()}'
     one, two = f'{tag}_uav1', f'{tag}_uav2'
     bringup = subprocess.Popen(

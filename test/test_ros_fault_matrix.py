@@ -217,8 +217,8 @@ INPUT_FAULTS = [
      bad_odometry(set_attr('pose.pose.position.x', 2e4)), 'exceeds the limit 10000'),
     ('odometry speed absurd (2e3 m/s)',
      bad_odometry(set_attr('twist.twist.linear.x', 2e3)), 'exceeds the limit 1000'),
-    ('odometry in the wrong frame_id', bad_odometry(set_attr('header.frame_id', 'map'))
-     , "frame_id 'map' is not the world frame"),
+    ('odometry in the wrong frame_id', bad_odometry(set_attr('header.frame_id', 'map')),
+     "frame_id 'map' is not the world frame"),
     ('odometry without frame_id', bad_odometry(set_attr('header.frame_id', '')),
      "frame_id '' is not the world frame"),
     ('odometry quaternion all zero', bad_odometry(set_attr('pose.pose.orientation.w', 0.0)),

@@ -160,7 +160,7 @@ def test_node_stops_cleanly_on_signal(launch, probe, name, sig):
     ('    gravity: [0.0, 0.0, 9.81]', '    gravity: [0, 0, 9.81]', 'mixes types'),
 ])
 def test_bad_yaml_exits_at_start_up_in_one_line_naming_the_key(launch, tmp_path, old, new,
-                                                                named):
+                                                               named):
     # start-up needs no DDS, but the exit code and the output are a process's
     bad = tmp_path / 'bad.yaml'
     if old is None:

@@ -86,7 +86,7 @@ def test_three_nodes_started_with_no_parameters_fly(launch, probe):
 
 # -- item 8: a realtime plant does not fall before its controller answers ---------------------
 def test_realtime_plant_holds_the_initial_state_until_a_controller_answers(launch, probe,
-                                                                            fault_matrix):
+                                                                           fault_matrix):
     odom_sub, odoms = probe.collect(Odometry, 'odom')
     diag_sub, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
     plant = launch('lgvi_plant', '-p', 'mode:=realtime', '-p', 't_final:=0.0')
@@ -183,7 +183,7 @@ def test_trajectory_publisher_republishes_when_the_clock_goes_back(launch, probe
 
 
 def test_trajectory_publisher_on_wall_time_follows_a_clock_once_one_is_published(launch,
-                                                                                  probe):
+                                                                                 probe):
     process = launch('trajectory_publisher')  # use_sim_time false: wall time from start-up
     sub, windows = probe.collect(MultiDOFJointTrajectory, 'reference')
     clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)

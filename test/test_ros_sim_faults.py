@@ -328,7 +328,7 @@ FAR_START = ('lgvi_plant:\n  ros__parameters:\n    initial_position: [20000.0, 0
 ], ids=['dt-mismatch', 'start-beyond-limit', 'zero-steps', 'timeout-nan', 'domain',
         'namespace'])
 def test_the_ros_path_refuses_bad_configurations_up_front(tmp_path, capsys, text, args,
-                                                         fragments, fault_matrix):
+                                                          fragments, fault_matrix):
     argv = list(args)
     if text is not None:
         (tmp_path / 'p.yaml').write_text(text)

@@ -74,7 +74,7 @@ def test_decoded_odometry_gives_the_same_state(position, velocity, q, k):
 def test_decoded_wrench_gives_the_same_force(force, k):
     data = serialize_message(conversions.force_to_wrench(force, k * DT_NS, 'odom'))
     ours, theirs = wire.decode(data, wire.WRENCH_STAMPED), deserialize_message(data,
-                                                                                WrenchStamped)
+                                                                               WrenchStamped)
     assert np.array_equal(conversions.wrench_to_force(ours), force)
     assert np.array_equal(conversions.wrench_to_force(theirs), force)
     assert conversions.from_time(ours.header.stamp) == k * DT_NS

@@ -167,4 +167,3 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def matvec(M: np.ndarray, x: np.ndarray) -> np.ndarray:
     """M x for M of shape (..., 3, 3) and x of shape (..., 3), summed in the order x, y, z."""
     return M[..., :, 0] * x[..., 0:1] + M[..., :, 1] * x[..., 1:2] + M[..., :, 2] * x[..., 2:3]
-

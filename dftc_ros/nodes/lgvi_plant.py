@@ -148,7 +148,7 @@ class LGVIPlantNode(Node):
         response.success = self.phase == WAITING_FOR_START
         if self.phase == FINISHED:
             response.message = (f'finished at t = {self.t():.6f} s: call ~/reset to run again'
-                                 + ('' if self.settings.autostart else ', then ~/start'))
+                                + ('' if self.settings.autostart else ', then ~/start'))
         elif not response.success:
             response.message = f'already started ({self.phase})'
         else:

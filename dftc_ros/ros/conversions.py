@@ -254,7 +254,7 @@ def diagnostics(name: str, level: int, message: str, hardware_id: str, values: d
     status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
                               hardware_id=hardware_id)
     status.values = [KeyValue(key=key, value=repr(value.item() if isinstance(value, np.generic)
-                                                   else value))
+                                                  else value))
                      for key, value in values.items()]
     array = DiagnosticArray(status=[status])
     array.header.stamp = stamp
