@@ -1,10 +1,10 @@
 """Packaging: one version everywhere, and a rosdep key in package.xml for every import."""
 
 import ast
+from pathlib import Path
 import re
 import sys
 import xml.etree.ElementTree as ElementTree
-from pathlib import Path
 
 import dftc_ros
 
@@ -56,6 +56,12 @@ def test_every_import_of_the_tests_has_a_dependency():
     declared = keys('exec_depend') | keys('depend') | keys('test_depend')
     wanted = {ROSDEP.get(m, m) for m in imported('test')}
     assert wanted - declared == set(), 'imported by the tests but not declared'
+
+
+def test_every_test_depend_is_imported_by_the_tests():
+    # ament_flake8 and ament_pep257 (test_flake8.py, test_pep257.py) are their own keys
+    wanted = {ROSDEP.get(m, m) for m in imported('test')}
+    assert keys('test_depend') - wanted == set(), 'a test_depend that no test imports'
 
 
 def test_the_license_file_is_the_declared_license():
