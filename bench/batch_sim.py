@@ -1,4 +1,19 @@
-"""Batch simulation: vehicle-steps per second of ``simulate`` over N vehicles against one.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Batch simulation: vehicle-steps per second of ``simulate`` over N vehicles against one.
 
 Ours: ``core.simulate.simulate`` over N random vehicles held in arrays (initial state (N, 3),
 mass (N,), gains β, κ, p (N,) and P as (N, 3) diagonals, drawn around the paper's values as
@@ -19,9 +34,7 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 from common import Figure, median, print_figures
-
 from dftc_ros.core.laws import (
     ContinuousGains,
     DiscreteFTSLaw,
@@ -32,6 +45,7 @@ from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant
 from dftc_ros.core.simulate import simulate
 from dftc_ros.core.trajectory import Helix
+import numpy as np
 
 NAME = 'batch'
 TITLE = 'Batch simulation: N vehicles in one numpy closed loop, against one vehicle'
@@ -70,7 +84,8 @@ def one_vehicle(scheme: str, i: int, law, initial: State):
 
 
 def rates(scheme: str, n: int, repeats: int) -> tuple[dict, dict]:
-    """Vehicle-steps/s of ``repeats`` batch runs and of as many one-vehicle runs, interleaved.
+    """
+    Vehicle-steps/s of ``repeats`` batch runs and of as many one-vehicle runs, interleaved.
 
     Each repeat runs the batch once and then one vehicle of it alone, so that a busy spell
     of a shared machine slows both alike.

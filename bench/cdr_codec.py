@@ -1,4 +1,19 @@
-"""CDR codec: the nodes' messages through dftc_ros.ros.wire (rosbags) against rclpy's objects.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+CDR codec: the nodes' messages through dftc_ros.ros.wire (rosbags) against rclpy's objects.
 
 Ours: ``wire.decode`` of the CDR bytes of a nav_msgs/Odometry, a geometry_msgs/WrenchStamped
 and a 50-point trajectory_msgs/MultiDOFJointTrajectory window (what the controller and the
@@ -28,15 +43,14 @@ DT_NS = 10_000_000
 
 
 def run(quick: bool = False) -> list[Figure]:
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import deserialize_message, serialize_message
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-
     from dftc_ros.core.model import State
     from dftc_ros.core.settings import TrajectorySettings
     from dftc_ros.core.trajectory import trajectory_from
     from dftc_ros.ros import conversions, wire
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     rng = random.Random(7)
 

@@ -1,4 +1,19 @@
-"""What every benchmark shares: the Figure record, per-call timing, and the machine description.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What every benchmark shares: the Figure record, per-call timing, and the machine description.
 
 A benchmark module in bench/ defines ``NAME`` (its key for ``run_all.py --only``), a
 one-line ``TITLE`` and ``run(quick: bool) -> list[Figure]``; it measures and never asserts a
@@ -8,20 +23,21 @@ reproduces it.
 
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass, field
 import gc
 import os
 import platform
 import statistics
 import sys
 import time
-from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 
 @dataclass
 class Figure:
-    """One measured figure and its baseline.
+    """
+    One measured figure and its baseline.
 
     Attributes
     ----------
@@ -43,6 +59,7 @@ class Figure:
         The command that reproduces the figure.
     details : dict
         Method and secondary numbers (p99, repeats, spread, sizes).
+
     """
 
     name: str
@@ -58,7 +75,11 @@ class Figure:
 
     @property
     def ratio(self) -> float:
-        """Times better than the baseline: baseline/value for a time, value/baseline for a rate."""
+        """
+        How many times better than the baseline the value is.
+
+        baseline/value for a time, value/baseline for a rate.
+        """
         if self.better == 'lower':
             return self.baseline / self.value
         return self.value / self.baseline
@@ -70,7 +91,8 @@ class Figure:
 
 
 def per_call_ns(calls, inputs, rounds: int, block: int = 50, warmup: int = 200) -> dict:
-    """Time each call separately: {label: sorted array of ns per call}.
+    """
+    Time each call separately: {label: sorted array of ns per call}.
 
     ``calls`` is {label: function}. The input sets are taken ``block`` at a time and each
     function runs on the block in turn (a warm loop of its own, as in a control loop), so
@@ -106,7 +128,7 @@ def per_call_ns(calls, inputs, rounds: int, block: int = 50, warmup: int = 200) 
 
 
 def percentile(sorted_values: np.ndarray, q: float) -> float:
-    """The q-th percentile (0-100) of already sorted values."""
+    """Return the q-th (0-100) percentile of already sorted values."""
     return float(np.percentile(sorted_values, q))
 
 
@@ -148,7 +170,7 @@ def machine() -> dict:
 
 
 def print_figures(run, doc: str, argv=None) -> None:
-    """``main()`` of a benchmark module: ``[--quick]``, then its figures as JSON."""
+    """Run ``main()`` of a benchmark module: ``[--quick]``, then its figures as JSON."""
     import argparse
     import json
     ap = argparse.ArgumentParser(description=doc.split('\n\n')[0])

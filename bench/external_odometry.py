@@ -1,4 +1,19 @@
-"""fts_controller in timer sampling next to an odometry source that is not ours: a mocap-like run.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+fts_controller in timer sampling next to an odometry source that is not ours: a mocap-like run.
 
 The source is a vehicle the law was not designed for: a point mass whose applied force lags
 the commanded one (first order, ``--lag`` s, as an attitude loop makes a thrust vector), with
@@ -21,12 +36,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 import random
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -59,15 +74,14 @@ class Vehicle:
 
 def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, offset: float,
         domain: int) -> dict:
-    import rclpy
-    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-
     from dftc_ros.core.trajectory import Hover
     from dftc_ros.ros import conversions as cv
     from dftc_ros.ros import qos
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -162,7 +176,6 @@ def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, off
 def run(quick: bool):
     """Figures for bench/run_all.py."""
     from common import Figure
-
     from dftc_ros.sim.domain import free_domain_id
     result = fly(6.0 if quick else 12.0, 100.0, 0.002, 0.05, 0.1, 0.5, free_domain_id())
     return [Figure('external_odometry_hover_error', result['hover_error_m'] * 100,
@@ -175,7 +188,7 @@ def run(quick: bool):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.lstrip().splitlines()[0])
     parser.add_argument('--seconds', type=float, default=12.0)
     parser.add_argument('--rate', type=float, default=100.0, help='odometry rate, Hz')
     parser.add_argument('--jitter', type=float, default=0.002, help='publication jitter, s')

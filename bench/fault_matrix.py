@@ -1,4 +1,19 @@
-"""Run the fault tests and write the fault matrix at the end of docs/reliability.md.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Run the fault tests and write the fault matrix at the end of docs/reliability.md.
 
 Usage::
 
@@ -22,13 +37,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 import platform
 import subprocess
 import sys
 import tempfile
 import time
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 from common import machine
 
@@ -42,7 +57,7 @@ MARKER_PREFIX = '<!-- fault-matrix'  # also what bench/soak.py looks for
 
 
 def fault_test_files() -> list[Path]:
-    """The test files of test/ that add rows to the fault matrix."""
+    """Return the test files of test/ that add rows to the fault matrix."""
     return sorted(p for p in TESTS.glob('test_*.py') if 'fault_matrix.add(' in p.read_text())
 
 
@@ -55,7 +70,7 @@ def run_tests(files: list[Path], rows_file: Path, junit: Path) -> int:
 
 
 def skipped(junit: Path) -> int:
-    """Tests skipped in the run (their rows would be missing)."""
+    """Count the tests skipped in the run (their rows would be missing)."""
     try:
         root = ET.parse(junit).getroot()
     except (OSError, ET.ParseError):
@@ -65,7 +80,7 @@ def skipped(junit: Path) -> int:
 
 
 def markdown(rows: list[dict], files: list[Path], status: int) -> str:
-    """The generated part of docs/reliability.md, from the marker on."""
+    """Return the generated part of docs/reliability.md, from the marker on."""
     m = machine()
     names = ', '.join(f'`{f.relative_to(ROOT)}`' for f in files)
     lines = [MARKER, '',

@@ -1,4 +1,19 @@
-"""Law step: the cost of one φ_k (core only, CPython), p50 and p99; information only.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Law step: the cost of one φ_k (core only, CPython), p50 and p99; information only.
 
 Ours: ``DiscreteFTSLaw.force`` and ``SampledContinuousFTSLaw.force`` (a ``LawOutput``: the
 force and its certificate, what the controller node gets), on one vehicle (arrays of shape
@@ -20,12 +35,10 @@ Run alone: ``python bench/law_step.py [--quick]`` prints the figures as JSON.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
+import sys
 
-import numpy as np
 from common import Figure, per_call_ns, percentile, print_figures
-
 from dftc_ros.core.laws import (
     ContinuousGains,
     DiscreteFTSLaw,
@@ -34,6 +47,7 @@ from dftc_ros.core.laws import (
 )
 from dftc_ros.core.model import VehicleModel
 from dftc_ros.core.trajectory import ReferencePoint
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
 import paper_form  # noqa: E402 - the test oracle lives in test/

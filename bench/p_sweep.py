@@ -1,4 +1,19 @@
-"""Sweep the FTS exponent p over the three paper cases and write docs/p_sweep.md.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Sweep the FTS exponent p over the three paper cases and write docs/p_sweep.md.
 
 The paper does not state p. This runs the discrete law (offline core, the bundled
 config/paper_dt0p*.yaml files with only p changed) for each p, checks the issue's targets,
@@ -17,18 +32,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
-
-import numpy as np
 
 from dftc_ros.config import scenario_of
 from dftc_ros.core.model import norm
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import metrics_of, run_scenario
-from dftc_ros.sim.cases import PAPER_CASES as CASES
 from dftc_ros.sim.cases import case_params
+from dftc_ros.sim.cases import PAPER_CASES as CASES
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_P = tuple(sorted({1.01, 1.02, 1.16, 1.18, 1.22, 1.24, 1.26, 1.28}
@@ -42,7 +56,7 @@ CONTINUOUS_RATIO = 10.0  # its ΔV_max at Δt = 0.1 over Δt = 0.01
 
 
 def run_case(file_name: str, dt: float, p: float, scheme: str, steps: int):
-    """The bundled case ``file_name`` (step ``dt``) with p and the scheme set, ``steps`` long."""
+    """Run the bundled case ``file_name`` (step ``dt``), p and scheme set, ``steps`` long."""
     return run_scenario(scenario_of(case_params(file_name, p=p, scheme=scheme,
                                                 t_final=steps * dt)))
 
@@ -55,7 +69,8 @@ def dv_max(run, samples: int) -> float:
 
 
 def discrete_case(file_name: str, dt: float, t_final: float, p: float) -> dict:
-    """Table I figures at the paper's t_f, and the step after which ‖b̃_k‖ ≤ 1e-9 for good.
+    """
+    Table I figures at the paper's t_f, and the step after which ‖b̃_k‖ ≤ 1e-9 for good.
 
     One run of max(N, HORIZON) steps: its first N + 1 samples are the paper-horizon run.
     """
@@ -108,12 +123,12 @@ SHOWN = (1.05, 1.1, 1.2, 1.3, 1.5, 1.9)
 
 
 def tail_exponent(p: float) -> float:
-    """q of the power-law tail ‖b̃_k‖ ~ k^{-q} below the deadbeat point: 1/(2(1 - 1/p))."""
+    """Return q of the power-law tail ‖b̃_k‖ ~ k^{-q} below the deadbeat point: 1/(2(1 - 1/p))."""
     return 1.0 / (2.0 * (1.0 - 1.0 / p))
 
 
 def result_text(rows: list[dict], passing: list[float], default) -> list[str]:
-    """The conclusion, from the numbers of this sweep."""
+    """Return the conclusion, from the numbers of this sweep."""
     if not passing:
         return ['No p meets every target.']
     text = ['p meeting every target: ' + ', '.join(f'{p:g}' for p in passing)
@@ -143,7 +158,7 @@ def result_text(rows: list[dict], passing: list[float], default) -> list[str]:
 
 
 def certificate_text(rows: list[dict]) -> str:
-    """What ΔV_max of the discrete scheme does over p, apart from the runs the limit clipped."""
+    """Describe ΔV_max of the discrete scheme over p, apart from the runs the limit clipped."""
     free = [c['dV_max'] for row in rows for c in row['cases'].values() if not c['saturated']]
     clipped = [(row['p'], dt, c['dV_max']) for row in rows for dt, c in row['cases'].items()
                if c['saturated']]
@@ -163,7 +178,7 @@ def certificate_text(rows: list[dict]) -> str:
 
 
 def continuous_text(rows: list[dict]) -> str:
-    """What p does to the sampled continuous scheme, from the numbers of this sweep."""
+    """Tell what p does to the sampled continuous scheme, from the numbers of this sweep."""
     unstable = [row['p'] for row in rows if max(row['continuous_dV_max'].values()) >= 1.0]
     tame = [row for row in rows if row['p'] not in unstable]
     low = min(min(row['continuous_dV_max'].values()) for row in tame)
@@ -178,7 +193,7 @@ def continuous_text(rows: list[dict]) -> str:
 
 
 def k_star(rows: list[dict], p: float, dt: float):
-    """The step from which ‖b̃_k‖ ≤ 1e-9 m for good, for one p and case; '?' if not swept."""
+    """Give the step from which ‖b̃_k‖ ≤ 1e-9 m for good, for one p and case; '?' if not swept."""
     row = next((row for row in rows if row['p'] == p), None)
     k = row['cases'][dt]['steps_to_1e-9'] if row else None
     return '?' if row is None else (f'more than {HORIZON}' if k is None else str(k))
@@ -190,7 +205,7 @@ def peak_thrust(rows: list[dict], p: float) -> float:
 
 
 def low_end_text(rows: list[dict]) -> str:
-    """The largest p below the passing band, and how many steps it needed at Δt = 0.05 s."""
+    """Tell the largest p below the passing band, and how many steps it needed at Δt = 0.05 s."""
     passing = [row['p'] for row in rows if row['all_ok']]
     below = [row for row in rows if passing and row['p'] < min(passing)]
     if not below:

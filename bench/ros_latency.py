@@ -1,4 +1,19 @@
-"""Controller latency in realtime mode: odometry at 100 Hz and 1 kHz into a real fts_controller.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Controller latency in realtime mode: odometry at 100 Hz and 1 kHz into a real fts_controller.
 
 A probe process publishes nav_msgs/Odometry on ``odom`` every Δt (a thread sleeping to
 absolute deadlines) and, half a period later, when trajectory_publisher would, the preview
@@ -33,28 +48,28 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+from pathlib import Path
 import sys
 import tempfile
 import threading
 import time
-from pathlib import Path
 
-import numpy as np
-import ros_pingpong
 from common import Figure
+import numpy as np
 from ros_common import (
-    ROOT,
-    UDP,
-    Child,
     busy_cores,
+    Child,
     cpu_seconds,
     isolated_env,
     last_json,
     machine_ticks,
+    ROOT,
     shm_transport,
     stop_all,
+    UDP,
     unique_namespace,
 )
+import ros_pingpong
 
 NAME = 'ros_latency'
 TITLE = ('Controller latency, realtime mode: odometry at 100 Hz and 1 kHz into a real '
@@ -71,7 +86,7 @@ MATCH_TIMEOUT = 30.0
 
 
 def controller_command(rate: float) -> list[str]:
-    """The fts_controller of this benchmark at ``rate`` Hz (Δt = 1/rate)."""
+    """Return the command of this benchmark's fts_controller at ``rate`` Hz (Δt = 1/rate)."""
     argv = ['fts_controller', '--ros-args', '--params-file', str(CONFIG),
             '-p', 'use_sim_time:=false']
     if rate != 100:
@@ -109,7 +124,7 @@ def measure(rate: float, seconds: float, target: str = 'controller') -> dict:
         finally:
             stop_all(children)
     result.update(target=target, command=' '.join(argv[:1] + [a.replace(str(ROOT) + '/', '')
-                                                             for a in argv[1:]]),
+                                                              for a in argv[1:]]),
                   domain_id=int(env['ROS_DOMAIN_ID']), namespace=namespace)
     return result
 
@@ -203,18 +218,17 @@ def stats(values_ns) -> dict:
 
 
 def probe_main(args) -> int:
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.serialization import serialize_message
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-
     from dftc_ros.core.model import State
     from dftc_ros.core.timing import dt_nanoseconds
     from dftc_ros.ros import conversions, qos
     from dftc_ros.sim.recorder import header_stamp_ns
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     dt = 1.0 / args.rate
     dt_ns = dt_nanoseconds(dt)

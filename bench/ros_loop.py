@@ -1,4 +1,19 @@
-"""ROS closed loop: dftc_sim steps/s against the ping-pong ceiling, start-up, Table I end to end.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+ROS closed loop: dftc_sim steps/s against the ping-pong ceiling, start-up, Table I end to end.
 
 Loop: ``dftc_sim --params-file paper_dt0p01.yaml --t-final 30 --no-plots --quiet`` (three node
 processes and the recorder, lockstep, a fresh random domain, the DDS environment of
@@ -41,6 +56,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import re
 import resource
 import statistics
@@ -48,20 +64,19 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-import ros_pingpong
 from common import Figure
 from ros_common import (
-    ROOT,
-    UDP,
-    Child,
     busy_cores,
+    Child,
     isolated_env,
     machine_ticks,
+    ROOT,
     shm_transport,
+    UDP,
     wall_ns,
 )
+import ros_pingpong
 
 NAME = 'ros_loop'
 TITLE = ('ROS closed loop: dftc_sim steps/s against the two-process ping-pong ceiling, '
@@ -78,16 +93,16 @@ def loop_command(out: Path, t_final: float = T_FINAL) -> list[str]:
 
 
 def bag_times(bag: Path, dt: float = DT) -> dict:
-    """Receive stamps (ns) from the bag, read without deserialising (stamps from the CDR header).
+    """
+    Receive stamps (ns) from the bag, read without deserialising (stamps from the CDR header).
 
     ``by_k[(topic, k)]``: first reception of /odom and /force_setpoint stamped t_k;
     ``first[topic]``: first reception on each topic; ``foreign``: messages of those two topics
     whose bytes differ from the first one with the same stamp (the loop re-sends only identical
     samples, so these came from another run that drew the same domain).
     """
-    from rosbags.rosbag2 import Reader
-
     from dftc_ros.sim.recorder import header_stamp_ns
+    from rosbags.rosbag2 import Reader
     dt_ns = round(dt * 1e9)
     first, by_k, payload, foreign = {}, {}, {}, 0
     with Reader(bag) as reader:
@@ -169,7 +184,8 @@ def loop_run_clean(attempts: int = 3) -> dict:
 
 
 def table1_run(offline: bool = False) -> dict:
-    """``dftc_sim --table1 --no-plots --quiet`` (or ``--offline``): wall time from launch to exit.
+    """
+    ``dftc_sim --table1 --no-plots --quiet`` (or ``--offline``): wall time from launch to exit.
 
     Over ROS the six bags also split the time, run by run in the order they ran:
     ``between_s`` from launch or the previous run's last force to this run's first /odom
@@ -214,7 +230,7 @@ def table1_run(offline: bool = False) -> dict:
 
 
 def source_state() -> str:
-    """The commit measured, with ``-dirty`` if the working tree had changes."""
+    """Return the commit measured, with ``-dirty`` if the working tree had changes."""
     try:
         return subprocess.run(['git', 'describe', '--always', '--dirty'], cwd=ROOT,
                               capture_output=True, text=True, check=True).stdout.strip()

@@ -1,4 +1,19 @@
-"""ROS ceiling: a minimal two-process rclpy ping-pong of Odometry out, WrenchStamped back.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+ROS ceiling: a minimal two-process rclpy ping-pong of Odometry out, WrenchStamped back.
 
 Two bare processes, no dftc_ros node code: ``ping`` publishes nav_msgs/Odometry on ``odom``
 stamped k·Δt (Δt = 10 ms) and publishes k+1 from the callback that receives the
@@ -25,23 +40,23 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import statistics
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 from common import Figure
 from ros_common import (
-    UDP,
-    Child,
     busy_cores,
+    Child,
     cpu_seconds,
     isolated_env,
     last_json,
     machine_ticks,
     shm_transport,
     stop_all,
+    UDP,
     unique_namespace,
     wall_ns,
 )
@@ -58,7 +73,8 @@ MATCH_TIMEOUT = 30.0  # s
 
 def measure(round_trips: int = 5000, warmup: int = 500, transport: str | None = UDP,
             timeout: float = 120.0, recorded: bool = False) -> dict:
-    """One ping-pong on a fresh domain; ping's result (rates, percentiles, CPU, start-up).
+    """
+    One ping-pong on a fresh domain; ping's result (rates, percentiles, CPU, start-up).
 
     ``startup_s`` is the time from launching the two processes to the first answer: the
     floor of any two-process rclpy start-up on this machine. With ``recorded``, a third
@@ -136,13 +152,12 @@ def run(quick: bool = False) -> list[Figure]:
 
 # -- the two processes ----------------------------------------------------------------------
 def ping_main(args) -> int:
-    import rclpy
+    from dftc_ros.ros import qos
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.task import Future
-
-    from dftc_ros.ros import qos
 
     rclpy.init()
     node = rclpy.create_node('pingpong_ping', namespace=args.namespace)
@@ -229,12 +244,11 @@ def ping_main(args) -> int:
 
 
 def pong_main(args) -> int:
-    import rclpy
+    from dftc_ros.ros import qos
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
+    import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-    from dftc_ros.ros import qos
 
     rclpy.init()
     node = rclpy.create_node('pingpong_pong', namespace=args.namespace)
@@ -266,12 +280,11 @@ def recorder_main(args) -> int:
     import signal
     import threading
 
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
     from dftc_ros.ros import qos
     from dftc_ros.sim.orchestrate import recorded_topics
     from dftc_ros.sim.recorder import BagRecorder, spin_recording
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
 
     rclpy.init()
     node = rclpy.create_node('pingpong_recorder', namespace=args.namespace)

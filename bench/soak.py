@@ -1,4 +1,19 @@
-"""Soak: the closed loop in realtime mode at 100 Hz for a long run (not part of CI).
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Soak: the closed loop in realtime mode at 100 Hz for a long run (not part of CI).
 
 Starts the three nodes as processes (realtime plant, isolated domain), records
 from a probe node: the odometry inter-arrival times (a missed deadline = a gap above
@@ -12,10 +27,10 @@ section of docs/reliability.md.
 
 import argparse
 import os
+from pathlib import Path
 import sys
 import threading
 import time
-from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -46,15 +61,14 @@ def main(argv=None):
     ap.add_argument('--no-doc', action='store_true', help='print only')
     args = ap.parse_args(argv)
 
-    import rclpy
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-
     from dftc_ros.config import NODES
     from dftc_ros.ros import conversions as cv
     from dftc_ros.ros import qos
     from dftc_ros.sim.orchestrate import NodeProcess
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
 
     dt = 0.01
     config = str(REPO / 'config' / 'enu_helix.yaml')

@@ -1,4 +1,19 @@
-"""Read ROS 2 parameter YAML files (``/**/node_name: ros__parameters: ...``) without ROS.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Read ROS 2 parameter YAML files (``/**/node_name: ros__parameters: ...``) without ROS.
 
 The same files are passed to the nodes with ``--ros-args --params-file``; here they feed the
 offline path and the orchestration script, so both see one set of values.
@@ -6,15 +21,14 @@ offline path and the orchestration script, so both see one set of values.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-
-import yaml
+import sys
 
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.params import NODE_TABLES, wildcard_typo
 from dftc_ros.core.settings import NODE_SETTINGS
 from dftc_ros.core.simulate import Scenario
+import yaml
 
 NODES = tuple(NODE_TABLES)
 
@@ -25,7 +39,8 @@ def warn_on_stderr(text: str) -> None:
 
 
 def load_params(path, warn=warn_on_stderr) -> dict:
-    """Return {node: settings} for the three nodes, defaults filled in, all checked.
+    """
+    Return {node: settings} for the three nodes, defaults filled in, all checked.
 
     A key of a wildcard section (``/**``) that no node of ours declares is ignored, as the
     nodes and ROS ignore it (``robot_name``, ``qos_overrides.*`` are for others); one that
@@ -37,6 +52,7 @@ def load_params(path, warn=warn_on_stderr) -> dict:
     InvalidParameterError
         If the file is missing, not a parameters YAML, names an unknown node, has an unknown
         key in a node's own section, or holds a value outside its range.
+
     """
     path = Path(path)
     try:
@@ -87,7 +103,7 @@ def load_params(path, warn=warn_on_stderr) -> dict:
 
 
 def _yaml_problem(error: yaml.YAMLError) -> str:
-    """PyYAML's several-line message as one line: the problem and where it is."""
+    """Put PyYAML's several-line message on one line: the problem and where it is."""
     problem = getattr(error, 'problem', None)
     mark = getattr(error, 'problem_mark', None)
     if problem and mark is not None:
@@ -96,7 +112,7 @@ def _yaml_problem(error: yaml.YAMLError) -> str:
 
 
 def scenario_of(params: dict) -> Scenario:
-    """The :class:`Scenario` of {node: settings}, checked to fit together."""
+    """Return the :class:`Scenario` of {node: settings}, checked to fit together."""
     return Scenario(params['lgvi_plant'], params['fts_controller'],
                     params['trajectory_publisher'])
 
@@ -118,7 +134,8 @@ def with_overrides(params: dict, overrides: dict) -> dict:
 
 
 def write_params(params: dict, path, sim_time: dict | None = None) -> None:
-    """Write {node: settings} as a ROS 2 parameters YAML that ``--params-file`` accepts.
+    """
+    Write {node: settings} as a ROS 2 parameters YAML that ``--params-file`` accepts.
 
     ``use_sim_time`` is true for every node unless ``sim_time`` says otherwise by node name.
     """
@@ -126,7 +143,7 @@ def write_params(params: dict, path, sim_time: dict | None = None) -> None:
     # '/**/name' matches the node in any namespace (``-r __ns:=/uav1``), as a plain
     # 'name' key would not.
     document = {f'/**/{node}': {'ros__parameters': {'use_sim_time': sim_time.get(node, True)}
-                       | {k: _plain(v) for k, v in settings.as_parameters().items()}}
+                                | {k: _plain(v) for k, v in settings.as_parameters().items()}}
                 for node, settings in params.items()}
     Path(path).write_text(yaml.safe_dump(document, sort_keys=False))
 

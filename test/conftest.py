@@ -1,4 +1,19 @@
-"""Shared fixtures: an isolated DDS domain, a test-side rclpy node, and node processes.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Shared fixtures: an isolated DDS domain, a test-side rclpy node, and node processes.
 
 A test session keeps discovery on localhost and runs on the ROS_DOMAIN_ID you set; unset (or
 empty), it picks a free one of its own, so parallel runs on one machine never see each other.
@@ -18,9 +33,8 @@ import os
 import threading
 import time
 
-import pytest
-
 from dftc_ros.sim.domain import free_domain_id
+import pytest
 
 # Before anything imports rclpy: the user's domain, else one of 10-99 that nobody on this
 # machine uses now.
@@ -97,7 +111,11 @@ def probe():
 
 @pytest.fixture
 def launch(tmp_path):
-    """``launch(name, *ros_args)`` starts a node process; all are stopped at teardown."""
+    """
+    Start node processes by name and ROS arguments; all are stopped at teardown.
+
+    ``launch(name, *ros_args)`` starts one and returns its ``NodeProcess``.
+    """
     from dftc_ros.sim.orchestrate import NodeProcess
     started = []
 
@@ -124,7 +142,8 @@ if FAULT_MATRIX:
 
 
 class FaultMatrix:
-    """Rows of the fault matrix: (category, fault, detected in [s] or None, outcome).
+    """
+    Rows of the fault matrix: (category, fault, detected in [s] or None, outcome).
 
     Without ``DFTC_FAULT_MATRIX`` a row goes nowhere; with it, it is appended to that file as
     one JSON line, which ``bench/fault_matrix.py`` turns into the table of docs/reliability.md.

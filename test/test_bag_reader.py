@@ -1,20 +1,35 @@
-"""dftc_sim's bag read back with Foxglove's MCAP reader, which we do not write it with.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+dftc_sim's bag read back with Foxglove's MCAP reader, which we do not write it with.
 
 One message per sample on odom and force_setpoint (the heartbeat and re-sends of a sample are
 recorded once), the offered QoS of every topic and ``ros_distro: jazzy`` in metadata.yaml, so
 ``ros2 bag play`` restores the reliable 1000-deep control topics.
 """
 
+from collections import Counter
 import os
 import subprocess
 import sys
-from collections import Counter
 
-import pytest
-import yaml
 from conftest import CONFIG
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+import pytest
+import yaml
 
 pytestmark = pytest.mark.ros
 

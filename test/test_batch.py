@@ -1,4 +1,19 @@
-"""N vehicles in one ``simulate`` call against N one-vehicle calls, and ``dftc_monte_carlo``.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+N vehicles in one ``simulate`` call against N one-vehicle calls, and ``dftc_monte_carlo``.
 
 Vehicle i of a run over arrays of shape (N, 3) (gains, masses and limits one per vehicle)
 must be the run ``simulate`` gives for vehicle i alone (arrays of shape (3,)): every sample
@@ -8,9 +23,6 @@ divergence).
 """
 
 import json
-
-import numpy as np
-import pytest
 
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
 from dftc_ros.core.laws import (
@@ -24,6 +36,8 @@ from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import Disturbance, LGVIPlant
 from dftc_ros.core.simulate import simulate
 from dftc_ros.core.trajectory import Helix, Hover
+import numpy as np
+import pytest
 
 RTOL = 1e-12
 PAPER_GRAVITY = (0.0, 0.0, 9.81)

@@ -1,12 +1,20 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Message <-> core conversions, without rclpy.init."""
 
 import math
-
-import numpy as np
-import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Quaternion
-from nav_msgs.msg import Odometry
 
 from dftc_ros.core.errors import InvalidStateError, PreviewError
 from dftc_ros.core.laws import law_from
@@ -16,6 +24,11 @@ from dftc_ros.core.settings import ControllerSettings
 from dftc_ros.core.timing import dt_nanoseconds
 from dftc_ros.core.trajectory import Helix
 from dftc_ros.ros import conversions as cv
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Quaternion
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 
 
 def test_identity_rotation_is_exact():
@@ -129,12 +142,11 @@ def test_diagnostics_values_are_plain_reprs():
 
 
 def test_the_recorder_reads_a_certificates_t_in_place():
-    from rclpy.serialization import serialize_message
-
     from dftc_ros.core.laws import law_from
     from dftc_ros.core.settings import ControllerSettings
     from dftc_ros.core.trajectory import Helix
     from dftc_ros.sim.recorder import CERTIFICATE_VALUES, sample_key
+    from rclpy.serialization import serialize_message
     assert CERTIFICATE_VALUES == len(cv.CERTIFICATE_FIELDS)
     out = law_from(ControllerSettings()).force((1.0, 0.0, 0.0), (0.0, 0.0, 0.0),
                                                Helix().preview(3, 0.01, 3))

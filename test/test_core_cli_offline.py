@@ -1,14 +1,27 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``dftc_sim --offline``: the files of Table I and of one run, and the one-line errors."""
 
 import csv
 import json
 import math
 
-import numpy as np
-import pytest
-
 from dftc_ros.core.simulate import metrics_of
 from dftc_ros.sim.cli import main
+import numpy as np
+import pytest
 
 TABLE1_KEYS = {'scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust'}
 SUMMARY_KEYS = ['scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust',

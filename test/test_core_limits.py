@@ -1,11 +1,20 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Output limits of the laws: max_thrust and the tilt limit (core.laws.Limits)."""
 
 import math
-
-import numpy as np
-import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.laws import (
@@ -18,15 +27,20 @@ from dftc_ros.core.laws import (
 from dftc_ros.core.model import VehicleModel
 from dftc_ros.core.params import CONTROLLER
 from dftc_ros.core.trajectory import ReferencePoint
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 
 def output_limit(max_thrust, max_tilt, gravity):
-    """The limit as a function of one force: (fx, fy, fz, clipped)."""
+    """Return the limit as a function of one force: (fx, fy, fz, clipped)."""
     def limit(*force):
         f, clipped = Limits(max_thrust, max_tilt).apply(np.array(force, dtype=float),
-                                                         np.array(gravity, dtype=float))
+                                                        np.array(gravity, dtype=float))
         return (*f.tolist(), bool(clipped))
     return limit
+
 
 forces = st.tuples(*(st.floats(-500.0, 500.0) for _ in range(3)))
 gravities = st.sampled_from([(0.0, 0.0, -9.81), (0.0, 0.0, 9.81), (1.0, -2.0, -9.0)])

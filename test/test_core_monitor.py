@@ -1,13 +1,26 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The logic the controller node reports, tested without processes: preview, certificate, time."""
 
+from dftc_ros.core.errors import PreviewError
+from dftc_ros.core.monitor import CertificateMonitor, ERROR, OK, Quantiles, WARN
+from dftc_ros.core.simulate import metrics_of
+from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp, Timeline
+from dftc_ros.core.trajectory import Helix, hermite, ReferencePoint, ReferenceTrack
 import numpy as np
 import pytest
-
-from dftc_ros.core.errors import PreviewError
-from dftc_ros.core.monitor import ERROR, OK, WARN, CertificateMonitor, Quantiles
-from dftc_ros.core.simulate import metrics_of
-from dftc_ros.core.timing import Timeline, dt_nanoseconds, sample_index, sample_stamp
-from dftc_ros.core.trajectory import Helix, ReferencePoint, ReferenceTrack, hermite
 
 
 def test_levels_are_the_diagnostic_status_bytes():

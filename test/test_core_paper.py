@@ -1,4 +1,19 @@
-"""The paper's results, offline (issue 2, "Targets"): Table I and the 46 N bound of Fig. 1.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The paper's results, offline (issue 2, "Targets"): Table I and the 46 N bound of Fig. 1.
 
 The three paper cases are read from the bundled parameter files, exactly as ``dftc_sim``
 and the nodes read them, and run with the core only.
@@ -6,12 +21,11 @@ and the nodes read them, and run with the core only.
 
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import run_scenario
+import numpy as np
+import pytest
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 CASES = {0.01: ('paper_dt0p01.yaml', 5.0), 0.05: ('paper_dt0p05.yaml', 10.0),
@@ -20,7 +34,7 @@ _runs = {}
 
 
 def run(file_name: str, scheme: str):
-    """The closed-loop run of one parameter file and scheme (cached: runs are deterministic)."""
+    """Run one parameter file and scheme in closed loop (cached: runs are deterministic)."""
     key = (file_name, scheme)
     if key not in _runs:
         params = with_overrides(load_params(CONFIG / file_name), {'scheme': scheme})

@@ -1,4 +1,19 @@
-"""Tests that fail on the mistakes an implementation of the paper can make.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Tests that fail on the mistakes an implementation of the paper can make.
 
 Each test builds the mistake on purpose (a "mutant": analytic v_d, gravity or force sign
 flipped, the exponent 1 - 1/p written 1/p, a sign lost in eq. 16/30, β and κ swapped) and
@@ -10,16 +25,15 @@ met by a wrong law.
 import copy
 from pathlib import Path
 
-import numpy as np
-import paper_form as ref
-import pytest
-
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.laws import DiscreteFTSLaw, DiscreteGains, law_from
 from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant, plant_from
 from dftc_ros.core.simulate import run_scenario, simulate
 from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory, trajectory_from
+import numpy as np
+import paper_form as ref
+import pytest
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 CASES = {0.01: 'paper_dt0p01.yaml', 0.05: 'paper_dt0p05.yaml', 0.1: 'paper_dt0p1.yaml'}
@@ -30,7 +44,7 @@ def paper(dt: float, **overrides) -> dict:
 
 
 def run(params: dict, law=None, trajectory=None):
-    """A paper-case run, optionally with another law or another preview source."""
+    """Run a paper case, optionally with another law or another preview source."""
     if law is None and trajectory is None:
         return run_scenario(scenario_of(params))
     law = law or law_from(params['fts_controller'])
@@ -44,7 +58,8 @@ def final_error(result) -> float:
 
 
 class AnalyticVelocityPreview(Trajectory):
-    """Mutant preview: b^d_{k+1}, b^d_{k+2} rebuilt from the analytic v_d, as if v^d = v_d(t).
+    """
+    Mutant preview: b^d_{k+1}, b^d_{k+2} rebuilt from the analytic v_d, as if v^d = v_d(t).
 
     ``both``: the law then uses ṽ_k = v_k - v_d(t_k) and v^d_{k+1} = v_d(t_{k+1}) (the naive
     implementation); ``next``: only v^d_{k+1} = v_d(t_{k+1}). b^d_k stays exact, so the run's
@@ -77,7 +92,7 @@ class NegatedForce:
 
 
 def mutated_gains(gains: DiscreteGains, **fields) -> DiscreteGains:
-    """A copy of ``gains`` with fields set past validation (only mutants need this)."""
+    """Return a copy of ``gains`` with fields set past validation (only mutants need this)."""
     mutant = copy.copy(gains)
     for name, value in fields.items():
         object.__setattr__(mutant, name, value)
@@ -152,7 +167,8 @@ HELIX = Helix()
 
 def surface_defect(law, model=MODEL, gains=GAINS, k=7, offset=(0.05, -0.03, 0.02),
                    velocity_offset=(0.1, 0.0, -0.2), preview_source=HELIX) -> float:
-    """‖l_{k+1} - 𝓛 l_k‖ / ‖l_k‖ for one step of ``law`` on the LGVI plant of ``model``.
+    """
+    ‖l_{k+1} - 𝓛 l_k‖ / ‖l_k‖ for one step of ``law`` on the LGVI plant of ``model``.
 
     l_k and l_{k+1} are computed by eq. (16) of the reference from the states and the exact
     grid positions of the helix, not taken from the law, so a mutant cannot vouch for itself.

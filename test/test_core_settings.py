@@ -1,20 +1,33 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Typed settings: one checked, frozen object per node, made from the one parameter table."""
 
 import dataclasses
 
-import numpy as np
-import pytest
-
 from dftc_ros.core.errors import InvalidParameterError
-from dftc_ros.core.laws import DiscreteFTSLaw, SampledContinuousFTSLaw, law_from
+from dftc_ros.core.laws import DiscreteFTSLaw, law_from, SampledContinuousFTSLaw
 from dftc_ros.core.params import NODE_TABLES
 from dftc_ros.core.settings import (
-    NODE_SETTINGS,
     ControllerSettings,
+    NODE_SETTINGS,
     PlantSettings,
     TrajectorySettings,
 )
 from dftc_ros.core.simulate import Scenario
+import numpy as np
+import pytest
 
 
 @pytest.mark.parametrize('node', sorted(NODE_TABLES))
@@ -69,7 +82,7 @@ def test_a_change_is_a_new_checked_whole():
 def test_from_parameters_ignores_ros_own_and_refuses_typos():
     settings = PlantSettings.from_parameters({'use_sim_time': True, 't_final': 2})
     assert settings.t_final == 2.0
-    with pytest.raises(InvalidParameterError, match=r"lgvi_plant: unknown parameter "
+    with pytest.raises(InvalidParameterError, match=r'lgvi_plant: unknown parameter '
                                                     r"'t_finale'; did you mean 't_final'"):
         PlantSettings.from_parameters({'t_finale': 2.0})
 

@@ -1,4 +1,19 @@
-"""Bad input to the core raises a ``ValueError`` subclass that names the value and the rule.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Bad input to the core raises a ``ValueError`` subclass that names the value and the rule.
 
 Also: the parameter YAML files, the singular points of the laws, and thrust clipping.
 """
@@ -6,24 +21,23 @@ Also: the parameter YAML files, the singular points of the laws, and thrust clip
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from dftc_ros.config import load_params
 from dftc_ros.core.errors import DftcError, InvalidParameterError, InvalidStateError, PreviewError
 from dftc_ros.core.laws import (
     ContinuousGains,
     DiscreteFTSLaw,
     DiscreteGains,
+    law_from,
     Limits,
     SampledContinuousFTSLaw,
-    law_from,
 )
 from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant
 from dftc_ros.core.simulate import simulate
 from dftc_ros.core.timing import dt_nanoseconds, sample_index
 from dftc_ros.core.trajectory import Circle, Helix, Hover, ReferencePoint
+import numpy as np
+import pytest
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 NAN, INF = math.nan, math.inf
@@ -219,8 +233,8 @@ def test_a_typo_in_a_section_names_the_closest_parameter(tmp_path):
 
 @pytest.mark.parametrize('old, new, message', [
     ('    beta: 0.01\n', '    betta: 0.01\n', r"fts_controller: unknown parameter 'betta'"),
-    ('fts_controller:\n', 'fts_controler:\n', r"unknown node '(/\*\*/)?fts_controler'; "
-                                               r'expected one of lgvi_plant, fts_controller'),
+    ('fts_controller:\n', 'fts_controler:\n', (r"unknown node '(/\*\*/)?fts_controler'; "
+                                               r'expected one of lgvi_plant, fts_controller')),
     ('    beta: 0.01\n', '    beta: -0.01\n', r"parameter 'beta' = -0.01 is outside \(0"),
     ('    p: 1.2\n', '    p: 2.0\n', r"parameter 'p' = 2 is outside \(1, 2\)"),
     ('    p: 1.2\n', '    p: fast\n', r"parameter 'p' must be a number, got 'fast'"),
@@ -323,7 +337,7 @@ def test_start_on_the_helix_gives_the_feed_forward_force():
 
 
 def singular_start(name: str, dt: float):
-    """(initial state, trajectory) of three ways to meet b̃_k = 0 with b̃_{k+1} ≠ 0."""
+    """Return (initial state, trajectory) of way ``name`` to meet b̃_k = 0 with b̃_{k+1} ≠ 0."""
     helix = Helix()
     d0, d1 = (p.position for p in helix.preview(0, dt, 2))
     return {

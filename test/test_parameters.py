@@ -1,14 +1,27 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Start-up parameters and run-time changes, as the nodes check them, without rclpy.init."""
 
 import re
-
-import pytest
-from rclpy.parameter import Parameter
 
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.settings import ControllerSettings, PlantSettings
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, startup_values
+import pytest
+from rclpy.parameter import Parameter
 
 YAML = """
 /**:

@@ -1,25 +1,38 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """rotorpy's quadrotor as a plant: cmd_acc's meaning, wind, the FTS law on it, the comparison."""
 
+from dataclasses import replace
 import json
 import sys
-from dataclasses import replace
 
-import numpy as np
-import pytest
 from conftest import CONFIG
-
 from dftc_ros.config import load_params
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.sim import compare
 from dftc_ros.sim.quadrotor import (
     CASES,
+    fly,
     FTS_GAINS,
-    GRAVITY,
     FTSController,
+    GRAVITY,
     Quadrotor,
     Wind,
-    fly,
 )
+import numpy as np
+import pytest
 
 
 def test_a_zero_acceleration_setpoint_hovers_with_thrust_equal_to_weight():

@@ -1,3 +1,17 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """dftc_bringup: two vehicles live until one Ctrl-C, supervised, nothing left behind."""
 
 import os
@@ -6,9 +20,9 @@ import subprocess
 import sys
 import time
 
-import pytest
 from conftest import wait_until
 from nav_msgs.msg import Odometry
+import pytest
 
 pytestmark = pytest.mark.ros
 
@@ -19,7 +33,7 @@ def pids(pattern: str) -> list[int]:
 
 
 def test_two_vehicles_fly_until_one_ctrl_c_and_a_dead_node_comes_back(tmp_path, probe,
-                                                                        fault_matrix):
+                                                                      fault_matrix):
     tag = f'b{os.getpid()}'
     one, two = f'{tag}_uav1', f'{tag}_uav2'
     bringup = subprocess.Popen(

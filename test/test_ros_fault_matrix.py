@@ -1,4 +1,19 @@
-"""The fault matrix: bad inputs injected into a real fts_controller process.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The fault matrix: bad inputs injected into a real fts_controller process.
 
 The test plays plant and trajectory publisher itself, so each fault is injected exactly: a
 valid run-up, the faulty message, then valid samples again. For every fault it asserts that
@@ -11,13 +26,7 @@ import math
 import os
 import time
 
-import pytest
 from conftest import CONFIG, wait_until
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from trajectory_msgs.msg import MultiDOFJointTrajectory
-
 from dftc_ros.config import load_params
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import State
@@ -27,6 +36,11 @@ from dftc_ros.core.timing import dt_nanoseconds
 from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import pytest
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 pytestmark = pytest.mark.ros
 
@@ -217,8 +231,8 @@ INPUT_FAULTS = [
      bad_odometry(set_attr('pose.pose.position.x', 2e4)), 'exceeds the limit 10000'),
     ('odometry speed absurd (2e3 m/s)',
      bad_odometry(set_attr('twist.twist.linear.x', 2e3)), 'exceeds the limit 1000'),
-    ('odometry in the wrong frame_id', bad_odometry(set_attr('header.frame_id', 'map'))
-     , "frame_id 'map' is not the world frame"),
+    ('odometry in the wrong frame_id', bad_odometry(set_attr('header.frame_id', 'map')),
+     "frame_id 'map' is not the world frame"),
     ('odometry without frame_id', bad_odometry(set_attr('header.frame_id', '')),
      "frame_id '' is not the world frame"),
     ('odometry quaternion all zero', bad_odometry(set_attr('pose.pose.orientation.w', 0.0)),

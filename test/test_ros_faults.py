@@ -1,20 +1,34 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """dftc_sim under process faults: a dead node ends the run at once, naming it."""
 
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import pytest
 from conftest import CONFIG, wait_until
+import pytest
 
 pytestmark = pytest.mark.ros
 
 
 def children(pid):
-    """PIDs of the direct children of ``pid`` (Linux /proc)."""
+    """List the PIDs of the direct children of ``pid`` (Linux /proc)."""
     found = []
     for task in Path(f'/proc/{pid}/task').iterdir():
         found += [int(c) for c in (task / 'children').read_text().split()]
@@ -133,11 +147,10 @@ def test_lockstep_plant_without_controller_times_out(launch, fault_matrix):
 
 
 def test_lockstep_plant_ignores_wrong_duplicate_and_late_forces(launch, probe, fault_matrix):
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-
     from dftc_ros.ros import conversions as cv
     from dftc_ros.ros import qos
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
     launch('lgvi_plant', '--params-file', os.path.join(CONFIG, 'paper_dt0p01.yaml'),
            '-p', 'force_timeout:=30.0')
     odom_sub, odoms = probe.collect(Odometry, '/odom')

@@ -1,3 +1,17 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The nodes as a ROS user meets them: real processes, live parameters, namespaces, Ctrl-C."""
 
 import math
@@ -6,18 +20,17 @@ import re
 import signal
 import time
 
-import pytest
 from conftest import CONFIG, wait_until
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-
 from dftc_ros.config import load_params, with_overrides
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.timing import dt_nanoseconds, sample_index
 from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 
 pytestmark = pytest.mark.ros
 
@@ -42,7 +55,8 @@ def by_stamp(messages):
 
 
 def call(request, timeout=15.0, attempts=3):
-    """``request()`` (a parameter client call) until it is answered; return the answer.
+    """
+    ``request()`` (a parameter client call) until it is answered; return the answer.
 
     A service can be matched on its request side before its response reaches this client
     (DDS discovers the two topics apart), so a first request can go unanswered: ask again,
@@ -160,7 +174,7 @@ def test_node_stops_cleanly_on_signal(launch, probe, name, sig):
     ('    gravity: [0.0, 0.0, 9.81]', '    gravity: [0, 0, 9.81]', 'mixes types'),
 ])
 def test_bad_yaml_exits_at_start_up_in_one_line_naming_the_key(launch, tmp_path, old, new,
-                                                                named):
+                                                               named):
     # start-up needs no DDS, but the exit code and the output are a process's
     bad = tmp_path / 'bad.yaml'
     if old is None:
@@ -227,10 +241,9 @@ def test_reference_windows_stay_ahead_of_a_decimated_clock(launch, probe, gap):
     # /clock every `gap` steps (the plant's clock_decimation): before the next tick the
     # controller answers up to k + gap - 1 and needs the preview to k + gap + 1. With 20-point
     # windows and a gap of 10, "re-publish when half is used" alone would fall short by 2.
+    from dftc_ros.ros import qos
     from rosgraph_msgs.msg import Clock
     from trajectory_msgs.msg import MultiDOFJointTrajectory
-
-    from dftc_ros.ros import qos
     launch('trajectory_publisher', '--params-file', PAPER, '-p', 'preview_points:=20')
     sub, windows = probe.collect(MultiDOFJointTrajectory, 'reference')
     clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)

@@ -1,18 +1,31 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The closed loop over real node processes and DDS equals the offline core, sample by sample."""
 
 import os
 import subprocess
 import sys
 
-import numpy as np
-import pytest
 from conftest import CONFIG
-from rosbags.rosbag2 import Reader
-
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.simulate import run_scenario
 from dftc_ros.sim.orchestrate import ros_run
 from dftc_ros.sim.recorder import header_stamp_ns
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
 
 pytestmark = pytest.mark.ros
 

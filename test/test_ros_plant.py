@@ -1,4 +1,19 @@
-"""The nodes from their defaults: waiting for a controller, finishing, resetting, Ctrl-C, files.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The nodes from their defaults: waiting for a controller, finishing, resetting, Ctrl-C, files.
 
 Real node processes over the session's DDS domain (issue 10 B), except the parameters-file
 checks at the end, which need no rclpy.init.
@@ -11,16 +26,7 @@ import subprocess
 import threading
 import time
 
-import numpy as np
-import pytest
 from conftest import CONFIG, wait_until
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
-from std_srvs.srv import Trigger
-from trajectory_msgs.msg import MultiDOFJointTrajectory
-
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.settings import TrajectorySettings
 from dftc_ros.core.timing import dt_nanoseconds
@@ -28,6 +34,14 @@ from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
 from dftc_ros.ros.parameters import startup_values
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 pytestmark = pytest.mark.ros
 
@@ -86,7 +100,7 @@ def test_three_nodes_started_with_no_parameters_fly(launch, probe):
 
 # -- item 8: a realtime plant does not fall before its controller answers ---------------------
 def test_realtime_plant_holds_the_initial_state_until_a_controller_answers(launch, probe,
-                                                                            fault_matrix):
+                                                                           fault_matrix):
     odom_sub, odoms = probe.collect(Odometry, 'odom')
     diag_sub, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
     plant = launch('lgvi_plant', '-p', 'mode:=realtime', '-p', 't_final:=0.0')
@@ -183,7 +197,7 @@ def test_trajectory_publisher_republishes_when_the_clock_goes_back(launch, probe
 
 
 def test_trajectory_publisher_on_wall_time_follows_a_clock_once_one_is_published(launch,
-                                                                                  probe):
+                                                                                 probe):
     process = launch('trajectory_publisher')  # use_sim_time false: wall time from start-up
     sub, windows = probe.collect(MultiDOFJointTrajectory, 'reference')
     clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
@@ -234,7 +248,8 @@ def _stop_once(name, args, delay, sig, log_path):
 
 
 def _before_our_code(traceback: str) -> bool:
-    """A KeyboardInterrupt raised in Python's own start-up, before dftc_ros was imported.
+    """
+    Tell whether it is a KeyboardInterrupt raised in Python's own start-up, before dftc_ros ran.
 
     A SIGINT in the first ~0.1 s lands in the interpreter (``site``: "Fatal Python error:
     init_import_site", exit 1) or the entry-point script (importlib.metadata); no code of

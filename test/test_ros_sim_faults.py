@@ -1,4 +1,19 @@
-"""dftc_sim cannot mix or lose runs: isolation, killed runs, data loss, bad configurations.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+dftc_sim cannot mix or lose runs: isolation, killed runs, data loss, bad configurations.
 
 The runs are real ``dftc_sim`` processes with their three node processes over DDS, except
 where the fault is a failing disk write, which is injected into the recorder of an
@@ -8,21 +23,20 @@ in-process run.
 import errno
 import json
 import os
+from pathlib import Path
 import re
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import numpy as np
-import pytest
 from conftest import CONFIG, wait_until
-from test_ros_faults import alive, command_name
-
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.simulate import run_scenario
 from dftc_ros.sim.cli import main
+import numpy as np
+import pytest
+from test_ros_faults import alive, command_name
 
 pytestmark = pytest.mark.ros
 
@@ -30,7 +44,7 @@ NODE_NAMES = ('lgvi_plant', 'fts_controller', 'trajectory_publisher')
 
 
 def sim(out, *args, config='paper_dt0p01.yaml', t_final='60'):
-    """A dftc_sim process on ``config`` (from config/), writing into ``out``."""
+    """Start a dftc_sim process on ``config`` (from config/), writing into ``out``."""
     return subprocess.Popen(
         [sys.executable, '-m', 'dftc_ros.sim.cli', '--params-file', os.path.join(CONFIG, config),
          '--t-final', t_final, '--out', str(out), '--no-plots', *args],
@@ -79,7 +93,7 @@ def finish(process, timeout=60):
 
 
 def error_line(err):
-    """The one ``dftc_sim: error:`` line of stderr (progress lines aside)."""
+    """Return the one ``dftc_sim: error:`` line of stderr (progress lines aside)."""
     assert 'Traceback' not in err, err
     lines = [line for line in err.splitlines() if line.startswith('dftc_sim: error:')]
     assert len(lines) == 1, err
@@ -126,9 +140,8 @@ def test_two_runs_started_together_each_report_their_own_numbers(tmp_path, fault
 
 def test_a_second_publisher_on_a_loop_topic_fails_the_run_naming_it(tmp_path, probe,
                                                                     fault_matrix):
-    from geometry_msgs.msg import WrenchStamped
-
     from dftc_ros.ros import qos
+    from geometry_msgs.msg import WrenchStamped
     domain = os.environ['ROS_DOMAIN_ID']  # the probe's: the stray node is on the run's domain
     out = tmp_path / 'out'
     process = sim(out, '--domain', domain, '--namespace', '/shared')
@@ -329,7 +342,7 @@ FAR_START = ('lgvi_plant:\n  ros__parameters:\n    initial_position: [20000.0, 0
 ], ids=['dt-mismatch', 'start-beyond-limit', 'zero-steps', 'timeout-nan', 'domain',
         'namespace'])
 def test_the_ros_path_refuses_bad_configurations_up_front(tmp_path, capsys, text, args,
-                                                         fragments, fault_matrix):
+                                                          fragments, fault_matrix):
     argv = list(args)
     if text is not None:
         (tmp_path / 'p.yaml').write_text(text)

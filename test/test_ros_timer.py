@@ -1,4 +1,19 @@
-"""Timer sampling: fts_controller on odometry that is not on its grid (issue 11).
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Timer sampling: fts_controller on odometry that is not on its grid (issue 11).
 
 A mocap-like source runs as a separate process (bench/external_odometry.py: a vehicle with a
 force lag and drag, 100 Hz odometry with wall-clock stamps and jitter); a simulated clock
@@ -7,23 +22,22 @@ that jumps back (a simulator reset) is driven by the test.
 
 import json
 import os
+from pathlib import Path
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import pytest
 from conftest import wait_until
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
-from trajectory_msgs.msg import MultiDOFJointTrajectory
-
 from dftc_ros.core.model import State
 from dftc_ros.core.trajectory import Hover
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import pytest
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,19 @@
-"""The views (docs/views.md): desired_path, flown_path, certificate_fields, and the layouts.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The views (docs/views.md): desired_path, flown_path, certificate_fields, and the layouts.
 
 The bytes the nodes build by hand are read back with rclpy's own deserializer; the paths and
 the named certificate are checked on real node processes (a late subscriber gets the
@@ -13,20 +28,19 @@ import os
 import re
 import xml.etree.ElementTree as ET
 
-import numpy as np
-import pytest
 from conftest import CONFIG, wait_until
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry, Path
-from rclpy.serialization import deserialize_message
-from std_msgs.msg import Float64MultiArray
-
 from dftc_ros.config import load_params
 from dftc_ros.core.monitor import OK, WARN
 from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64MultiArray
 
 ENU = os.path.join(CONFIG, 'enu_helix.yaml')
 FOXGLOVE = os.path.join(CONFIG, 'foxglove_layout.json')
@@ -166,7 +180,7 @@ PUBLISHED = {
 
 
 def has_field(msg_type, fields: list[str]) -> bool:
-    """True if the dotted ``fields`` lead through ``msg_type``'s definition to a value."""
+    """Tell whether the dotted ``fields`` lead through ``msg_type``'s definition to a value."""
     for name in fields:
         name = re.sub(r'\[[^\]]*\]$', '', name)
         types = msg_type.get_fields_and_field_types()
@@ -244,10 +258,9 @@ def test_the_rviz_config_shows_both_paths_transient_local():
 
 @pytest.mark.ros
 def test_a_late_recorder_keeps_the_views_in_its_bag(launch, probe, tmp_path):
+    from dftc_ros.sim.recorder import BagRecorder, view_topics
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
-
-    from dftc_ros.sim.recorder import BagRecorder, view_topics
     start_loop(launch)
     sub, odom = probe.collect(Odometry, 'odom')
     probe.matched(sub)

@@ -1,19 +1,32 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """dftc_ros.ros.wire: rosbags' CDR codec gives the bytes and values rclpy gives."""
 
 import math
 
-import numpy as np
-import pytest
+from dftc_ros.core.model import State
+from dftc_ros.core.trajectory import ReferencePoint
+from dftc_ros.ros import conversions, wire
 from geometry_msgs.msg import WrenchStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
-
-from dftc_ros.core.model import State
-from dftc_ros.core.trajectory import ReferencePoint
-from dftc_ros.ros import conversions, wire
 
 DT_NS = 10_000_000
 finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
@@ -75,7 +88,7 @@ def test_decoded_odometry_gives_the_same_state(position, velocity, q, k):
 def test_decoded_wrench_gives_the_same_force(force, k):
     data = serialize_message(conversions.force_to_wrench(force, k * DT_NS, 'odom'))
     ours, theirs = wire.decode(data, wire.WRENCH_STAMPED), deserialize_message(data,
-                                                                                WrenchStamped)
+                                                                               WrenchStamped)
     assert np.array_equal(conversions.wrench_to_force(ours), force)
     assert np.array_equal(conversions.wrench_to_force(theirs), force)
     assert conversions.from_time(ours.header.stamp) == k * DT_NS

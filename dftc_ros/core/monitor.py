@@ -1,4 +1,19 @@
-"""Where the certificate is judged: each answered sample becomes a level and a reason.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Where the certificate is judged: each answered sample becomes a level and a reason.
 
 The controller node reports what :class:`CertificateMonitor` says on /diagnostics: OK while
 𝒱 does not rise beyond float noise between consecutive samples, WARN when it does, when a
@@ -43,7 +58,8 @@ class CertificateMonitor:
 
     def judge(self, k: int, lyapunov: float, saturated: bool, t: float,
               recovering: bool = False) -> Verdict:
-        """The verdict on sample k (at t s) with 𝒱_k = ``lyapunov``.
+        """
+        Return the verdict on sample k (at t s) with 𝒱_k = ``lyapunov``.
 
         ``recovering`` says the sample ends an ERROR or a failsafe, whose gap is no news.
         """

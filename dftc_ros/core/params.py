@@ -1,4 +1,19 @@
-"""The one parameter table of dftc_ros: names, defaults, ranges and units.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The one parameter table of dftc_ros: names, defaults, ranges and units.
 
 Both the ROS nodes (their ``ParameterDescriptor``s and set-parameter checks) and the core
 (the constructors of gains, models and trajectories) read this table, so the two cannot
@@ -7,13 +22,12 @@ disagree. Every entry names its unit; ranges are closed unless ``open_min``/``op
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import difflib
 import math
-from dataclasses import dataclass
-
-import numpy as np
 
 from dftc_ros.core.errors import InvalidParameterError
+import numpy as np
 
 DOUBLE = 'double'
 DOUBLE_ARRAY = 'double_array'
@@ -61,12 +75,14 @@ class ParamSpec:
         return ', '.join(parts) if parts else 'any'
 
     def check(self, value: object) -> object:
-        """Return ``value`` normalised (floats, tuples) or raise naming the rule it breaks.
+        """
+        Return ``value`` normalised (floats, tuples) or raise naming the rule it breaks.
 
         Raises
         ------
         InvalidParameterError
             If the type, length, range or choice is wrong, or a number is not finite.
+
         """
         where = f"parameter '{self.name}'"
         if self.kind == STRING:
@@ -104,7 +120,8 @@ class ParamSpec:
         raise AssertionError(f'unknown parameter kind {self.kind!r}')  # pragma: no cover
 
     def check_each(self, values) -> object:
-        """``values`` (a number or an array of one per vehicle) checked element by element.
+        """
+        ``values`` (a number or an array of one per vehicle) checked element by element.
 
         Returns a float, or a float array of the same shape; the error names the first
         vehicle that breaks the rule.
@@ -301,7 +318,7 @@ ROS_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
 
 
 def unknown_parameter(node: str, name: str) -> InvalidParameterError:
-    """The error for a key that ``node``'s table does not know, with the closest known name."""
+    """Return the error for a key unknown to ``node``'s table, with the closest known name."""
     table = NODE_TABLES[node]
     close = difflib.get_close_matches(name, table, n=1)
     hint = f'; did you mean {close[0]!r}?' if close else f'; known: {", ".join(sorted(table))}'
@@ -309,7 +326,7 @@ def unknown_parameter(node: str, name: str) -> InvalidParameterError:
 
 
 def markdown_table(node: str) -> str:
-    """The parameters of ``node`` as a Markdown table (name, default, unit, range, meaning)."""
+    """Tabulate the parameters of ``node`` in Markdown (name, default, unit, range, meaning)."""
     rows = ['| parameter | default | unit | allowed | read-only | meaning |',
             '|---|---|---|---|---|---|']
     for spec in NODE_TABLES[node].values():
@@ -325,7 +342,8 @@ if __name__ == '__main__':  # python -m dftc_ros.core.params: the README's param
 
 
 def wildcard_typo(name: str) -> str | None:
-    """The warning for a ``/**`` key that looks like a typo of one of our parameters, or None.
+    """
+    Return the warning for a ``/**`` key that looks like a typo of one of our parameters, or None.
 
     ROS accepts unknown keys in a wildcard section (``robot_name`` or ``qos_overrides.*`` are
     meant for others), so they are never refused; a key close to one that some node of ours

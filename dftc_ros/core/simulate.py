@@ -1,4 +1,19 @@
-"""Closed-loop runs of a law on the LGVI plant, offline (no ROS): one vehicle or N at once.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Closed-loop runs of a law on the LGVI plant, offline (no ROS): one vehicle or N at once.
 
 :func:`simulate` is the one loop: the state is an array of shape (3,) for one vehicle or
 (N, 3) for N, and the law, the plant and the metrics are the same functions either way, so
@@ -11,14 +26,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.laws import law_from
-from dftc_ros.core.model import STATE_LIMIT, State, norm
+from dftc_ros.core.model import norm, State, STATE_LIMIT
 from dftc_ros.core.plant import LGVIPlant, plant_from
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.trajectory import Trajectory, trajectory_from
+import numpy as np
 
 #: ‖b̃‖ below this (m) counts as settled (the settling time of summary.json).
 SETTLING_TOLERANCE = 1e-6
@@ -33,7 +47,8 @@ SERIES = ('t', 'position', 'velocity', 'desired', 'force', 'position_error', 've
 
 
 class Metrics:
-    """Figures of merit accumulated sample by sample, per vehicle (arrays of shape (...)).
+    """
+    Figures of merit accumulated sample by sample, per vehicle (arrays of shape (...)).
 
     ΔV_max of eq. (35) (the largest positive, finite 𝒱_k - 𝒱_{k-1} of consecutive samples;
     0 if 𝒱 never rises), the settling time (first t_k after which ‖b̃_j‖ ≤ ``tolerance``
@@ -76,7 +91,7 @@ class Metrics:
             self.samples = self.samples + alive
 
     def settling(self) -> np.ndarray:
-        """The settling time, NaN where the error was still outside at the last sample."""
+        """Return the settling time, NaN where the error was still outside at the last sample."""
         return np.where(self.settling_time > self.last_t, np.nan, self.settling_time)
 
 
@@ -93,7 +108,8 @@ def metrics_of(t, lyapunov, position_error, force,
 
 @dataclass(eq=False)
 class Run:
-    """One run of one vehicle or N: its figures of merit and, if recorded, its signals.
+    """
+    One run of one vehicle or N: its figures of merit and, if recorded, its signals.
 
     Attributes
     ----------
@@ -113,6 +129,7 @@ class Run:
         The signals of ``SERIES`` with the time axis first (samples 0 ... N; a one-vehicle
         run that diverged stops at its last valid sample, a batch holds NaN after it);
         empty unless recorded.
+
     """
 
     scheme: str
@@ -131,7 +148,7 @@ class Run:
         raise AttributeError(name)
 
     def summary(self, i=()) -> dict:
-        """The Table I keys of vehicle ``i`` (the only one of a one-vehicle run), JSON-ready."""
+        """Return vehicle ``i``'s Table I keys (the only one of a one-vehicle run), JSON-ready."""
         m = self.metrics
 
         def number(array):
@@ -152,7 +169,7 @@ class Run:
         }
 
     def table(self) -> np.ndarray:
-        """The rows of run.csv (one-vehicle run), columns in the order of ``CSV_COLUMNS``."""
+        """Return the rows of run.csv (one-vehicle run), columns ordered as ``CSV_COLUMNS``."""
         s = self.series
         return np.column_stack([
             s['t'], s['position'], s['velocity'], s['desired'], s['force'], s['lyapunov'],
@@ -162,7 +179,8 @@ class Run:
 
 def simulate(law, plant: LGVIPlant, trajectory: Trajectory, initial: State, t_final: float,
              record: bool = True, tolerance: float = SETTLING_TOLERANCE) -> Run:
-    """Run ``law`` in closed loop on ``plant`` from ``initial`` for N = round(t_final/Δt) steps.
+    """
+    Run ``law`` in closed loop on ``plant`` from ``initial`` for N = round(t_final/Δt) steps.
 
     The force is computed at every sample k = 0 ... N (the last one for the certificate) and
     applied for k < N. A vehicle whose force is not finite, or whose state leaves

@@ -1,4 +1,19 @@
-"""fts_controller: odom + reference in, force_setpoint out, with its stability certificate.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+fts_controller: odom + reference in, force_setpoint out, with its stability certificate.
 
 For each valid odometry sample (stamp t_k) it publishes one geometry_msgs/WrenchStamped
 stamped t_k in the world frame, the certificate (std_msgs/Float64MultiArray labelled by
@@ -40,32 +55,31 @@ import math
 import sys
 import time
 
-import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from nav_msgs.msg import Odometry, Path
-from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
-from trajectory_msgs.msg import MultiDOFJointTrajectory
-
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.laws import feedforward_thrust, law_from
-from dftc_ros.core.model import State, norm
-from dftc_ros.core.monitor import ERROR, OK, WARN, CertificateMonitor, Quantiles
+from dftc_ros.core.model import norm, State
+from dftc_ros.core.monitor import CertificateMonitor, ERROR, OK, Quantiles, WARN
 from dftc_ros.core.settings import ControllerSettings
 from dftc_ros.core.timing import (
-    SampleClock,
-    Timeline,
     dt_nanoseconds,
     sample_index,
     sample_stamp,
+    SampleClock,
+    Timeline,
 )
 from dftc_ros.core.trajectory import ReferenceTrack
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 DIAGNOSTICS_PERIOD = 1.0  # s, wall: /diagnostics at least this often
 DIAGNOSTICS_MIN_PERIOD = 0.1  # s, wall: a change of message at the same level, at most this often
@@ -303,7 +317,7 @@ class FTSControllerNode(Node):
         self.odometry_refused = None
 
     def resynchronise(self, before: int, k: int):
-        """The stream's time jumped (a simulator reset, a clock jump): restart the recursion."""
+        """Restart the recursion: the stream's time jumped (a simulator reset, a clock jump)."""
         way = 'back' if k < before else 'forward'
         self.monitor.restart()
         self.monitor.last_k = None
@@ -348,7 +362,8 @@ class FTSControllerNode(Node):
     # -- the law ----------------------------------------------------------------------------
     def answer(self, k: int, state, arrived: int, preview, waited: bool = False,
                ns: int | None = None):
-        """Compute and publish F_k and the certificate; report.
+        """
+        Compute and publish F_k and the certificate; report.
 
         ``arrived`` is the time (system clock, ns) at which the middleware received odom_k:
         the time to the force's publication, so with rclpy's wake-up, take and decode and any
@@ -442,7 +457,8 @@ class FTSControllerNode(Node):
             stamps, np.array([p for _, p in self.flown]), self.settings.world_frame, latest[0]))
 
     def on_watchdog(self):
-        """Stale odometry or a missing reference: the failsafe output every Δt until both are back.
+        """
+        Stale odometry or a missing reference: the failsafe output every Δt until both are back.
 
         Odometry is stale when none was valid for ``odom_timeout`` on the node clock or on the
         steady clock; the reference is missing when a sample waited ``reference_timeout``
@@ -508,7 +524,7 @@ class FTSControllerNode(Node):
         return None
 
     def max_jump(self) -> int:
-        """Samples beyond which a stamp is a jump of the stream, not a gap in it."""
+        """Return the samples beyond which a stamp is a jump of the stream, not a gap in it."""
         return max(1, math.ceil(max(MAX_JUMP, 10 * self.settings.odom_timeout)
                                 / self.settings.dt))
 

@@ -1,4 +1,19 @@
-"""lgvi_plant: the LGVI translational simulator; publishes odom and /clock, takes force_setpoint.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+lgvi_plant: the LGVI translational simulator; publishes odom and /clock, takes force_setpoint.
 
 Modes
 -----
@@ -32,15 +47,6 @@ from __future__ import annotations
 
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rclpy.task import Future
-from rosgraph_msgs.msg import Clock as ClockMsg
-from std_srvs.srv import Trigger
-
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.monitor import ERROR, OK, WARN
 from dftc_ros.core.plant import plant_from
@@ -49,6 +55,14 @@ from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import EXIT_FAILED, EXIT_OK, run_node
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
 
 RESEND_PERIOD = 0.25  # s, wall time
 HEARTBEAT_PERIOD = 0.05  # s, wall time: sample 0 while waiting for ~/start
@@ -113,7 +127,8 @@ class LGVIPlantNode(Node):
 
     # -- the phases of a run ----------------------------------------------------------------
     def begin(self):
-        """Start a run at k = 0 from the initial state: wait for ~/start or a controller, or run.
+        """
+        Start a run at k = 0 from the initial state: wait for ~/start or a controller, or run.
 
         Called at start-up and by ``~/reset``.
         """
@@ -147,7 +162,7 @@ class LGVIPlantNode(Node):
         response.success = self.phase == WAITING_FOR_START
         if self.phase == FINISHED:
             response.message = (f'finished at t = {self.t():.6f} s: call ~/reset to run again'
-                                 + ('' if self.settings.autostart else ', then ~/start'))
+                                + ('' if self.settings.autostart else ', then ~/start'))
         elif not response.success:
             response.message = f'already started ({self.phase})'
         else:
@@ -332,7 +347,7 @@ class LGVIPlantNode(Node):
 
     @staticmethod
     def steps(settings) -> int | None:
-        """The step after which the run ends, or None for ``t_final`` 0 (until stopped)."""
+        """Return the step after which the run ends, or None for ``t_final`` 0 (until stopped)."""
         return steps_for(settings.t_final, settings.dt) if settings.t_final > 0 else None
 
 

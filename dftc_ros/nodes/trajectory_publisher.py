@@ -1,4 +1,19 @@
-"""trajectory_publisher: the desired trajectory with its preview, on the simulation clock.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+trajectory_publisher: the desired trajectory with its preview, on the simulation clock.
 
 It publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory) whose points are b_d,
 v_d, a_d at t_k, t_{k+1}, ..., t_{k+n-1} (n = ``preview_points``), driven by the /clock:
@@ -35,14 +50,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-from nav_msgs.msg import Path
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
-from std_srvs.srv import Trigger
-from trajectory_msgs.msg import MultiDOFJointTrajectory
-
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.settings import TrajectorySettings
 from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
@@ -50,6 +57,13 @@ from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
+from nav_msgs.msg import Path
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 CLOCK_PATIENCE = 5.0  # s, wall: on use_sim_time, how long to wait for /clock before a warning
 
@@ -176,7 +190,7 @@ class TrajectoryPublisherNode(Node):
         self.window = (k, k + n)
 
     def anchor_stamp(self) -> int:
-        """The trajectory's t = 0 on the clock its windows are stamped on (ns)."""
+        """Return the trajectory's t = 0 on the clock its windows are stamped on (ns)."""
         if self.follows_clock:
             return sample_stamp(self.anchor_k, self.dt_ns)
         return self.anchor_ns

@@ -1,4 +1,19 @@
-"""The only place where ROS message types and core types meet.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The only place where ROS message types and core types meet.
 
 Times travel as integer nanoseconds: sample k of a loop with period Δt has the stamp
 k·Δt_ns, and every node maps a stamp back to k with ``core.timing.sample_index``, so the
@@ -12,20 +27,19 @@ from __future__ import annotations
 
 import struct
 
-import numpy as np
 from builtin_interfaces.msg import Duration, Time
+from dftc_ros.core.errors import InvalidStateError, PreviewError
+from dftc_ros.core.laws import LawOutput
+from dftc_ros.core.model import check_vector, State
+from dftc_ros.core.timing import dt_nanoseconds, NANOSECONDS, sample_index
+from dftc_ros.core.trajectory import ReferencePoint
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Transform, Twist, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
-
-from dftc_ros.core.errors import InvalidStateError, PreviewError
-from dftc_ros.core.laws import LawOutput
-from dftc_ros.core.model import State, check_vector
-from dftc_ros.core.timing import NANOSECONDS, dt_nanoseconds, sample_index
-from dftc_ros.core.trajectory import ReferencePoint
 
 __all__ = ['dt_nanoseconds']  # re-exported: the one rule lives in core.timing
 
@@ -58,7 +72,8 @@ def _xyz(v) -> tuple[float, float, float]:
 
 
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate v by the unit quaternion q = (x, y, z, w): R(q) v.
+    """
+    Rotate v by the unit quaternion q = (x, y, z, w): R(q) v.
 
     Uses v' = v + w t + u × t with u = (x, y, z), t = 2 u × v, so the identity quaternion
     returns v bit for bit.
@@ -81,7 +96,8 @@ def unit_quaternion(orientation) -> np.ndarray:
 
 def odometry_to_state(msg: Odometry, position_limit: float = 1e6,
                       speed_limit: float = 1e6) -> State:
-    """World-frame State from nav_msgs/Odometry.
+    """
+    World-frame State from nav_msgs/Odometry.
 
     The pose is in ``header.frame_id`` (the world frame, checked by the caller); the twist is
     in ``child_frame_id``, as the message defines it: when that is the world frame itself the
@@ -93,6 +109,7 @@ def odometry_to_state(msg: Odometry, position_limit: float = 1e6,
     InvalidStateError
         On a non-finite or absurd (beyond the limits, m and m/s) value, a quaternion that is
         not of unit norm, or an empty child_frame_id.
+
     """
     if not msg.child_frame_id:
         raise InvalidStateError('odometry child_frame_id is empty: the frame of its twist is '
@@ -144,7 +161,7 @@ def acceleration_setpoint(acceleration, ns: int, frame: str,
 
 
 def wrench_to_force(msg: WrenchStamped) -> np.ndarray:
-    """The world-frame force (N) of a WrenchStamped, checked finite."""
+    """Return the world-frame force (N) of a WrenchStamped, checked finite."""
     return check_vector('force setpoint', _xyz(msg.wrench.force))
 
 
@@ -155,7 +172,7 @@ def clock(ns: int) -> Clock:
 
 def preview_to_trajectory(points, start_ns: int, dt_ns: int, frame: str,
                           joint: str = 'base_link') -> MultiDOFJointTrajectory:
-    """MultiDOFJointTrajectory whose i-th point is b_d, v_d, a_d at start + i·Δt."""
+    """Build a MultiDOFJointTrajectory whose i-th point is b_d, v_d, a_d at start + i·Δt."""
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = to_time(start_ns)
     msg.header.frame_id = frame
@@ -181,7 +198,8 @@ def preview_to_trajectory(points, start_ns: int, dt_ns: int, frame: str,
 
 def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1e6
                          ) -> dict[int, ReferencePoint]:
-    """{t_ns: ReferencePoint} of a reference message, t = header.stamp + time_from_start.
+    """
+    {t_ns: ReferencePoint} of a reference message, t = header.stamp + time_from_start.
 
     The message's own convention: ``header.stamp`` is the trajectory's start and each point
     carries its time in ``time_from_start``, on any grid or none.
@@ -192,6 +210,7 @@ def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1
         If a point has no transform, or is not after the one before it.
     InvalidStateError
         If a value is not finite or absurd.
+
     """
     start = from_time(msg.header.stamp)
     result, last = {}, None
@@ -218,7 +237,8 @@ def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1
 
 def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
                           position_limit: float = 1e6) -> dict[int, ReferencePoint]:
-    """{k: ReferencePoint} of a reference message whose every point sits on the Δt grid.
+    """
+    {k: ReferencePoint} of a reference message whose every point sits on the Δt grid.
 
     Raises
     ------
@@ -226,13 +246,15 @@ def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
         If a point is off the grid, or as :func:`trajectory_to_points`.
     InvalidStateError
         As :func:`trajectory_to_points`.
+
     """
     return {sample_index(t, dt_ns): point
             for t, point in trajectory_to_points(msg, position_limit).items()}
 
 
 def certificate_message(out: LawOutput, ns: int, rise: float) -> Float64MultiArray:
-    """std_msgs/Float64MultiArray of the certificate at t_k = ``ns`` (``CERTIFICATE_FIELDS``).
+    """
+    std_msgs/Float64MultiArray of the certificate at t_k = ``ns`` (``CERTIFICATE_FIELDS``).
 
     ``rise`` (``dV``) is 𝒱_k - 𝒱_{k-1}, 0 when sample k-1 was not answered.
     """
@@ -246,18 +268,23 @@ def certificate_message(out: LawOutput, ns: int, rise: float) -> Float64MultiArr
 
 def diagnostics(name: str, level: int, message: str, hardware_id: str, values: dict,
                 stamp) -> DiagnosticArray:
-    """diagnostic_msgs/DiagnosticArray of one status; ``level`` is OK, WARN or ERROR.
+    """
+    diagnostic_msgs/DiagnosticArray of one status; ``level`` is OK, WARN or ERROR.
 
     Each value goes out as its ``repr`` (``KeyValue`` holds strings).
     """
     status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
                               hardware_id=hardware_id)
-    status.values = [KeyValue(key=key, value=repr(value.item() if isinstance(value, np.generic)
-                                                   else value))
+    status.values = [KeyValue(key=key, value=repr(_plain_number(value)))
                      for key, value in values.items()]
     array = DiagnosticArray(status=[status])
     array.header.stamp = stamp
     return array
+
+
+def _plain_number(value):
+    """Return a numpy scalar as the Python number it holds, anything else as it is."""
+    return value.item() if isinstance(value, np.generic) else value
 
 
 # -- the views (docs/views.md): the named certificate and the paths, as CDR bytes -----------
@@ -271,7 +298,8 @@ _PAD = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')   # to the next multiple of 
 
 
 def _cdr_string(text: str | bytes) -> bytes:
-    """A CDR string (uint32 length with the NUL, the bytes, NUL) padded to 4 bytes.
+    """
+    Encode a CDR string (uint32 length with the NUL, the bytes, NUL) padded to 4 bytes.
 
     Starting on a multiple of 4, it ends on one, so such pieces can be concatenated.
     """
@@ -283,7 +311,8 @@ _CERTIFICATE_KEY_BYTES = tuple(_cdr_string(key) for key in CERTIFICATE_KEYS)
 
 
 def certificate_fields_cdr(values, ns: int, frame: str, level: int = 0) -> bytes:
-    """diagnostic_msgs/DiagnosticArray bytes of the certificate by name (``certificate_fields``).
+    """
+    diagnostic_msgs/DiagnosticArray bytes of the certificate by name (``certificate_fields``).
 
     One status, ``name`` :data:`CERTIFICATE_STATUS`, empty ``message`` and ``hardware_id``,
     ``level`` the certificate monitor's (OK, WARN, ERROR), and one KeyValue per
@@ -304,14 +333,15 @@ def certificate_fields_cdr(values, ns: int, frame: str, level: int = 0) -> bytes
 
 
 def certificate_values(out: LawOutput, ns: int, rise: float) -> list[float]:
-    """The certificate's values in :data:`CERTIFICATE_FIELDS` order (``certificate_message``)."""
+    """Return the certificate's values in :data:`CERTIFICATE_FIELDS` order."""
     return [ns * 1e-9, *out.position_error.tolist(), *out.velocity_error.tolist(),
             *out.surface.tolist(), float(out.position_lyapunov), float(out.lyapunov),
             float(out.lyapunov_next), float(rise), 1.0 if out.saturated else 0.0]
 
 
 def path_cdr(stamps_ns, positions, frame: str, stamp_ns: int) -> bytes:
-    """nav_msgs/Path bytes: one PoseStamped per position (m, world frame), identity attitude.
+    """
+    nav_msgs/Path bytes: one PoseStamped per position (m, world frame), identity attitude.
 
     ``stamps_ns`` (N integers) stamp the poses, ``stamp_ns`` the path; every header has the
     frame ``frame``. The poses are built at once as a numpy record array: after the first

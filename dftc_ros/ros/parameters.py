@@ -1,4 +1,19 @@
-"""A node's parameters the Jazzy way: declared from the table, one settings object, checked once.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A node's parameters the Jazzy way: declared from the table, one settings object, checked once.
 
 A node calls :func:`declare_settings` once: every entry of its table is declared with its
 :func:`descriptor`, the declared values become the node's settings object
@@ -25,10 +40,21 @@ like a typo of a parameter of ours (``core.params.wildcard_typo``).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 
-import yaml
+from dftc_ros.core.errors import DftcError, InvalidParameterError
+from dftc_ros.core.params import (
+    BOOL,
+    DOUBLE,
+    DOUBLE_ARRAY,
+    INTEGER,
+    ParamSpec,
+    ROS_PARAMETERS,
+    STRING,
+    unknown_parameter,
+    wildcard_typo,
+)
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -38,19 +64,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
-
-from dftc_ros.core.errors import DftcError, InvalidParameterError
-from dftc_ros.core.params import (
-    BOOL,
-    DOUBLE,
-    DOUBLE_ARRAY,
-    INTEGER,
-    ROS_PARAMETERS,
-    STRING,
-    ParamSpec,
-    unknown_parameter,
-    wildcard_typo,
-)
+import yaml
 
 _TYPES = {DOUBLE: ParameterType.PARAMETER_DOUBLE,
           DOUBLE_ARRAY: ParameterType.PARAMETER_DOUBLE_ARRAY,
@@ -63,7 +77,7 @@ _WITH_VALUE = ('-e', '--enclave', '--log-level', '--log-file-name', '--log-confi
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """ParameterDescriptor of a table entry: type, description with unit, range, read-only."""
+    """Describe a table entry to ROS: type, description with unit, range, read-only."""
     unit = f' [{spec.unit}]' if spec.unit else ''
     desc = ParameterDescriptor(
         name=spec.name, type=_TYPES[spec.kind], description=spec.description + unit,
@@ -89,7 +103,8 @@ class StartupValues:
 
 
 def startup_values(argv, name: str) -> StartupValues:
-    """The start-up parameters that ``argv`` gives a node whose default name is ``name``.
+    """
+    Return the start-up parameters that ``argv`` gives a node whose default name is ``name``.
 
     Reads every ``--ros-args`` block: ``--params-file F`` (YAML), ``-p``/``--param
     key:=value`` (the value read as YAML, as rcl does) and the ``__node``/``__ns`` remaps
@@ -100,6 +115,7 @@ def startup_values(argv, name: str) -> StartupValues:
     InvalidParameterError
         In one line, if a parameters file is missing, unreadable or malformed, or a ``-p``
         is not ``key:=value``.
+
     """
     params, files, remaps = [], [], []
     inside, i, argv = False, 0, list(argv or [])
@@ -168,7 +184,8 @@ def _sections(path: str):
 
 
 def _node_sections(path: str, key: str, body):
-    """The sections under ``key``: ``key: ros__parameters: ...`` or nested namespaces.
+    """
+    Yield the sections under ``key``: ``key: ros__parameters: ...`` or nested namespaces.
 
     ``uav1: trajectory_publisher: ros__parameters: ...`` is the section
     ``uav1/trajectory_publisher``, as rcl reads it. What rcl would refuse ("Cannot have a
@@ -217,7 +234,8 @@ def _yaml_value(text: str, where: str):
 
 
 def declare_settings(node, settings_class, startup: StartupValues | None = None):
-    """Declare every parameter of ``settings_class.table`` on ``node``; return its settings.
+    """
+    Declare every parameter of ``settings_class.table`` on ``node``; return its settings.
 
     ``startup`` (:func:`startup_values` of the node's command line) is checked first: a key
     of the node's own sections or ``-p`` that the table does not know is refused with the
@@ -227,6 +245,7 @@ def declare_settings(node, settings_class, startup: StartupValues | None = None)
     ------
     InvalidParameterError
         Naming the first unknown key or invalid start-up value, in the table's words.
+
     """
     startup = startup or StartupValues()
     table = settings_class.table
@@ -264,7 +283,8 @@ def _ros_value(spec: ParamSpec, value):
 
 
 def as_declared_types(table: dict[str, ParamSpec], params: list) -> list:
-    """Pre-set callback: an integer, or a number written as text, sent for a double is that double.
+    """
+    Pre-set callback: an integer, or a number written as text, sent for a double is that double.
 
     ``ros2 param set /fts_controller beta 1`` sends an integer, and ``... beta 1e6`` the
     string '1e6' (YAML 1.1 reads a float only with a dot, ``1.0e6``); the declared type is
@@ -288,7 +308,7 @@ def as_declared_types(table: dict[str, ParamSpec], params: list) -> list:
 
 
 def _number(text: str) -> float | None:
-    """The float that ``text`` spells ('1e6', ' 2.5 '), or None (also for nan and inf)."""
+    """Return the float that ``text`` spells ('1e6', ' 2.5 '), or None (also for nan and inf)."""
     try:
         value = float(text)
     except ValueError:
@@ -297,7 +317,8 @@ def _number(text: str) -> float | None:
 
 
 def changed_settings(settings, params, build=None):
-    """On-set validation: (SetParametersResult, (new settings, build(new)) or None).
+    """
+    On-set validation: (SetParametersResult, (new settings, build(new)) or None).
 
     ``params`` are rclpy Parameters; ROS's own (``use_sim_time``) are left to rclpy.
     ``build(new)`` (e.g. ``law_from``) is called once, so a combination it refuses is refused

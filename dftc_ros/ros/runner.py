@@ -1,3 +1,17 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The Jazzy ``main()`` of every node: init, spin, clean stop on Ctrl-C, clear start-up errors."""
 
 from __future__ import annotations
@@ -7,15 +21,14 @@ import signal
 import sys
 import threading
 
+from dftc_ros.core.errors import DftcError
+from dftc_ros.ros.parameters import startup_values
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.signals import SignalHandlerOptions, install_signal_handlers
+from rclpy.signals import install_signal_handlers, SignalHandlerOptions
 from rclpy.task import Future
-
-from dftc_ros.core.errors import DftcError
-from dftc_ros.ros.parameters import startup_values
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
 MAX_DROPPED = 1000  # messages rclpy failed to take before the node gives up
@@ -23,7 +36,8 @@ WAKE_PERIOD = 0.25  # s, wall: the longest the loop sleeps without looking at th
 
 
 class _StopRequests:
-    """SIGINT/SIGTERM received while the node is being built, before rclpy handles them.
+    """
+    SIGINT/SIGTERM received while the node is being built, before rclpy handles them.
 
     A Python handler only notes the signal: raising KeyboardInterrupt there (Python's
     default) would unwind whatever the main thread is doing, half-built rclpy objects
@@ -45,7 +59,8 @@ class _StopRequests:
 
 
 def run_node(node_class, name: str, args=None) -> int:
-    """Build ``node_class(startup)`` and spin it until Ctrl-C, SIGTERM or its ``finished`` future.
+    """
+    Build ``node_class(startup)`` and spin it until Ctrl-C, SIGTERM or its ``finished`` future.
 
     ``startup`` is :func:`~dftc_ros.ros.parameters.startup_values` of the command line
     (``args``, else ``sys.argv``), read before ``rclpy.init``. A node sets ``self.finished``

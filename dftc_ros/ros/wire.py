@@ -1,4 +1,19 @@
-"""The hot topics as serialized CDR, decoded and encoded by rosbags' generated codec.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The hot topics as serialized CDR, decoded and encoded by rosbags' generated codec.
 
 rclpy turns every nested message it takes into a Python object through checked
 constructors and setters: on the benchmark machine a 50-point ``reference`` window costs
@@ -17,11 +32,10 @@ from __future__ import annotations
 
 import struct
 
+from dftc_ros.core.errors import DftcError
 import numpy as np
 from rosbags.serde import SerdeError
-from rosbags.typesys import Stores, get_typestore
-
-from dftc_ros.core.errors import DftcError
+from rosbags.typesys import get_typestore, Stores
 
 #: The message definitions of ROS 2 Jazzy, as rosbags ships them.
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -47,12 +61,14 @@ class UndecodableMessageError(DftcError):
 
 
 def decode(data, msgtype: str):
-    """The message object of CDR ``data`` of type ``msgtype`` (a rosbags dataclass).
+    """
+    Decode CDR ``data`` of type ``msgtype`` into its message object (a rosbags dataclass).
 
     Raises
     ------
     UndecodableMessageError
         If the bytes are too short or not of that type.
+
     """
     try:
         return TYPESTORE.deserialize_cdr(data, msgtype)
@@ -64,7 +80,8 @@ def decode(data, msgtype: str):
 
 def preview_to_trajectory_cdr(points, start_ns: int, dt_ns: int, frame: str,
                               joint: str = 'base_link') -> bytes:
-    """The CDR bytes of ``conversions.preview_to_trajectory(...)``, built without rclpy.
+    """
+    Return the CDR bytes of ``conversions.preview_to_trajectory(...)``, built without rclpy.
 
     Point i holds b_d (transform translation, identity rotation), v_d and a_d (linear parts)
     at start + i·Δt; ``time_from_start`` is i·Δt.

@@ -1,4 +1,19 @@
-"""``dftc_bringup``: the three nodes up in realtime, supervised, until Ctrl-C (``ros2 launch``).
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``dftc_bringup``: the three nodes up in realtime, supervised, until Ctrl-C (``ros2 launch``).
 
 Examples
 --------
@@ -18,22 +33,23 @@ SIGTERM stops every node (SIGINT, then SIGTERM, then SIGKILL) and the recorder, 
 process behind; the nodes also die with this process (``PR_SET_PDEATHSIG``).
 
 Exit codes: 0 stopped by a signal, 1 a node kept dying, 2 a mistake in the arguments.
+
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
 
-from dftc_ros.config import NODES, load_params
+from dftc_ros.config import load_params, NODES
 from dftc_ros.core.errors import DftcError
 from dftc_ros.sim import UsageError
 from dftc_ros.sim.cases import resolve_params_file
-from dftc_ros.sim.orchestrate import NodeProcess, dds_environment, stop_all
+from dftc_ros.sim.orchestrate import dds_environment, NodeProcess, stop_all
 
 POLL = 0.1  # s between supervision checks
 #: What the bring-up gives each node on top of the parameters file.
@@ -44,7 +60,7 @@ LIVE = {'lgvi_plant': ['-p', 'mode:=realtime', '-p', 't_final:=0.0'],
 
 def node_arguments(node: str, params_file: Path, namespace: str, sets: list[str],
                    ros_args: list[str]) -> list[str]:
-    """The ``--ros-args`` of one node of one vehicle."""
+    """Return the ``--ros-args`` of one node of one vehicle."""
     args = ['--ros-args', '--params-file', str(params_file), *LIVE.get(node, [])]
     if namespace:
         args += ['-r', f'__ns:={namespace}', '-r', f'/clock:={namespace}/clock']
@@ -126,9 +142,9 @@ class Supervisor:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='dftc_bringup', description=__doc__.splitlines()[0],
+    p = argparse.ArgumentParser(prog='dftc_bringup', description=__doc__.lstrip().splitlines()[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog='\n'.join(__doc__.splitlines()[2:11]))
+                                epilog='\n'.join(__doc__.lstrip().splitlines()[2:11]))
     p.add_argument('--params-file', default='enu_helix.yaml',
                    help='a ROS 2 parameters YAML for the nodes (a path, or a bundled config '
                         'by name; default enu_helix.yaml)')
@@ -204,13 +220,12 @@ def start_recorder(out: Path, namespaces: list[str], say):
     """Record the vehicles' topics into ``out/bag`` in a thread; returns the stop function."""
     import threading
 
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
-
     from dftc_ros.ros import qos
     from dftc_ros.sim.orchestrate import recorded_topics
     from dftc_ros.sim.recorder import BagRecorder, spin_recording
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
     out.mkdir(parents=True, exist_ok=True)
     if (out / 'bag').exists():
         raise UsageError(f'{out / "bag"} exists: record into another folder')

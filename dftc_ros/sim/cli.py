@@ -1,4 +1,19 @@
-"""``dftc_sim``: run a scenario, Table I or a Δt sweep, offline or through the ROS 2 nodes.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``dftc_sim``: run a scenario, Table I or a Δt sweep, offline or through the ROS 2 nodes.
 
 Examples
 --------
@@ -10,6 +25,7 @@ Examples
 
 A ROS run is isolated: it picks a free ROS_DOMAIN_ID of its own (printed) unless given
 --domain, and fails (exit 1) if another node publishes on a topic of its loop.
+
 """
 
 from __future__ import annotations
@@ -19,17 +35,17 @@ import errno
 import faulthandler
 import json
 import math
+from pathlib import Path
 import re
 import sys
-from pathlib import Path
 
 from dftc_ros.config import scenario_of
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.simulate import Run, run_scenario
-from dftc_ros.sim import RunFailedError, UsageError, plots
-from dftc_ros.sim.cases import PAPER_CASES, SCHEMES, SWEEP_STEPS, case_params
-from dftc_ros.sim.outputs import RUN_OUTPUTS, clear_outputs, write_run, write_table1
+from dftc_ros.sim import plots, RunFailedError, UsageError
+from dftc_ros.sim.cases import case_params, PAPER_CASES, SCHEMES, SWEEP_STEPS
+from dftc_ros.sim.outputs import clear_outputs, RUN_OUTPUTS, write_run, write_table1
 
 #: A ROS namespace: '/' or '/name[/name...]' of letters, digits and underscores.
 NAMESPACE = re.compile(r'/|(/[A-Za-z_][A-Za-z0-9_]*)+')
@@ -46,7 +62,8 @@ def scenario_params(args, params_file, dt=None, t_final=None, scheme=None) -> di
 
 
 def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]:
-    """Run one scenario in the chosen mode; write run.csv, summary.json and the plot.
+    """
+    Run one scenario in the chosen mode; write run.csv, summary.json and the plot.
 
     Returns the summary (as written to summary.json) and the :class:`Run`.
 
@@ -58,6 +75,7 @@ def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]
         If the three nodes' settings do not fit together (:class:`Scenario`).
     RunFailedError
         If the ROS run did not complete.
+
     """
     scenario = scenario_of(params)  # checked: one dt, at least one step, a reachable start
     if not scenario.plant.t_final > 0.0:
@@ -79,7 +97,7 @@ def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]
 
 
 def table1(args, out: Path) -> list[dict]:
-    """The six runs of Table I and Figs. 1-4."""
+    """Make the six runs of Table I and Figs. 1-4."""
     rows = []
     figures = plots.figure_paths(out)
     clear_outputs(out, TABLE1_OUTPUTS + tuple(str(path.relative_to(out))
@@ -142,11 +160,11 @@ def _say(args, text):
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line of dftc_sim."""
+    """Build the command line of dftc_sim."""
     ap = argparse.ArgumentParser(
-        prog='dftc_sim', description=__doc__.split('\n\n')[0],
+        prog='dftc_sim', description=__doc__.lstrip().split('\n\n')[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog='\n'.join(__doc__.split('\n')[2:]))
+        epilog='\n'.join(__doc__.lstrip().split('\n')[2:]))
     what = ap.add_mutually_exclusive_group()
     what.add_argument('--table1', action='store_true',
                       help='run the six cases of Table I and write table1.md/json and Figs. 1-4')

@@ -1,4 +1,19 @@
-"""The comparison of docs/comparison.md: every controller on rotorpy's quadrotor, offline.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The comparison of docs/comparison.md: every controller on rotorpy's quadrotor, offline.
 
 ``python -m dftc_ros.sim.compare --out docs/comparison`` flies each controller of
 ``quadrotor.CONTROLLERS`` through each case of ``quadrotor.CASES`` at each Δt of ``DTS``
@@ -10,18 +25,17 @@ the command that made it). ``--quick`` flies a small subset in seconds, for the 
 from __future__ import annotations
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 import json
 import os
+from pathlib import Path
 import shlex
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
-from pathlib import Path
 
+from dftc_ros.sim.quadrotor import CASES, CONTROLLERS, controllers, fly, FTS_GAINS
 import numpy as np
-
-from dftc_ros.sim.quadrotor import CASES, CONTROLLERS, FTS_GAINS, controllers, fly
 
 #: The controller periods Δt flown, s.
 DTS = (0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
@@ -66,7 +80,7 @@ def _mm(value):
 
 
 def table(flights) -> str:
-    """The markdown tables, one per case."""
+    """Return the markdown tables, one per case."""
     lines = []
     for case in dict.fromkeys(f.case for f in flights):
         lines += [f'### {CASE_TITLES.get(case, case)}', '',
@@ -83,7 +97,7 @@ def table(flights) -> str:
 
 
 def targets(flights) -> list[str]:
-    """The issue's targets for the chosen FTS gains, each judged from the flights."""
+    """Return the issue's targets for the chosen FTS gains, each judged from the flights."""
     fts, se3 = 'discrete FTS, per-second gains', 'SE3Control (rotorpy)'
     by = {(f.controller, f.case, f.dt): f for f in flights}
     out = []
@@ -198,7 +212,7 @@ def write(flights, out: Path, doc: Path | None, command: str, seconds: float) ->
 
 
 def _dryden() -> str:
-    """What the Dryden case's gust is, measured on its series."""
+    """Tell what the Dryden case's gust is, measured on its series."""
     case = CASES['helix_dryden']
     wind = case.wind
     gust = wind.series(case.t_final)

@@ -1,4 +1,19 @@
-"""``dftc_monte_carlo``: settling-time and ΔV_max distributions over many random vehicles.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``dftc_monte_carlo``: settling-time and ΔV_max distributions over many random vehicles.
 
 Draws N vehicles around a parameter file's values (initial state, mass, gains), runs each of
 them with both laws at each Δt through ``core.simulate.simulate`` with one array entry per
@@ -10,39 +25,39 @@ Examples
     python -m dftc_ros.sim.monte_carlo --out results/monte_carlo   # 10 000 vehicles, 3 Δt
     python -m dftc_ros.sim.monte_carlo --vehicles 1000 --dt 0.02 --scheme discrete
     python -m dftc_ros.sim.monte_carlo --params-file config/enu_helix.yaml --csv --out res/e
+
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict, dataclass
 import json
 import math
+from pathlib import Path
 import sys
 import time
-from dataclasses import asdict, dataclass
-from pathlib import Path
-
-import matplotlib
-import numpy as np
 
 from dftc_ros.core.errors import DftcError, InvalidParameterError
 from dftc_ros.core.laws import (
-    SCHEME_TITLES,
     ContinuousGains,
     DiscreteFTSLaw,
     DiscreteGains,
     Limits,
     SampledContinuousFTSLaw,
+    SCHEME_TITLES,
 )
-from dftc_ros.core.model import State, VehicleModel, gain_matrix
+from dftc_ros.core.model import gain_matrix, State, VehicleModel
 from dftc_ros.core.plant import Disturbance, LGVIPlant
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import Run, simulate
 from dftc_ros.core.trajectory import trajectory_from
-from dftc_ros.sim.cases import SCHEMES, case_params
+from dftc_ros.sim.cases import case_params, SCHEMES
+import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402, I100 - after the backend is chosen
 
 COLOURS = {'discrete': 'tab:blue', 'continuous': 'tab:red'}
 # A ΔV_max above this is a rise of 𝒱, not float noise (Table I: ~1e-38 vs 1e-6 ... 1e-2).
@@ -53,7 +68,8 @@ OVERFLOW = 3
 
 @dataclass(frozen=True)
 class Spread:
-    """How far the random vehicles lie from the parameter file's values.
+    """
+    How far the random vehicles lie from the parameter file's values.
 
     Attributes
     ----------
@@ -69,6 +85,7 @@ class Spread:
         m = file value · U(1-s, 1+s), kg.
     p : tuple of 2 float
         p = U(p_lo, p_hi), within (1, 2).
+
     """
 
     position: float = 1.0
@@ -90,7 +107,8 @@ class Spread:
 
 @dataclass
 class Draw:
-    """The random inputs of one Monte Carlo run, shared by every scheme and Δt.
+    """
+    The random inputs of one Monte Carlo run, shared by every scheme and Δt.
 
     Arrays with one entry per vehicle: the initial state (N, 3), the mass (N,) and the gains
     of both laws (P and P_r as (N, 3, 3) matrices).
@@ -108,7 +126,8 @@ class Draw:
 
 
 def scaled(name: str, matrix, factors: np.ndarray) -> np.ndarray:
-    """D^½ M D^½ for each row of ``factors`` (N, 3): M_ab·√(f_a f_b), shape (N, 3, 3).
+    """
+    D^½ M D^½ for each row of ``factors`` (N, 3): M_ab·√(f_a f_b), shape (N, 3, 3).
 
     Symmetric by construction and SPD when M is; its diagonal is M_aa·f_a exactly.
     """
@@ -148,7 +167,7 @@ def quantiles(values: np.ndarray) -> dict:
 
 
 def summarise(run: Run, seconds: float) -> dict:
-    """The figures of one (scheme, Δt) group."""
+    """Return the figures of one (scheme, Δt) group."""
     m = run.metrics
     n = run.diverged.size
     ok = ~run.diverged
@@ -171,7 +190,7 @@ def summarise(run: Run, seconds: float) -> dict:
 
 
 def group_law(scheme: str, model: VehicleModel, draw_: Draw, limits: Limits):
-    """The law of ``scheme`` with the drawn per-vehicle gains."""
+    """Return the law of ``scheme`` with the drawn per-vehicle gains."""
     if scheme == 'discrete':
         return DiscreteFTSLaw(model, draw_.discrete, limits)
     return SampledContinuousFTSLaw(model, draw_.continuous, limits)
@@ -179,7 +198,8 @@ def group_law(scheme: str, model: VehicleModel, draw_: Draw, limits: Limits):
 
 def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
             tolerance: float) -> dict:
-    """Run every (scheme, Δt) group; return {(scheme, dt): (Run, summary)}.
+    """
+    Run every (scheme, Δt) group; return {(scheme, dt): (Run, summary)}.
 
     Every vehicle has the file's gravity, disturbance, trajectory and limits (``max_thrust``
     or ``thrust_to_weight``, ``max_tilt``) and its own drawn mass, gains and initial state.
@@ -208,14 +228,15 @@ def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
 
 
 def percent(fraction: float) -> str:
-    """A share as a percentage with the digits that make a small one visible: 0.3 %, 12 %."""
+    """Show a share as a percentage with the digits that make a small one visible: 0.3 %, 12 %."""
     if fraction == 0.0 or fraction >= 0.1:
         return f'{fraction:.0%}'
     return f'{fraction:.1%}' if fraction >= 0.001 else f'{fraction:.2%}'
 
 
 def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> None:
-    """Settling-time histograms (top row) and ΔV_max histograms (bottom row), one column per Δt.
+    """
+    Settling-time histograms (top row) and ΔV_max histograms (bottom row), one column per Δt.
 
     Bars are in percent of the vehicles of a group; vehicles that never settle (or diverge)
     are counted in the legends. ΔV_max = 0 (𝒱 never rises at all) has its own bar at the
@@ -291,7 +312,8 @@ def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> 
 
 
 def write_csv(results: dict, draw_: Draw, path) -> None:
-    """One row per vehicle and group: inputs and metrics.
+    """
+    One row per vehicle and group: inputs and metrics.
 
     P1, P2, P3 are the diagonal of the vehicle's P (discrete) or P_r (continuous).
     """
@@ -317,11 +339,11 @@ def write_csv(results: dict, draw_: Draw, path) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line of dftc_monte_carlo."""
+    """Build the command line of dftc_monte_carlo."""
     ap = argparse.ArgumentParser(
-        prog='dftc_monte_carlo', description=__doc__.split('\n\n')[0],
+        prog='dftc_monte_carlo', description=__doc__.lstrip().split('\n\n')[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog='\n'.join(__doc__.split('\n')[6:]))
+        epilog='\n'.join(__doc__.lstrip().split('\n')[6:]))
     ap.add_argument('--params-file', metavar='YAML', default='paper_dt0p01.yaml',
                     help='the values the vehicles are drawn around (default: the bundled '
                          'paper_dt0p01.yaml)')

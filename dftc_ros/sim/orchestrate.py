@@ -1,4 +1,19 @@
-"""Start the three nodes as separate processes, record the run, stop them, read the bag.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Start the three nodes as separate processes, record the run, stop them, read the bag.
 
 This is what ``ros2 launch`` would do, written out because launch is not on PyPI: every node
 is its own process started as ``<prefix>/lib/dftc_ros/<node> --ros-args --params-file ...``;
@@ -27,13 +42,13 @@ import ctypes
 import errno
 import json
 import os
+from pathlib import Path
 import shutil
 import signal
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 from dftc_ros.config import NODES, scenario_of, write_params
 from dftc_ros.core.settings import steps_for
@@ -76,7 +91,8 @@ def node_command(name: str) -> list[str]:
 
 
 def die_with_parent():
-    """A ``preexec_fn`` that has Linux send the child SIGTERM when its parent dies, or None.
+    """
+    Return a ``preexec_fn`` that has Linux send the child SIGTERM when its parent dies, or None.
 
     ``prctl(PR_SET_PDEATHSIG)`` is kept across ``exec``, so it holds for the node executable;
     it fires when the *thread* that started the child ends, so start nodes from the thread
@@ -100,7 +116,8 @@ def die_with_parent():
 
 
 class NodeProcess:
-    """One node in its own process (own session, so a terminal Ctrl-C reaches us first).
+    """
+    One node in its own process (own session, so a terminal Ctrl-C reaches us first).
 
     The node gets SIGTERM if this process dies without stopping it (:func:`die_with_parent`).
     """
@@ -193,6 +210,7 @@ class Progress:
 
 
 def recorded_topics(namespace: str):
+    from dftc_ros.sim.recorder import Topic
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from nav_msgs.msg import Odometry
@@ -200,8 +218,6 @@ def recorded_topics(namespace: str):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import MultiDOFJointTrajectory
-
-    from dftc_ros.sim.recorder import Topic
     ns = namespace.rstrip('/')
     return [Topic(f'{ns}/odom', 'nav_msgs/msg/Odometry', Odometry),
             Topic(f'{ns}/force_setpoint', 'geometry_msgs/msg/WrenchStamped', WrenchStamped),
@@ -216,7 +232,8 @@ def recorded_topics(namespace: str):
 
 def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             namespace: str = '', quiet: bool = False, domain: int | None = None) -> Run:
-    """Run one scenario through the three node processes and return it as read from the bag.
+    """
+    Run one scenario through the three node processes and return it as read from the bag.
 
     ``params`` is {node: settings} (``dftc_ros.config.load_params``). Writes
     ``out/params.yaml`` (what the nodes were given), ``out/logs/<node>.log``, the bag
@@ -236,14 +253,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         samples, the run exceeds ``timeout`` s, or the bag lacks a sample.
     KeyboardInterrupt
         After SIGINT, SIGTERM or SIGHUP, once every node is stopped and the bag closed.
-    """
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.serialization import deserialize_message
-    from rclpy.signals import SignalHandlerOptions
-    from std_msgs.msg import Float64MultiArray
-    from std_srvs.srv import Trigger
 
+    """
     from dftc_ros.ros import qos as qos_profiles
     from dftc_ros.sim.recorder import (
         BagRecorder,
@@ -254,6 +265,12 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         run_from_bag,
         spin_recording,
     )
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import deserialize_message
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
 
     out = Path(out)
     plant = scenario_of(params).plant  # checked: one dt, at least one step
@@ -442,7 +459,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
 
 def lost_all_told(state: dict, last_k: dict, settle: float = 0.25,
                   limit: float = 2.0) -> bool:
-    """After a lost sample: True once every watched topic has passed the gap, plus ``settle``.
+    """
+    After a lost sample: True once every watched topic has passed the gap, plus ``settle``.
 
     A recorder that resumes gets the samples its writers still hold one topic after the
     other (a retransmission each); stopping at the first gap would count the others' late
@@ -459,12 +477,14 @@ def lost_all_told(state: dict, last_k: dict, settle: float = 0.25,
 
 
 def check_disk_space(out: Path, steps: int) -> None:
-    """Refuse a run whose estimated outputs do not fit on the disk of ``out``.
+    """
+    Refuse a run whose estimated outputs do not fit on the disk of ``out``.
 
     Raises
     ------
     RunFailedError
         If the free space is below ``steps`` × BYTES_PER_STEP + BYTES_FIXED.
+
     """
     probe = Path(out).absolute()
     while not probe.exists():
@@ -477,7 +497,8 @@ def check_disk_space(out: Path, steps: int) -> None:
 
 
 def foreign_publishers(node, namespace: str) -> list[tuple[str, str | None]]:
-    """(endpoint GID, words) of each publisher of a loop topic that is not the run's own node.
+    """
+    (endpoint GID, words) of each publisher of a loop topic that is not the run's own node.
 
     The words read ``a second publisher on /force_setpoint: node /probe (the run's is
     /fts_controller)``, from the DDS graph (``Node.get_publishers_info_by_topic``). A
@@ -511,7 +532,8 @@ def _write_failure(error: OSError, bag_path: Path, sim_time: float) -> str:
 
 
 def stale_shared_memory(directory='/dev/shm') -> list[Path]:
-    """Fast DDS shared-memory lock files that no live process holds.
+    """
+    Fast DDS shared-memory lock files that no live process holds.
 
     Fast DDS keeps each segment ``fastrtps_*`` with a lock file ``fastrtps_*_el`` that its
     owning process holds locked (flock) while it lives. A process killed with SIGKILL leaves

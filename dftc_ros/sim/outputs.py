@@ -1,16 +1,29 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Files of a run: run.csv, summary.json, and the Table I files table1.md / table1.json."""
 
 from __future__ import annotations
 
 import json
 import math
-import shutil
 from pathlib import Path
-
-import numpy as np
+import shutil
 
 from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.simulate import CSV_COLUMNS, Run
+import numpy as np
 
 TABLE1_KEYS = ('scheme', 'dt', 't_final', 'dV_max', 'final_position_error', 'max_thrust')
 #: What one run writes into its folder (files, then folders): cleared before it starts.
@@ -19,7 +32,8 @@ RUN_OUTPUTS = ('run.csv', 'summary.json', 'errors_thrust.png', 'timing.json', 'p
 
 
 def clear_outputs(directory, names=RUN_OUTPUTS) -> None:
-    """Delete ``names`` (files or folders) in ``directory``, if there.
+    """
+    Delete ``names`` (files or folders) in ``directory``, if there.
 
     A run clears its outputs before it starts: when it fails, the folder holds only what it
     wrote (its logs, its bag), never the results of an earlier run beside them.
@@ -34,7 +48,8 @@ def clear_outputs(directory, names=RUN_OUTPUTS) -> None:
 
 
 def write_run(run: Run, directory, mode: str) -> dict:
-    """Write ``run.csv`` and ``summary.json`` into ``directory``; return the summary.
+    """
+    Write ``run.csv`` and ``summary.json`` into ``directory``; return the summary.
 
     The summary is ``run.summary()`` with ``mode`` (``offline`` or ``ros``) added; run.csv
     holds the recorded samples at full precision (%.17g), columns ``CSV_COLUMNS``.

@@ -1,24 +1,38 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Figures of the paper (Figs. 1-4) and the ΔV_max-against-Δt sweep, as PNG files."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-import numpy as np
-
 from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.model import norm
 from dftc_ros.core.simulate import Run
+import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402, I100 - after the backend is chosen
 
 COMPONENTS = (('x', 'tab:blue'), ('y', 'tab:orange'), ('z', 'tab:green'))
 
 
 def plot_run(run: Run, title: str, path) -> None:
-    """Position errors, velocity errors, ‖b̃‖ and 𝒱 (log), and thrust over time of a run.
+    """
+    Position errors, velocity errors, ‖b̃‖ and 𝒱 (log), and thrust over time of a run.
 
     ``run`` is a one-vehicle :class:`Run` with its series recorded.
     """

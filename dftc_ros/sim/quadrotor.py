@@ -1,4 +1,19 @@
-"""rotorpy's quadrotor as a second plant, the controllers compared on it, and one flight loop.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+rotorpy's quadrotor as a second plant, the controllers compared on it, and one flight loop.
 
 The plant is ``rotorpy.vehicles.multirotor.Multirotor`` (rotor speeds with a first-order
 motor lag, rigid-body attitude, parasitic and rotor drag, translational lift) driven through
@@ -26,25 +41,24 @@ and velocity at t_k: an **idealised odometry** (no noise, no delay, no estimator
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import importlib.util
 import math
 import sys
 import types
-from dataclasses import dataclass, field
 
+from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
+from dftc_ros.core.laws import law_from, Limits
+from dftc_ros.core.model import norm
+from dftc_ros.core.settings import ControllerSettings, steps_for
+from dftc_ros.core.simulate import metrics_of
+from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory
 import numpy as np
 from rotorpy.controllers.quadrotor_control import SE3Control
 from rotorpy.vehicles.crazyflie_params import quad_params as crazyflie
 from rotorpy.vehicles.hummingbird_params import quad_params as hummingbird
 from rotorpy.vehicles.multirotor import Multirotor
 from rotorpy.wind.default_winds import ConstantWind, NoWind
-
-from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
-from dftc_ros.core.laws import Limits, law_from
-from dftc_ros.core.model import norm
-from dftc_ros.core.settings import ControllerSettings, steps_for
-from dftc_ros.core.simulate import metrics_of
-from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory
 
 #: rotorpy's vehicles by name: its parameter dictionaries, as shipped.
 VEHICLES = {'hummingbird': hummingbird, 'crazyflie': crazyflie}
@@ -57,7 +71,8 @@ WIND_STEP = 0.002
 
 
 def _dryden_wind_class():
-    """Rotorpy's ``DrydenWind`` (numpy), loaded without torch.
+    """
+    Rotorpy's ``DrydenWind`` (numpy), loaded without torch.
 
     ``rotorpy/wind/dryden_utils.py`` starts with ``import torch`` for its batched classes;
     its ``GustModelBase`` and ``DrydenWind`` use numpy only. The module is executed from
@@ -82,7 +97,8 @@ def _dryden_wind_class():
 
 @dataclass(frozen=True)
 class Wind:
-    """Wind from rotorpy's models, world frame: none, constant, or Dryden gusts.
+    """
+    Wind from rotorpy's models, world frame: none, constant, or Dryden gusts.
 
     Attributes
     ----------
@@ -97,6 +113,7 @@ class Wind:
         Dryden operating altitude, m (its length scales).
     seed : int
         Seed of the Dryden noise: the same seed, the same gust for every controller and Δt.
+
     """
 
     kind: str = 'none'
@@ -111,7 +128,8 @@ class Wind:
                                         f'got {self.kind!r}')
 
     def series(self, duration: float) -> np.ndarray:
-        """The wind velocity (m/s) on the grid j·``WIND_STEP`` over [0, duration], (J, 3).
+        """
+        Return the wind velocity (m/s) on the grid j·``WIND_STEP`` over [0, duration], (J, 3).
 
         rotorpy's Dryden model draws from numpy's global generator; it is seeded with
         ``seed`` here and put back as it was.
@@ -131,7 +149,8 @@ class Wind:
 
 @dataclass(frozen=True, eq=False)
 class QuadState:
-    """The quadrotor at time t: what the plant knows of itself (world frame, rotorpy's).
+    """
+    The quadrotor at time t: what the plant knows of itself (world frame, rotorpy's).
 
     Attributes
     ----------
@@ -145,6 +164,7 @@ class QuadState:
         rad/s, body frame.
     rotor_speeds : numpy.ndarray, shape (4,)
         rad/s.
+
     """
 
     t: float
@@ -176,7 +196,8 @@ class Hold:
 
 
 class Quadrotor:
-    """rotorpy's ``Multirotor`` on ``cmd_acc``, advanced by zero-order-hold intervals.
+    """
+    rotorpy's ``Multirotor`` on ``cmd_acc``, advanced by zero-order-hold intervals.
 
     Parameters
     ----------
@@ -193,6 +214,7 @@ class Quadrotor:
         m, m/s, world frame; level attitude, rotors at the hover speed.
     aero : bool
         rotorpy's aerodynamic forces (drag, translational lift); on by default.
+
     """
 
     def __init__(self, vehicle: str = 'hummingbird', step: float = 0.002,
@@ -227,11 +249,12 @@ class Quadrotor:
                          s['rotor_speeds'].copy())
 
     def wind_at(self, t: float) -> np.ndarray:
-        """The wind velocity at t, m/s (held over each ``WIND_STEP``)."""
+        """Return the wind velocity at t, m/s (held over each ``WIND_STEP``)."""
         return self._wind[min(int(t / WIND_STEP + 1e-9), len(self._wind) - 1)]
 
     def hold(self, acceleration, duration: float) -> Hold:
-        """Fly the acceleration setpoint a (m/s², world frame) for ``duration`` s.
+        """
+        Fly the acceleration setpoint a (m/s², world frame) for ``duration`` s.
 
         rotorpy gets ``cmd_acc = a - g`` (F/m, see the module docstring). A step counts as
         saturated when a rotor speed that rotorpy's allocation asks for is outside
@@ -272,7 +295,8 @@ class StepHover(Trajectory):
 
 
 def flat_output(trajectory: Trajectory, t: float) -> dict:
-    """Rotorpy's flat outputs of ``trajectory`` at t: x … x_ddddot (m, m/s … m/s⁴), yaw 0.
+    """
+    Rotorpy's flat outputs of ``trajectory`` at t: x … x_ddddot (m, m/s … m/s⁴), yaw 0.
 
     Jerk and snap of a helix are analytic (-ω² times velocity and acceleration, in the
     plane); a setpoint has none.
@@ -291,7 +315,8 @@ def flat_output(trajectory: Trajectory, t: float) -> dict:
 
 @dataclass
 class Command:
-    """A controller's answer at t_k: the acceleration setpoint a (m/s², world frame).
+    """
+    A controller's answer at t_k: the acceleration setpoint a (m/s², world frame).
 
     ``lyapunov`` and ``saturated`` are the FTS laws' certificate (𝒱_k, and whether their
     limit clipped the force); None for the others.
@@ -303,7 +328,8 @@ class Command:
 
 
 class Controller:
-    """Interface: ``start(dt, trajectory, vehicle)`` once, then ``command(k, state)`` per tick.
+    """
+    Interface: ``start(dt, trajectory, vehicle)`` once, then ``command(k, state)`` per tick.
 
     ``vehicle`` is the :class:`Quadrotor` flown (its ``mass``, ``max_thrust``, ``params``).
     """
@@ -319,7 +345,8 @@ class Controller:
 
 @dataclass(frozen=True)
 class PerSecondGains:
-    """FTS gains per second with κ scaled so that both loops keep their rate in seconds.
+    """
+    FTS gains per second with κ scaled so that both loops keep their rate in seconds.
 
         β = beta_rate · Δt,        κ = kappa_rate · Δt^(3 - 2/p)        (Δt in s)
 
@@ -342,7 +369,7 @@ class PerSecondGains:
     linear_kappa: bool = False
 
     def settings(self, dt: float) -> ControllerSettings:
-        """The ``ControllerSettings`` (raw β, κ) of these gains at the period Δt = ``dt``."""
+        """Return the ``ControllerSettings`` (raw β, κ) of these gains at period Δt = ``dt``."""
         exponent = 1.0 if self.linear_kappa else 3.0 - 2.0 / self.p
         return self.base.changed({'beta': self.beta_rate * dt, 'beta_rate': 0.0,
                                   'kappa': self.kappa_rate * dt ** exponent,
@@ -350,7 +377,8 @@ class PerSecondGains:
 
 
 class FTSController(Controller):
-    """A law of ``core.laws`` (discrete or sampled continuous FTS): a = F/m + g.
+    """
+    A law of ``core.laws`` (discrete or sampled continuous FTS): a = F/m + g.
 
     ``settings`` is a ``ControllerSettings`` (its raw β, κ or its ``beta_rate``,
     ``kappa_rate``) or a :class:`PerSecondGains`. The run's Δt and mass replace those of
@@ -378,7 +406,8 @@ class FTSController(Controller):
 
 
 class SE3Controller(Controller):
-    """rotorpy's ``SE3Control`` (Lee et al.), its default gains, on the full flat outputs.
+    """
+    rotorpy's ``SE3Control`` (Lee et al.), its default gains, on the full flat outputs.
 
     Its ``cmd_acc`` output (F_des/m) is turned back into a = cmd_acc + g, so rotorpy's
     ``cmd_acc`` path (the same attitude loop as SE3Control's own) flies it like the others.
@@ -398,7 +427,8 @@ class SE3Controller(Controller):
 
 @dataclass(frozen=True)
 class CascadeGains:
-    """Gains of :class:`CascadeController`: PX4 v1.14's multicopter defaults (1/s, 1/s², …).
+    """
+    Gains of :class:`CascadeController`: PX4 v1.14's multicopter defaults (1/s, 1/s², …).
 
     ``position`` MPC_XY_P / MPC_Z_P (1/s); ``velocity_p``, ``velocity_i``, ``velocity_d``
     MPC_{XY,Z}_VEL_{P,I,D}_ACC (1/s, 1/s², 1); ``integral_limit`` (m/s²) bounds the integral
@@ -414,7 +444,8 @@ class CascadeGains:
 
 
 class CascadeController(Controller):
-    """A PX4-style cascade: P on position, PID on velocity, acceleration out.
+    """
+    A PX4-style cascade: P on position, PID on velocity, acceleration out.
 
         v_sp = K_p (b_d - b) + v_d
         a    = K_vp (v_sp - v) + K_vi ∫(v_sp - v) dt - K_vd (v_k - v_{k-1})/Δt + a_d
@@ -455,7 +486,8 @@ class CascadeController(Controller):
 
 @dataclass(frozen=True)
 class Case:
-    """A scenario on the quadrotor.
+    """
+    A scenario on the quadrotor.
 
     Attributes
     ----------
@@ -468,6 +500,7 @@ class Case:
     wind : Wind
     transient : float
         s; the errors are taken over t ≥ transient (default: the second half).
+
     """
 
     name: str
@@ -502,7 +535,8 @@ CASES = {
 
 @dataclass
 class Flight:
-    """One closed-loop flight: figures of merit and the signals at the controller's ticks.
+    """
+    One closed-loop flight: figures of merit and the signals at the controller's ticks.
 
     Attributes
     ----------
@@ -524,6 +558,7 @@ class Flight:
         ΔV_max of eq. (35) from the FTS law's 𝒱_k (0 if it never rose); None for the others.
     series : dict
         ``t``, ``position``, ``desired``, ``thrust``, ``lyapunov`` (ticks 0 … K).
+
     """
 
     controller: str
@@ -546,7 +581,8 @@ class Flight:
 
 def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbird',
         step: float = 0.002) -> Flight:
-    """Fly ``controller`` on rotorpy's ``vehicle`` through ``case`` at the period Δt = ``dt``.
+    """
+    Fly ``controller`` on rotorpy's ``vehicle`` through ``case`` at the period Δt = ``dt``.
 
     At every tick t_k = kΔt, k = 0 … round(t_final/Δt), the controller reads the true
     position and velocity and answers an acceleration setpoint, held until t_{k+1}.
@@ -604,7 +640,8 @@ FTS_GAINS = PerSecondGains()
 
 
 def controllers(names=None) -> list[Controller]:
-    """Fresh controllers of the comparison (each keeps state over a flight), by ``CONTROLLERS``.
+    """
+    Fresh controllers of the comparison (each keeps state over a flight), by ``CONTROLLERS``.
 
     ``names`` picks some of them (all by default).
     """

@@ -1,4 +1,19 @@
-"""Record topics into a rosbag2 bag (MCAP storage) and read a run back from it.
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Record topics into a rosbag2 bag (MCAP storage) and read a run back from it.
 
 The recorder subscribes with ``raw=True`` and writes the serialized CDR bytes as they came
 off the wire, so the bag holds exactly what crossed DDS; ``rosbags`` writes the rosbag2
@@ -22,13 +37,19 @@ kept in :attr:`BagRecorder.error` for the supervisor, which ends the run.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
 import shutil
 import struct
 import threading
 import time
-from dataclasses import dataclass
-from pathlib import Path
 
+from dftc_ros.core.errors import PreviewError
+from dftc_ros.core.settings import steps_for
+from dftc_ros.core.simulate import metrics_of, Run
+from dftc_ros.core.timing import dt_nanoseconds, NANOSECONDS, sample_index
+from dftc_ros.ros import wire
+from dftc_ros.sim import RunFailedError
 import numpy as np
 from rosbags.interfaces import (
     Qos,
@@ -39,13 +60,6 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
-
-from dftc_ros.core.errors import PreviewError
-from dftc_ros.core.settings import steps_for
-from dftc_ros.core.simulate import Run, metrics_of
-from dftc_ros.core.timing import NANOSECONDS, dt_nanoseconds, sample_index
-from dftc_ros.ros import wire
-from dftc_ros.sim import RunFailedError
 
 TYPESTORE = wire.TYPESTORE
 #: The certificate's number of fields (ros.conversions.CERTIFICATE_FIELDS).
@@ -64,7 +78,7 @@ LATCHED = ('desired_path', 'flown_path')
 
 
 def offered_qos(topic_name: str) -> list[Qos]:
-    """The QoS the topic's publisher offers (dftc_ros.ros.qos), as rosbag2 records it."""
+    """Return the QoS the topic's publisher offers (dftc_ros.ros.qos), as rosbag2 records it."""
     from dftc_ros.ros import qos as profiles
     base = topic_name.rsplit('/', 1)[-1]
     profile = {'clock': profiles.CLOCK, 'diagnostics': profiles.DIAGNOSTICS,
@@ -89,7 +103,8 @@ class Topic:
 
 
 def view_topics(namespace: str) -> list[Topic]:
-    """The topics of the views (docs/views.md) under ``namespace``, to record beside the loop's.
+    """
+    Return the topics of the views (docs/views.md) under ``namespace``, recorded beside the loop.
 
     ``certificate_fields`` (the certificate by name, one per sample), ``desired_path`` and
     ``flown_path``: what the shipped Foxglove and PlotJuggler layouts show from a bag.
@@ -104,7 +119,8 @@ def view_topics(namespace: str) -> list[Topic]:
 
 
 def sample_key(msgtype: str, data) -> int | float | None:
-    """What tells one sample from the next: the header stamp, or the certificate's t.
+    """
+    Return what tells one sample from the next: the header stamp, or the certificate's t.
 
     The certificate's ``data`` (its fields, t first) is the message's last member, so t is
     the float64 ``len(CERTIFICATE_FIELDS)`` from the end: read in place, not decoded.
@@ -124,7 +140,8 @@ def header_stamp_ns(data) -> int:
 
 
 def subscription_qos(topic: Topic, profile):
-    """``profile``, made transient local for the :data:`LATCHED` topics.
+    """
+    ``profile``, made transient local for the :data:`LATCHED` topics.
 
     A volatile reader never gets what a transient-local writer sent before it matched: the
     one desired_path of a run would be missing from the bag of a recorder that came late.
@@ -184,7 +201,8 @@ class BagRecorder:
         return record
 
     def drain(self) -> int:
-        """Record every message now waiting on any topic, in order per topic; return the count.
+        """
+        Record every message now waiting on any topic, in order per topic; return the count.
 
         It takes from the subscriptions' handles as rclpy's own executor and
         ``wait_for_message`` do, so it must run on the thread that spins the node.
@@ -201,7 +219,7 @@ class BagRecorder:
         return taken
 
     def heard(self, topics) -> bool:
-        """True when at least one message of each of ``topics`` has been recorded."""
+        """Tell whether at least one message of each of ``topics`` has been recorded."""
         return not self.silent(topics)
 
     def silent(self, topics) -> list[str]:
@@ -210,7 +228,8 @@ class BagRecorder:
             return [t for t in topics if self.counts.get(t, 0) == 0]
 
     def flush(self) -> None:
-        """Write the pending chunk to the file now: a killed recorder loses only what came later.
+        """
+        Write the pending chunk to the file now: a killed recorder loses only what came later.
 
         rosbags' MCAP writer (pinned in .ci/requirements.txt) keeps the chunk being filled in
         ``storage.chunk`` and writes it with ``storage.close_chunk()``; this calls that early.
@@ -254,7 +273,8 @@ LOOP_SAMPLES = ('odom', 'force_setpoint', 'reference', 'certificate')
 
 
 def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -> Run:
-    """Rebuild a :class:`Run` from the messages of a bag, so run.csv shows the wire.
+    """
+    Rebuild a :class:`Run` from the messages of a bag, so run.csv shows the wire.
 
     It reads odom, force_setpoint, reference and certificate; a stamp becomes the sample
     index k by ``core.timing.sample_index``, the rule of the nodes, and the figures of merit
@@ -267,6 +287,7 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
     RunFailedError
         If a sample k = 0 ... N is missing for any of those topics (the message counts how
         many of each), or a stamp is off the Δt grid.
+
     """
     n = steps_for(t_final, dt)
     samples = read_samples(path, namespace, dt)
@@ -296,12 +317,14 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
 
 
 def read_samples(path, namespace: str, dt: float) -> dict:
-    """{topic: {k: sample}} of the :data:`LOOP_SAMPLES` topics in a bag, first sample per k.
+    """
+    {topic: {k: sample}} of the :data:`LOOP_SAMPLES` topics in a bag, first sample per k.
 
     Raises
     ------
     RunFailedError
         If a stamp is off the Δt grid or a certificate lacks one of its labels.
+
     """
     dt_ns = dt_nanoseconds(dt)
     prefix = namespace.rstrip('/')
@@ -364,7 +387,8 @@ def _index(stamp, dt_ns: int) -> int:
 
 def spin_recording(executor, recorder: BagRecorder, stop: threading.Event,
                    period: float = 0.005, flush_period: float = 1.0) -> None:
-    """Spin ``executor`` for a recorder until ``stop``: one wake, then a drain, per ``period`` s.
+    """
+    Spin ``executor`` for a recorder until ``stop``: one wake, then a drain, per ``period`` s.
 
     The subscriber queues (qos.RECORDER, 1000 deep) hold far more than ``period`` s of a loop.
     Every ``flush_period`` s the pending chunk goes to the file (:meth:`BagRecorder.flush`).
@@ -405,7 +429,8 @@ def _string(body, offset: int) -> tuple[str, int]:
 
 
 def unfinished_messages(mcap_path):
-    """(topic, msgtype, log time in ns, CDR bytes) of every complete message in an MCAP file.
+    """
+    (topic, msgtype, log time in ns, CDR bytes) of every complete message in an MCAP file.
 
     Reads the records one after the other, as they were written, without the summary that
     a killed writer never wrote: schemas, channels and messages at the top level or inside
@@ -415,6 +440,7 @@ def unfinished_messages(mcap_path):
     ------
     RunFailedError
         If the file is not MCAP or holds compressed chunks (dftc_sim writes none).
+
     """
     data = memoryview(Path(mcap_path).read_bytes())
     if bytes(data[:8]) != MCAP_MAGIC:
@@ -445,7 +471,8 @@ def unfinished_messages(mcap_path):
 
 
 def recover_bag(path) -> dict:
-    """Rewrite an unfinished bag (its writer killed) as a complete one; return {topic: count}.
+    """
+    Rewrite an unfinished bag (its writer killed) as a complete one; return {topic: count}.
 
     ``path`` is the bag folder. Every message that reached the MCAP file is kept (with
     :meth:`BagRecorder.flush`, all but the last second of a run); the new bag replaces the old
@@ -455,6 +482,7 @@ def recover_bag(path) -> dict:
     ------
     RunFailedError
         If ``path`` holds no MCAP file, or one that cannot be read.
+
     """
     from rosbags.rosbag2 import Reader as BagReader
 
