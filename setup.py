@@ -33,7 +33,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'LICENSE', 'CHANGELOG.rst']),
-        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')
+         + glob('config/*.json') + glob('config/*.rviz')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -47,6 +48,7 @@ setup(
             'trajectory_publisher = dftc_ros.nodes.trajectory_publisher:main',
             'fts_controller = dftc_ros.nodes.fts_controller:main',
             'lgvi_plant = dftc_ros.nodes.lgvi_plant:main',
+            'rotorpy_plant = dftc_ros.nodes.rotorpy_plant:main',
             'dftc_sim = dftc_ros.sim.cli:main',
             'dftc_monte_carlo = dftc_ros.sim.monte_carlo:main',
             'dftc_bringup = dftc_ros.sim.bringup:main',

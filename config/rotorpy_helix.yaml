@@ -1,27 +1,29 @@
 # The paper's helix on rotorpy's AscTec Hummingbird (0.5 kg, ENU, gravity -9.81 along z),
-# from b0 = (1, 0, 0) m at rest, 10 s, at the paper's dt = 0.01 s (docs/comparison.md).
+# from b0 = (1, 0, 0) m at rest, 10 s, at the paper's dt = 0.01 s (docs/comparison.md):
+#   dftc_sim --plant rotorpy --params rotorpy_helix.yaml --out results/rotorpy
 # The helix needs no scaling on this vehicle: 5.9 m/s^2 sideways (31 deg of tilt), 5.7 N of
 # the 50.1 N its rotors give (4 k_eta omega_max^2: rotorpy's hummingbird_params).
-# Gains: the paper's beta = 0.01, kappa = 0.009 at this dt. At another dt the gains that
-# keep their meaning in seconds are beta = 1.0*dt, kappa = 4.18*dt^(3 - 2/p) (p = 1.2:
-# dt^1.333), dftc_ros.sim.quadrotor.PerSecondGains; the core's kappa_rate (kappa = rate*dt)
-# does not keep the l-loop's rate (docs/comparison.md).
-# The lgvi_plant section stands for the plant's common settings (mass, dt, initial state,
-# t_final); rotorpy's own (vehicle, integration step, wind) are the rotorpy plant's.
-/**/lgvi_plant:
+# The plant runs in lockstep (simulated time on /clock, deterministic); the controller samples
+# on its own timer under that clock (sampling: timer), from odometry at 500 Hz that it
+# predicts to each tick. Gains: the paper's beta = 0.01, kappa = 0.009 at this dt. At another
+# dt the gains that keep their meaning in seconds are beta_rate = 1.0 and kappa_rate = 4.18
+# (beta = 1.0*dt, kappa = 4.18*dt^(3 - 2/p); docs/model.md).
+/**/rotorpy_plant:
   ros__parameters:
     use_sim_time: false
-    mass: 0.5
+    vehicle: hummingbird
     dt: 0.01
-    gravity: [0.0, 0.0, -9.81]
+    step: 0.002
+    odom_rate: 500.0
     initial_position: [1.0, 0.0, 0.0]
     initial_velocity: [0.0, 0.0, 0.0]
     t_final: 10.0
     mode: lockstep
-    clock_decimation: 10
+    command: accel
 /**/fts_controller:
   ros__parameters:
     use_sim_time: true
+    sampling: timer
     scheme: discrete
     mass: 0.5
     dt: 0.01

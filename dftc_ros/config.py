@@ -25,12 +25,20 @@ from pathlib import Path
 import sys
 
 from dftc_ros.core.errors import InvalidParameterError
-from dftc_ros.core.params import NODE_TABLES, wildcard_typo
+from dftc_ros.core.params import NODE_TABLES, PLANTS, wildcard_typo
 from dftc_ros.core.settings import NODE_SETTINGS
 from dftc_ros.core.simulate import Scenario
 import yaml
 
+#: Every node of the package that takes a parameters file (both plants).
 NODES = tuple(NODE_TABLES)
+
+
+def run_nodes(plant: str = 'lgvi_plant') -> tuple[str, ...]:
+    """Return the three nodes of a run that flies ``plant`` (one of ``PLANTS``)."""
+    if plant not in PLANTS:
+        raise InvalidParameterError(f'plant must be one of {", ".join(PLANTS)}, got {plant!r}')
+    return (plant, 'fts_controller', 'trajectory_publisher')
 
 
 def warn_on_stderr(text: str) -> None:

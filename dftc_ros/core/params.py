@@ -168,14 +168,21 @@ GRAVITY = ParamSpec('gravity', DOUBLE_ARRAY, (0.0, 0.0, -9.81), 'm/s^2',
 P_VALUE = ParamSpec('p', DOUBLE, 1.2, '1', 'FTS exponent p of eqs. (16), (17), (27)',
                     1.0, 2.0, open_min=True, open_max=True)
 
+INITIAL_POSITION = ParamSpec('initial_position', DOUBLE_ARRAY, (1.0, 0.0, 0.0), 'm',
+                             'position b_0 at t = 0 in the world frame', lengths=(3,),
+                             element_min=-_BIG, element_max=_BIG, read_only=True)
+INITIAL_VELOCITY = ParamSpec('initial_velocity', DOUBLE_ARRAY, (0.0, 0.0, 0.0), 'm/s',
+                             'velocity v_0 at t = 0 in the world frame', lengths=(3,),
+                             element_min=-_BIG, element_max=_BIG, read_only=True)
+WORLD_FRAME = ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of odom (REP-105)')
+BODY_FRAME = ParamSpec('body_frame', STRING, 'base_link', '',
+                       'child_frame_id of odom (REP-105)')
+AUTOSTART = ParamSpec('autostart', BOOL, True, '', 'start the run at once; if false, publish '
+                      'sample 0 (no force applied) until a call of the ~/start service '
+                      '(std_srvs/Trigger)', read_only=True)
+
 PLANT = _table(
-    MASS, DT, GRAVITY,
-    ParamSpec('initial_position', DOUBLE_ARRAY, (1.0, 0.0, 0.0), 'm',
-              'position b_0 at t = 0 in the world frame', lengths=(3,),
-              element_min=-_BIG, element_max=_BIG, read_only=True),
-    ParamSpec('initial_velocity', DOUBLE_ARRAY, (0.0, 0.0, 0.0), 'm/s',
-              'velocity v_0 at t = 0 in the world frame', lengths=(3,),
-              element_min=-_BIG, element_max=_BIG, read_only=True),
+    MASS, DT, GRAVITY, INITIAL_POSITION, INITIAL_VELOCITY,
     ParamSpec('t_final', DOUBLE, 5.0, 's', 'end of the run; 0 runs until stopped',
               0.0, 1e7),
     ParamSpec('mode', STRING, 'lockstep', '', 'lockstep: step when the force for the last '
@@ -195,20 +202,70 @@ PLANT = _table(
     ParamSpec('stale_force', STRING, 'zero', '', 'realtime: force applied once the last '
               'setpoint is older than force_timeout (hold = keep it, zero = none)',
               choices=('hold', 'zero')),
-    ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of odom (REP-105)'),
-    ParamSpec('body_frame', STRING, 'base_link', '', 'child_frame_id of odom (REP-105)'),
+    WORLD_FRAME, BODY_FRAME,
     ParamSpec('clock_decimation', INTEGER, 1, '1', 'publish /clock on every n-th step only '
               '(and on every re-sent sample), as gazebo_ros publishes /clock at a rate below '
               'its step rate; each /clock costs every use_sim_time node a wake-up',
               1, 1000),
-    ParamSpec('autostart', BOOL, True, '', 'start the run at once; if false, publish sample '
-              '0 (no force applied) until a call of the ~/start service (std_srvs/Trigger)',
-              read_only=True),
+    AUTOSTART,
     ParamSpec('wait_for_controller', BOOL, True, '', 'realtime: publish the initial state at '
               't = 0 at 1/dt without stepping until the first force_setpoint stamped t = 0 '
               'answers it (or ~/start, with autostart false); false: step from the start, with '
               'zero force until a setpoint comes. Lockstep always waits for its answer',
               read_only=True),
+)
+
+#: rotorpy_plant: rotorpy's quadrotor (dftc_ros.sim.quadrotor); its mass and gravity are the
+#: vehicle's own (hummingbird 0.5 kg, crazyflie 0.03 kg; gravity (0, 0, -9.81) m/s², ENU).
+ROTORPY_PLANT = _table(
+    ParamSpec('vehicle', STRING, 'hummingbird', '', "rotorpy's vehicle parameters, as shipped: "
+              'hummingbird (AscTec Hummingbird, 0.5 kg) or crazyflie (0.03 kg)',
+              choices=('hummingbird', 'crazyflie'), read_only=True),
+    ParamSpec('dt', DOUBLE, 0.01, 's', "the controller's period Δt: lockstep waits at every "
+              't_k = k·Δt (k ≥ 1) for the command stamped t_k; realtime ignores it',
+              0.0, 10.0, open_min=True, read_only=True),
+    ParamSpec('step', DOUBLE, 0.002, 's', 'longest integration step of rotorpy (RK45); a '
+              'hold of Δt is split into ceil(Δt/step) equal steps', 0.0, 0.1, open_min=True,
+              read_only=True),
+    ParamSpec('odom_rate', DOUBLE, 500.0, 'Hz', 'odometry is published at the first '
+              'integration step at or after each multiple of 1/odom_rate, stamped with its '
+              "own time (not the controller's grid)", 0.0, 1e4, open_min=True,
+              read_only=True),
+    INITIAL_POSITION, INITIAL_VELOCITY,
+    ParamSpec('t_final', DOUBLE, 0.0, 's', 'end of the run; 0 runs until stopped', 0.0, 1e7,
+              read_only=True),
+    ParamSpec('mode', STRING, 'realtime', '', 'realtime: integrate to the wall clock, '
+              'odometry stamped with it, the latest command held; lockstep: deterministic, '
+              'simulated time on /clock, advancing only when the command for each tick has '
+              'come', choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('command', STRING, 'accel', '', 'accel: fly accel_setpoint '
+              '(geometry_msgs/Vector3Stamped, a = F/m + g); force: fly force_setpoint '
+              "(geometry_msgs/WrenchStamped, F); both world frame, into rotorpy's cmd_acc = "
+              'a - g', choices=('accel', 'force'), read_only=True),
+    ParamSpec('aero', BOOL, True, '', "rotorpy's aerodynamic forces: parasitic and rotor drag, "
+              'translational lift', read_only=True),
+    ParamSpec('wind', STRING, 'none', '', "rotorpy's wind: none, constant (wind_velocity) or "
+              'dryden (wind_velocity plus Dryden gusts)', choices=('none', 'constant', 'dryden'),
+              read_only=True),
+    ParamSpec('wind_velocity', DOUBLE_ARRAY, (0.0, 0.0, 0.0), 'm/s', 'mean wind, world frame',
+              lengths=(3,), element_min=-100.0, element_max=100.0, read_only=True),
+    ParamSpec('wind_sigma', DOUBLE_ARRAY, (200.0, 200.0, 50.0), '1', "rotorpy's Dryden "
+              "intensity parameter per axis (not the gusts' standard deviation: 200 gives "
+              'about 1 m/s at a 2 ms step, docs/comparison.md)', lengths=(3,),
+              element_min=0.0, element_max=1e4, read_only=True),
+    ParamSpec('wind_altitude', DOUBLE, 2.0, 'm', 'Dryden operating altitude (its length '
+              'scales)', 0.0, 1e4, open_min=True, read_only=True),
+    ParamSpec('wind_seed', INTEGER, 0, '1', 'seed of the Dryden gusts: one seed, one gust',
+              0, 2**31 - 1, read_only=True),
+    ParamSpec('force_timeout', DOUBLE, 5.0, 's', 'wall time without a command: lockstep gives '
+              'up and stops; realtime applies stale_command', 0.0, 3600.0, open_min=True),
+    ParamSpec('stale_command', STRING, 'hover', '', 'realtime: command once the last one is '
+              'older than force_timeout (hover: a = 0, the hover thrust; hold: keep it)',
+              choices=('hover', 'hold')),
+    WORLD_FRAME, BODY_FRAME, AUTOSTART,
+    ParamSpec('wait_for_controller', BOOL, True, '', 'realtime: publish the initial state '
+              'without integrating until the first command comes (or ~/start, with autostart '
+              'false); false: integrate from the start at hover thrust', read_only=True),
 )
 
 CONTROLLER = _table(
@@ -310,7 +367,10 @@ NODE_TABLES = {
     'lgvi_plant': PLANT,
     'fts_controller': CONTROLLER,
     'trajectory_publisher': TRAJECTORY,
+    'rotorpy_plant': ROTORPY_PLANT,
 }
+#: The plants a run can fly (``dftc_sim --plant``), each an executable of the package.
+PLANTS = ('lgvi_plant', 'rotorpy_plant')
 
 
 #: Parameters every rclpy node has, which no table declares.

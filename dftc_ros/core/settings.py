@@ -43,6 +43,7 @@ from dftc_ros.core.params import (
     ParamSpec,
     PLANT,
     ROS_PARAMETERS,
+    ROTORPY_PLANT,
     TRAJECTORY,
     unknown_parameter,
 )
@@ -132,9 +133,14 @@ TrajectorySettings = _settings_class(
     'Settings of ``trajectory_publisher``: the fields of ``params.TRAJECTORY``, checked.',
     _check_frames)
 
+RotorpyPlantSettings = _settings_class(
+    'RotorpyPlantSettings', 'rotorpy_plant', ROTORPY_PLANT,
+    'Settings of ``rotorpy_plant``: the fields of ``params.ROTORPY_PLANT``, checked.',
+    _check_frames)
+
 #: The settings class of each node, by executable name.
 NODE_SETTINGS = {cls.node: cls for cls in (PlantSettings, ControllerSettings,
-                                           TrajectorySettings)}
+                                           TrajectorySettings, RotorpyPlantSettings)}
 
 
 def steps_for(t_final: float, dt: float) -> int:

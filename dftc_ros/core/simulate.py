@@ -257,7 +257,7 @@ class Scenario:
     trajectory: object
 
     def __post_init__(self):
-        dts = {'lgvi_plant': self.plant.dt, 'fts_controller': self.controller.dt,
+        dts = {self.plant.node: self.plant.dt, 'fts_controller': self.controller.dt,
                'trajectory_publisher': self.trajectory.dt}
         if len(set(dts.values())) > 1:
             raise InvalidParameterError(

@@ -290,8 +290,17 @@ class FTSControllerNode(Node):
             self.report(WARN, f'the node clock jumped to {now * 1e-9:.6f} s (a simulator reset '
                               'or a clock jump): the recursion restarts here')
             return
-        if self.latest is None or self.in_failsafe and self.fault() is not None:
-            return                                   # nothing to answer, or the failsafe's turn
+        self.take_queued_odometry()
+        if self.latest is None:
+            return                                   # nothing to answer from
+        preview = self.track.window(t_k, self.dt_ns, self.law.preview_points)
+        if preview is None:
+            if self.waiting_since is None:
+                self.waiting_since, self.waiting_for = self.wall.now(), t_k
+            return
+        self.waiting_since = self.waiting_for = None  # this tick's reference is here
+        if self.in_failsafe and self.fault() is not None:
+            return                                   # the failsafe's turn
         stamp, measured = self.latest
         if stamp > t_k + round(self.settings.odom_timeout * 1e9):
             return                                   # odometry from a clock ahead: refused
@@ -299,13 +308,26 @@ class FTSControllerNode(Node):
         self.used_stamp = stamp
         position, velocity = self.law.model.predict(
             measured.position, measured.velocity, self.force_in_effect, (t_k - stamp) * 1e-9)
-        preview = self.track.window(t_k, self.dt_ns, self.law.preview_points)
-        if preview is None:
-            if self.waiting_since is None:
-                self.waiting_since, self.waiting_for = self.wall.now(), t_k
-            return
         self.answer(k, State(position, velocity), time.time_ns(), preview, ns=t_k,
                     waited=True)
+
+    def take_queued_odometry(self):
+        """
+        Take the odometry the middleware holds already, before a tick uses the latest.
+
+        A tick and an odometry sample that became ready together are run timers first by
+        rclpy's executor; taking what is queued first makes a tick under /clock use the
+        odometry stamped at or before it that was sent before the clock moved, whatever
+        order the executor would have run them in (``rotorpy_plant``'s lockstep is
+        deterministic through this).
+        """
+        sub = self.odom_sub
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self.on_odometry(*taken)
 
     def window(self, k: int):
         """b_d at t_k, t_{k+1}, ... as the law needs them, or None while not all are held."""

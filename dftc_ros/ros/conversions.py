@@ -138,6 +138,38 @@ def state_to_odometry(state: State, ns: int, world_frame: str, body_frame: str,
     return msg
 
 
+def pose_twist_to_odometry(position, velocity, attitude, body_rates, ns: int,
+                           world_frame: str, body_frame: str,
+                           msg: Odometry | None = None) -> Odometry:
+    """
+    Build nav_msgs/Odometry of a rigid body, stamped ``ns``, its twist in the body frame.
+
+    ``position`` and ``velocity`` are in the world frame (m, m/s), ``attitude`` the
+    body-to-world quaternion (x, y, z, w), ``body_rates`` rad/s in the body frame. The
+    linear twist goes out as R(q)ᵀ v (REP-105: the twist is in ``child_frame_id``), which
+    :func:`odometry_to_state` rotates back.
+    """
+    msg = msg or Odometry()
+    msg.header.stamp = to_time(ns)
+    msg.header.frame_id = world_frame
+    msg.child_frame_id = body_frame
+    p = msg.pose.pose.position
+    p.x, p.y, p.z = (float(c) for c in position)
+    o = msg.pose.pose.orientation
+    o.x, o.y, o.z, o.w = (float(c) for c in attitude)
+    x, y, z, w = attitude
+    t = msg.twist.twist.linear
+    t.x, t.y, t.z = rotate(np.array((-x, -y, -z, w)), velocity).tolist()
+    r = msg.twist.twist.angular
+    r.x, r.y, r.z = (float(c) for c in body_rates)
+    return msg
+
+
+def vector_of(msg: Vector3Stamped, what: str) -> np.ndarray:
+    """Return the vector of a Vector3Stamped, checked finite (``what`` names it in errors)."""
+    return check_vector(what, _xyz(msg.vector))
+
+
 def force_to_wrench(force, ns: int, frame: str,
                     msg: WrenchStamped | None = None) -> WrenchStamped:
     """geometry_msgs/WrenchStamped of a world-frame force (N, shape (3,)), stamped ``ns``."""

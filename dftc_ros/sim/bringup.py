@@ -45,7 +45,7 @@ import signal
 import sys
 import time
 
-from dftc_ros.config import load_params, NODES
+from dftc_ros.config import load_params, NODES, run_nodes
 from dftc_ros.core.errors import DftcError
 from dftc_ros.sim import UsageError
 from dftc_ros.sim.cases import resolve_params_file
@@ -54,6 +54,7 @@ from dftc_ros.sim.orchestrate import dds_environment, NodeProcess, stop_all
 POLL = 0.1  # s between supervision checks
 #: What the bring-up gives each node on top of the parameters file.
 LIVE = {'lgvi_plant': ['-p', 'mode:=realtime', '-p', 't_final:=0.0'],
+        'rotorpy_plant': ['-p', 'mode:=realtime', '-p', 't_final:=0.0'],
         'fts_controller': ['-p', 'use_sim_time:=true'],
         'trajectory_publisher': ['-p', 'use_sim_time:=true']}
 
@@ -150,8 +151,9 @@ def parser() -> argparse.ArgumentParser:
                         'by name; default enu_helix.yaml)')
     p.add_argument('--namespace', action='append', default=[],
                    help='one vehicle per namespace (repeat for several); default: the root')
-    p.add_argument('--nodes', nargs='+', default=list(NODES), choices=NODES,
-                   help='which nodes to bring up (default: all three)')
+    p.add_argument('--nodes', nargs='+', default=list(run_nodes()), choices=NODES,
+                   help='which nodes to bring up (default: lgvi_plant, fts_controller, '
+                        'trajectory_publisher; rotorpy_plant is the other plant)')
     p.add_argument('--set', action='append', default=[], metavar='NODE:NAME:=VALUE',
                    help='a parameter for one node (repeatable)')
     p.add_argument('--ros-arg', action='append', default=[], metavar='NODE:ARG',

@@ -22,6 +22,7 @@ Examples
     dftc_sim --params-file config/paper_dt0p05.yaml --scheme continuous --out results/c05
     dftc_sim --offline --sweep --out results/sweep    # ΔV_max against Δt, 24 step sizes
     dftc_sim --recover results/c05/bag                # complete the bag of a killed run
+    dftc_sim --plant rotorpy --out results/rotorpy     # the helix on rotorpy's quadrotor
 
 A ROS run is isolated: it picks a free ROS_DOMAIN_ID of its own (printed) unless given
 --domain, and fails (exit 1) if another node publishes on a topic of its loop.
@@ -77,21 +78,32 @@ def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]
         If the ROS run did not complete.
 
     """
-    scenario = scenario_of(params)  # checked: one dt, at least one step, a reachable start
-    if not scenario.plant.t_final > 0.0:
+    rotorpy = args.plant == 'rotorpy'
+    if rotorpy:
+        from dftc_ros.sim.quadrotor import rotorpy_scenario
+        plant = rotorpy_scenario(params)[0]  # checked: dt, the vehicle's mass, sampling
+    else:
+        scenario = scenario_of(params)  # checked: one dt, at least one step, a start
+        plant = scenario.plant
+    if not plant.t_final > 0.0:
         raise UsageError('a dftc_sim run needs t_final > 0 s (0 runs the nodes until '
                          'stopped); set it in the file or with --t-final')
     mode = 'offline' if args.offline else 'ros'
     clear_outputs(out, RUN_OUTPUTS)  # a run that fails leaves no older results beside its own
-    if args.offline:
+    if args.offline and rotorpy:
+        from dftc_ros.sim.quadrotor import rotorpy_run
+        run = rotorpy_run(params)[0]
+    elif args.offline:
         run = run_scenario(scenario)
     else:
         from dftc_ros.sim.orchestrate import ros_run  # rclpy only on this path
         run = ros_run(params, out, label=label, timeout=args.timeout, quiet=args.quiet,
-                      namespace=args.namespace, domain=args.domain)
+                      namespace=args.namespace, domain=args.domain,
+                      plant='rotorpy_plant' if rotorpy else 'lgvi_plant')
     summary = write_run(run, out, mode)
     if not args.no_plots:
-        plots.plot_run(run, f'{SCHEME_TITLES[run.scheme]}, Δt = {run.dt:g} s, '
+        on = f", rotorpy's {params['rotorpy_plant'].vehicle}" if rotorpy else ''
+        plots.plot_run(run, f'{SCHEME_TITLES[run.scheme]}{on}, Δt = {run.dt:g} s, '
                        f't_f = {run.t_final:g} s ({mode})', out / 'errors_thrust.png')
     return summary, run
 
@@ -173,7 +185,11 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--offline', action='store_true',
                     help='use the core only, no ROS processes')
     ap.add_argument('--params-file', metavar='YAML',
-                    help='ROS 2 parameters file (default: the bundled paper_dt0p01.yaml)')
+                    help='ROS 2 parameters file (default: the bundled paper_dt0p01.yaml; '
+                         'rotorpy_helix.yaml with --plant rotorpy)')
+    ap.add_argument('--plant', choices=('lgvi', 'rotorpy'), default='lgvi',
+                    help="the vehicle: lgvi (the paper's point mass, default) or rotorpy "
+                         "(rotorpy's quadrotor, rotorpy_plant in lockstep)")
     ap.add_argument('--scheme', choices=SCHEMES, help='override fts_controller.scheme')
     ap.add_argument('--dt', type=float, help='override dt (s) of all three nodes')
     ap.add_argument('--t-final', type=float, help='override lgvi_plant.t_final (s)')
@@ -217,9 +233,9 @@ def main(argv=None) -> int:
         if args.recover:
             return recover(args, Path(args.recover))
         if args.table1:
-            if args.params_file or args.dt or args.t_final:
+            if args.params_file or args.dt or args.t_final or args.plant != 'lgvi':
                 raise UsageError('--table1 runs the bundled paper cases; it takes no '
-                                 '--params-file, --dt or --t-final')
+                                 '--params-file, --dt, --t-final or --plant')
             table1(args, out)
             _say(args, f'wrote {out / "table1.md"}')
             if args.offline and not args.no_plots:
@@ -229,8 +245,9 @@ def main(argv=None) -> int:
             sweep(args, out)
             _say(args, f'wrote {out / "dv_max_vs_dt.png"}')
         else:
-            summary, _ = run_case(args, scenario_params(args, args.params_file
-                                                        or PAPER_CASES[0][0]), out)
+            default = 'rotorpy_helix.yaml' if args.plant == 'rotorpy' else PAPER_CASES[0][0]
+            summary, _ = run_case(args, scenario_params(args, args.params_file or default),
+                                  out)
             _say(args, json.dumps(summary, indent=2))
             if summary.get('diverged'):
                 return 1

@@ -41,6 +41,7 @@ from __future__ import annotations
 import ctypes
 import errno
 import json
+import math
 import os
 from pathlib import Path
 import shutil
@@ -50,7 +51,7 @@ import sys
 import threading
 import time
 
-from dftc_ros.config import NODES, scenario_of, write_params
+from dftc_ros.config import run_nodes, scenario_of, write_params
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import Run
 from dftc_ros.core.timing import dt_nanoseconds, sample_stamp
@@ -64,13 +65,16 @@ GRAPH_POLL = 0.2       # s between checks for a foreign publisher on the loop's 
 #: Disk space a run needs per step, bytes: its bag (1.6 kB a step for the bundled configs)
 #: and run.csv (0.45 kB), doubled; and a fixed allowance for logs, plots and the rest.
 BYTES_PER_STEP, BYTES_FIXED = 4096, 16 * 2**20
-#: Which node of the run publishes each topic of the loop.
-LOOP_PUBLISHERS = {'odom': 'lgvi_plant', 'force_setpoint': 'fts_controller',
+#: Which node of the run publishes each topic of the loop ('plant': the run's plant).
+LOOP_PUBLISHERS = {'odom': 'plant', 'force_setpoint': 'fts_controller',
                    'reference': 'trajectory_publisher', 'certificate': 'fts_controller',
-                   'clock': 'lgvi_plant'}
+                   'clock': 'plant'}
+#: rotorpy_plant publishes odometry at its own rate: this many bytes a step more per odom.
+ODOM_BYTES = 1500
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint of a node not yet known
 UNKNOWN_GRACE = 3.0    # s a loop publisher may stay nameless before it counts as foreign
+MATCH_SETTLE = 0.5     # s after the recorder saw the controller's publishers, before ~/start
 
 
 def dds_environment() -> None:
@@ -210,7 +214,7 @@ class Progress:
 
 
 def recorded_topics(namespace: str):
-    from dftc_ros.sim.recorder import Topic
+    from dftc_ros.sim.recorder import Topic, view_topics
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from nav_msgs.msg import Odometry
@@ -227,11 +231,13 @@ def recorded_topics(namespace: str):
             Topic(f'{ns}/clock' if ns else '/clock', 'rosgraph_msgs/msg/Clock', Clock),
             Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', DiagnosticArray),
             Topic('/rosout', 'rcl_interfaces/msg/Log', Log),
-            Topic(f'{ns}/accel_setpoint', 'geometry_msgs/msg/Vector3Stamped', Vector3Stamped)]
+            Topic(f'{ns}/accel_setpoint', 'geometry_msgs/msg/Vector3Stamped', Vector3Stamped),
+            *view_topics(ns)]
 
 
 def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
-            namespace: str = '', quiet: bool = False, domain: int | None = None) -> Run:
+            namespace: str = '', quiet: bool = False, domain: int | None = None,
+            plant: str = 'lgvi_plant') -> Run:
     """
     Run one scenario through the three node processes and return it as read from the bag.
 
@@ -240,6 +246,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     ``out/bag`` (rosbag2, MCAP) and ``out/timing.json``. ``domain`` is the ROS_DOMAIN_ID of
     the run; None picks a free one (:func:`dftc_ros.sim.domain.claimed_domain`), whatever
     the environment says. ``namespace`` puts the three nodes and their topics under it.
+    ``plant`` is ``lgvi_plant`` or ``rotorpy_plant`` (lockstep; the controller samples on its
+    timer under its /clock and answers first at t_1, so the run holds k = 1 ... N).
 
     Raises
     ------
@@ -273,12 +281,22 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     from std_srvs.srv import Trigger
 
     out = Path(out)
-    plant = scenario_of(params).plant  # checked: one dt, at least one step
-    dt, t_final = plant.dt, plant.t_final
+    rotorpy = plant == 'rotorpy_plant'
+    nodes = run_nodes(plant)
+    if rotorpy:
+        from dftc_ros.sim.quadrotor import rotorpy_scenario
+        params = dict(params, rotorpy_plant=params['rotorpy_plant'].changed(
+            {'mode': 'lockstep'}, running=False))
+        plant_settings = rotorpy_scenario(params)[0]  # checked: dt, mass, sampling
+    else:
+        plant_settings = scenario_of(params).plant  # checked: one dt, at least one step
+    dt, t_final = plant_settings.dt, plant_settings.t_final
+    first = 1 if rotorpy else 0  # the first sample the controller answers
     if not t_final > 0.0:
         raise UsageError('a dftc_sim run needs t_final > 0 s (0 runs the nodes until stopped)')
     steps = steps_for(t_final, dt)
-    check_disk_space(out, steps)
+    odom_per_step = (math.ceil(plant_settings.odom_rate * dt) if rotorpy else 1)
+    check_disk_space(out, steps, (odom_per_step - 1) * ODOM_BYTES)
     (out / 'logs').mkdir(parents=True, exist_ok=True)
     bag_path = out / 'bag'
     if bag_path.exists():
@@ -286,12 +304,13 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     dt_ns = dt_nanoseconds(dt)
     last_ns = sample_stamp(steps, dt_ns)
     params_file = out / 'params.yaml'
-    write_params(params, params_file, sim_time={'lgvi_plant': False})
+    write_params({name: params[name] for name in nodes}, params_file,
+                 sim_time={plant: False})
     ns = namespace.rstrip('/')
     progress = Progress(label or 'dftc_sim', steps, quiet)
     state = {'k': 0, 'done': threading.Event(), 'signal': None, 'gap': None}
     force_topic, odom_topic = f'{ns}/force_setpoint', f'{ns}/odom'
-    last_k = {force_topic: -1, odom_topic: -1}
+    last_k = {force_topic: first - 1, odom_topic: -1}
 
     certificate_topic = f'{ns}/certificate'
     last_seen = {force_topic: False, certificate_topic: False}
@@ -340,6 +359,10 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
               + (f', namespace {ns}' if ns else ''), file=sys.stderr, flush=True)
     processes = []
     loop_topics = [t.name for t in recorded_topics(ns)[:5]]
+    # rotorpy_plant's controller answers nothing before ~/start (no tick at t_0): what
+    # it publishes must be matched instead of heard
+    answers = [f'{ns}/force_setpoint', f'{ns}/certificate', f'{ns}/accel_setpoint']
+    heard_first = [t for t in loop_topics if not rotorpy or t not in answers]
     handled = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
     previous = {sig: signal.getsignal(sig) for sig in handled}
 
@@ -366,7 +389,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         now = time.monotonic()
         if now - graph_checked[0] >= GRAPH_POLL:
             graph_checked[0] = now
-            for gid, words in foreign_publishers(node, ns):
+            for gid, words in foreign_publishers(node, ns, plant):
                 if words is None and now - nameless.setdefault(gid, now) > UNKNOWN_GRACE:
                     words = (f'a publisher of no known node on a topic of the loop (GID {gid}, '
                              f'nameless for {UNKNOWN_GRACE:g} s)')
@@ -379,18 +402,26 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     launched = time.monotonic()
     deadline = launched + timeout
     try:
-        for name in NODES:
+        for name in nodes:
             args = ['--ros-args', '--params-file', str(params_file)]
             if ns:  # each vehicle runs on its own clock: /clock is global otherwise
                 args += ['-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock']
-            if name == 'lgvi_plant':
+            if name == plant:
                 args += ['-p', 'autostart:=false']
             processes.append(NodeProcess(name, args, out / 'logs' / f'{name}.log', env))
-        start = node.create_client(Trigger, f'{ns}/lgvi_plant/start')
+        start = node.create_client(Trigger, f'{ns}/{plant}/start')
         # The plant publishes sample 0 until ~/start and the loop answers it: start only when
         # the recorder has received it on every topic of the loop, so it misses nothing.
-        while not (recorder.heard(loop_topics) and start.service_is_ready()):
-            silent = ', '.join(recorder.silent(loop_topics)) or 'the ~/start service'
+        matched_since = None
+        while True:
+            unmatched = [t for t in answers if t not in heard_first
+                         and node.count_publishers(t) < 1]
+            if recorder.heard(heard_first) and start.service_is_ready() and not unmatched:
+                matched_since = matched_since or time.monotonic()
+                # a publisher seen here may not have seen the recorder's reader yet
+                if not rotorpy or time.monotonic() - matched_since > MATCH_SETTLE:
+                    break
+            silent = ', '.join(recorder.silent(heard_first) + unmatched) or 'the ~/start service'
             check(f'waiting for {silent}')
             time.sleep(RUN_POLL)
         graph_checked[0] = 0.0
@@ -454,7 +485,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             f'{last}; its queues hold {qos_profiles.RECORDER.depth}, was dftc_sim stopped or '
             f'starved?): {per_topic(missing, upto)}; the run was stopped')
     (out / 'timing.json').write_text(json.dumps(timing, indent=2) + '\n')
-    return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller'].scheme)
+    return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller'].scheme, first)
 
 
 def lost_all_told(state: dict, last_k: dict, settle: float = 0.25,
@@ -476,7 +507,7 @@ def lost_all_told(state: dict, last_k: dict, settle: float = 0.25,
     return time.monotonic() - state['caught_up'] >= settle
 
 
-def check_disk_space(out: Path, steps: int) -> None:
+def check_disk_space(out: Path, steps: int, extra_per_step: int = 0) -> None:
     """
     Refuse a run whose estimated outputs do not fit on the disk of ``out``.
 
@@ -489,14 +520,15 @@ def check_disk_space(out: Path, steps: int) -> None:
     probe = Path(out).absolute()
     while not probe.exists():
         probe = probe.parent
-    need = steps * BYTES_PER_STEP + BYTES_FIXED
+    need = steps * (BYTES_PER_STEP + extra_per_step) + BYTES_FIXED
     free = shutil.disk_usage(probe).free
     if free < need:
         raise RunFailedError(f'not enough disk space for the run in {out}: {steps} steps need '
                              f'about {need / 1e6:.0f} MB, {free / 1e6:.0f} MB are free')
 
 
-def foreign_publishers(node, namespace: str) -> list[tuple[str, str | None]]:
+def foreign_publishers(node, namespace: str,
+                       plant: str = 'lgvi_plant') -> list[tuple[str, str | None]]:
     """
     (endpoint GID, words) of each publisher of a loop topic that is not the run's own node.
 
@@ -509,6 +541,7 @@ def foreign_publishers(node, namespace: str) -> list[tuple[str, str | None]]:
     ns = namespace.rstrip('/')
     found = []
     for topic, owner in LOOP_PUBLISHERS.items():
+        owner = plant if owner == 'plant' else owner
         name = f'{ns}/{topic}'
         for info in node.get_publishers_info_by_topic(name):
             gid = bytes(info.endpoint_gid).hex()

@@ -128,23 +128,57 @@ class Wind:
                                         f'got {self.kind!r}')
 
     def series(self, duration: float) -> np.ndarray:
-        """
-        Return the wind velocity (m/s) on the grid j·``WIND_STEP`` over [0, duration], (J, 3).
+        """Return the wind velocity (m/s) on the grid j·``WIND_STEP`` over [0, duration]."""
+        return WindSeries(self).upto(int(math.ceil(duration / WIND_STEP)) + 2)
 
-        rotorpy's Dryden model draws from numpy's global generator; it is seeded with
-        ``seed`` here and put back as it was.
-        """
-        n = int(math.ceil(duration / WIND_STEP)) + 2
-        if self.kind == 'dryden':
+
+class WindSeries:
+    """
+    A :class:`Wind` drawn on the grid j·``WIND_STEP``, as far as it is asked for.
+
+    rotorpy's Dryden model draws from numpy's global generator: each stretch is drawn with
+    the generator set to where the last one left it (seeded with ``seed`` at the start) and
+    the global generator put back as it was, so a series is the same however it is cut into
+    stretches and whatever else uses numpy's generator meanwhile.
+    """
+
+    STRETCH = 5000  # samples drawn at a time (10 s)
+
+    def __init__(self, wind: Wind):
+        self.wind = wind
+        self.values = np.zeros((0, 3))
+        if wind.kind == 'dryden':
             saved = np.random.get_state()
-            np.random.seed(self.seed)
-            try:
-                gust = _dryden_wind_class()(*self.mean, *self.sigma, self.altitude)
-                return np.array([gust.getWind(WIND_STEP) for _ in range(n)], dtype=float)
-            finally:
-                np.random.set_state(saved)
-        model = ConstantWind(*self.mean) if self.kind == 'constant' else NoWind()
-        return np.tile(np.asarray(model.update(0.0, np.zeros(3)), dtype=float), (n, 1))
+            np.random.seed(wind.seed)
+            self.gust = _dryden_wind_class()(*wind.mean, *wind.sigma, wind.altitude)
+            self.state = np.random.get_state()
+            np.random.set_state(saved)
+        else:
+            model = ConstantWind(*wind.mean) if wind.kind == 'constant' else NoWind()
+            self.constant = np.asarray(model.update(0.0, np.zeros(3)), dtype=float)
+
+    def upto(self, n: int) -> np.ndarray:
+        """Return the first ``n`` samples, shape (n, 3), drawing those not drawn yet."""
+        while len(self.values) < n:
+            count = max(n - len(self.values), self.STRETCH)
+            if self.wind.kind != 'dryden':
+                more = np.tile(self.constant, (count, 1))
+            else:
+                saved = np.random.get_state()
+                np.random.set_state(self.state)
+                try:
+                    more = np.array([self.gust.getWind(WIND_STEP) for _ in range(count)],
+                                    dtype=float)
+                    self.state = np.random.get_state()
+                finally:
+                    np.random.set_state(saved)
+            self.values = np.concatenate((self.values, more))
+        return self.values[:n]
+
+    def at(self, t: float) -> np.ndarray:
+        """Return the wind velocity at t, m/s (held over each ``WIND_STEP``)."""
+        j = int(t / WIND_STEP + 1e-9)
+        return self.upto(j + 1)[j]
 
 
 @dataclass(frozen=True, eq=False)
@@ -234,12 +268,14 @@ class Quadrotor:
         #: The largest collective thrust, N: every rotor at ``rotor_speed_max``.
         self.max_thrust = n * k_eta * self.params['rotor_speed_max'] ** 2
         hover_speed = math.sqrt(self.mass * -GRAVITY[2] / (n * k_eta))
-        self._wind = (wind or Wind()).series(duration + step)
+        self._wind = WindSeries(wind or Wind())
+        self._wind.upto(int(math.ceil((duration + step) / WIND_STEP)) + 2)
         self._model = Multirotor(self.params, control_abstraction='cmd_acc', aero=aero)
         self._state = {'x': np.array(initial_position, dtype=float),
                        'v': np.array(initial_velocity, dtype=float),
                        'q': np.array((0.0, 0.0, 0.0, 1.0)), 'w': np.zeros(3),
-                       'wind': self._wind[0].copy(), 'rotor_speeds': np.full(n, hover_speed)}
+                       'wind': self._wind.at(0.0).copy(),
+                       'rotor_speeds': np.full(n, hover_speed)}
         self.t = 0.0
 
     @property
@@ -250,15 +286,16 @@ class Quadrotor:
 
     def wind_at(self, t: float) -> np.ndarray:
         """Return the wind velocity at t, m/s (held over each ``WIND_STEP``)."""
-        return self._wind[min(int(t / WIND_STEP + 1e-9), len(self._wind) - 1)]
+        return self._wind.at(t)
 
-    def hold(self, acceleration, duration: float) -> Hold:
+    def hold(self, acceleration, duration: float, on_step=None) -> Hold:
         """
         Fly the acceleration setpoint a (m/s², world frame) for ``duration`` s.
 
         rotorpy gets ``cmd_acc = a - g`` (F/m, see the module docstring). A step counts as
         saturated when a rotor speed that rotorpy's allocation asks for is outside
-        [``rotor_speed_min``, ``rotor_speed_max``] (it clips them).
+        [``rotor_speed_min``, ``rotor_speed_max``] (it clips them). ``on_step(i, n)``, if
+        given, is called after each step i = 1 ... n (``state`` is then the state at its end).
         """
         control = {'cmd_acc': np.asarray(acceleration, dtype=float) - GRAVITY}
         n = max(1, int(math.ceil(duration / self.step - 1e-9)))
@@ -268,7 +305,7 @@ class Quadrotor:
         lo, hi = self.params['rotor_speed_min'], self.params['rotor_speed_max']
         k_eta = self.params['k_eta']
         peak, saturated = 0.0, 0.0
-        for _ in range(n):
+        for i in range(n):
             self._state['wind'] = self.wind_at(self.t).copy()
             wanted = self._model.get_cmd_motor_speeds(self._state, control)
             if np.any(wanted < lo) or np.any(wanted > hi):
@@ -276,6 +313,8 @@ class Quadrotor:
             self._state = self._model.step(self._state, control, h)
             self.t += h
             peak = max(peak, float(k_eta * np.sum(self._state['rotor_speeds'] ** 2)))
+            if on_step is not None:
+                on_step(i + 1, n)
         return Hold(peak, saturated)
 
 
@@ -401,7 +440,8 @@ class FTSController(Controller):
     def command(self, k, state):
         preview = self.trajectory.preview(k, self.dt, self.law.preview_points)
         out = self.law.force(state.position, state.velocity, preview)
-        return Command(out.force / self.mass + GRAVITY, float(out.lyapunov),
+        self.last = out
+        return Command(self.law.model.acceleration(out.force), float(out.lyapunov),
                        bool(out.saturated))
 
 
@@ -509,6 +549,8 @@ class Case:
     initial_position: tuple = (1.0, 0.0, 0.0)
     wind: Wind = field(default_factory=Wind)
     transient: float | None = None
+    initial_velocity: tuple = (0.0, 0.0, 0.0)
+    aero: bool = True
 
     @property
     def settled_from(self) -> float:
@@ -580,19 +622,28 @@ class Flight:
 
 
 def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbird',
-        step: float = 0.002) -> Flight:
+        step: float = 0.002, first_tick: int = 0, on_tick=None) -> Flight:
     """
     Fly ``controller`` on rotorpy's ``vehicle`` through ``case`` at the period Δt = ``dt``.
 
-    At every tick t_k = kΔt, k = 0 … round(t_final/Δt), the controller reads the true
-    position and velocity and answers an acceleration setpoint, held until t_{k+1}.
+    At every tick t_k = kΔt, k = ``first_tick`` … round(t_final/Δt), the controller reads
+    the true position and velocity and answers an acceleration setpoint, held until t_{k+1}.
+    Before ``first_tick`` the vehicle gets a = 0 (the hover thrust), as ``rotorpy_plant``
+    gives it before a controller's first answer: a controller on a timer under /clock
+    answers first at t_1 (``rotorpy_plant`` in lockstep, docs/comparison.md).
+    ``on_tick(k, state, controller)``, if given, is called after each answer.
     """
-    quad = Quadrotor(vehicle, step, case.wind, case.t_final, case.initial_position)
+    quad = Quadrotor(vehicle, step, case.wind, case.t_final, case.initial_position,
+                     case.initial_velocity, case.aero)
     controller.start(dt, case.trajectory, quad)
     n = steps_for(case.t_final, dt)
-    t_, pos, des, thrust, lyap, err = [], [], [], [], [], []
+    t_, pos, vel, des, thrust, lyap, err = [], [], [], [], [], [], []
     rotor_peak, saturated, diverged, reason = 0.0, 0.0, False, ''
-    for k in range(n + 1):
+    for k in range(first_tick):
+        held = quad.hold(np.zeros(3), dt)
+        rotor_peak = max(rotor_peak, held.max_rotor_thrust)
+        saturated += held.time_saturated
+    for k in range(first_tick, n + 1):
         state = quad.state
         desired = case.trajectory.sample(k * dt).position
         error = float(norm(state.position - desired))
@@ -606,8 +657,11 @@ def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbi
         except InvalidStateError as exc:
             diverged, reason = True, f't = {k * dt:.3f} s: {exc}'
             break
+        if on_tick is not None:
+            on_tick(k, state, controller)
         t_.append(k * dt)
         pos.append(state.position)
+        vel.append(state.velocity)
         des.append(desired)
         err.append(error)
         thrust.append(quad.mass * float(norm(command.acceleration - GRAVITY)))
@@ -630,7 +684,8 @@ def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbi
     return Flight(controller.name, case.name, dt, rms, max_e,
                   float(max(thrust)) if thrust else float('nan'), rotor_peak, saturated,
                   diverged, reason, dv_max,
-                  {'t': t_, 'position': np.array(pos), 'desired': np.array(des),
+                  {'t': t_, 'position': np.array(pos), 'velocity': np.array(vel),
+                   'desired': np.array(des),
                    'thrust': np.array(thrust), 'lyapunov': lyap, 'error': err})
 
 
@@ -665,3 +720,75 @@ CONTROLLERS = {
     'SE3Control (rotorpy)': SE3Controller,
     'PX4-style P/PID cascade': CascadeController,
 }
+
+
+# --- dftc_sim --plant rotorpy: one scenario of the three nodes' settings ----------------
+
+def rotorpy_scenario(params: dict) -> tuple:
+    """
+    Check that {node: settings} make a ``rotorpy_plant`` run; return (plant, controller, case).
+
+    The controller must sample on its timer (``sampling: timer``, the plant publishes at its
+    own rate), with the vehicle's mass and rotorpy's gravity, and the nodes must agree on dt.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming the setting that does not fit.
+
+    """
+    from dftc_ros.core.simulate import Scenario
+    from dftc_ros.core.trajectory import trajectory_from
+    plant, controller = params['rotorpy_plant'], params['fts_controller']
+    trajectory = params['trajectory_publisher']
+    Scenario(plant, controller, trajectory)          # one dt, at least one step
+    mass = float(VEHICLES[plant.vehicle]['mass'])
+    if controller.sampling != 'timer':
+        raise InvalidParameterError('fts_controller.sampling must be timer with rotorpy_plant: '
+                                    'its odometry comes at its own rate, off the grid')
+    if controller.mass != mass:
+        raise InvalidParameterError(f'fts_controller.mass = {controller.mass:g} kg is not the '
+                                    f"{plant.vehicle}'s {mass:g} kg")
+    if tuple(controller.gravity) != tuple(GRAVITY.tolist()):
+        raise InvalidParameterError(f'fts_controller.gravity = {list(controller.gravity)} is '
+                                    f"not rotorpy's {GRAVITY.tolist()}")
+    wind = Wind(plant.wind, plant.wind_velocity, plant.wind_sigma, plant.wind_altitude,
+                plant.wind_seed)
+    case = Case('rotorpy', trajectory_from(trajectory), plant.t_final, plant.initial_position,
+                wind, None, plant.initial_velocity, plant.aero)
+    return plant, controller, case
+
+
+def rotorpy_run(params: dict):
+    """
+    Fly a ``rotorpy_plant`` scenario offline (core + rotorpy); return (Run, Flight).
+
+    The same loop as the three nodes in lockstep: a = 0 until the controller's first tick
+    at t_1, then at every t_k the law on the true state (the odometry stamped t_k), its
+    a_k held until t_{k+1}. The :class:`dftc_ros.core.simulate.Run` holds k = 1 ... N, as
+    ``dftc_sim --plant rotorpy`` reads them back from its bag.
+    """
+    from dftc_ros.core.simulate import metrics_of, Run
+    plant, controller, case = rotorpy_scenario(params)
+    outputs = []
+    flight = fly(FTSController('fts_controller', controller), case, plant.dt, plant.vehicle,
+                 plant.step, first_tick=1,
+                 on_tick=lambda k, state, c: outputs.append((state, c.last)))
+    t = flight.series['t']
+    position = flight.series['position']
+    desired = flight.series['desired']
+    series = {'t': t, 'position': position, 'velocity': flight.series['velocity'],
+              'desired': desired,
+              'force': np.array([out.force for _, out in outputs]).reshape(-1, 3),
+              'position_error': position - desired,
+              'velocity_error': np.array([out.velocity_error for _, out in outputs]
+                                         ).reshape(-1, 3),
+              'lyapunov': np.array([float(out.lyapunov) for _, out in outputs]),
+              'position_lyapunov': np.array([float(out.position_lyapunov)
+                                             for _, out in outputs]),
+              'saturated': np.array([bool(out.saturated) for _, out in outputs])}
+    metrics, settling = metrics_of(t, series['lyapunov'], series['position_error'],
+                                   series['force'])
+    run = Run(controller.scheme, plant.dt, plant.t_final, metrics, settling,
+              np.array(flight.diverged), flight.reason, series)
+    return run, flight

@@ -49,6 +49,7 @@ from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import metrics_of, Run
 from dftc_ros.core.timing import dt_nanoseconds, NANOSECONDS, sample_index
 from dftc_ros.ros import wire
+from dftc_ros.ros.conversions import rotate
 from dftc_ros.sim import RunFailedError
 import numpy as np
 from rosbags.interfaces import (
@@ -272,7 +273,8 @@ class BagRecorder:
 LOOP_SAMPLES = ('odom', 'force_setpoint', 'reference', 'certificate')
 
 
-def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -> Run:
+def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str,
+                 first: int = 0) -> Run:
     """
     Rebuild a :class:`Run` from the messages of a bag, so run.csv shows the wire.
 
@@ -280,26 +282,29 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
     index k by ``core.timing.sample_index``, the rule of the nodes, and the figures of merit
     come from ``core.simulate.metrics_of``, as an offline run accumulates them. The
     certificate is read by the labels of its own layout (``t``, ``evx`` ..., ``V``,
-    ``V_position``, ``saturated``).
+    ``V_position``, ``saturated``). The samples are k = ``first`` ... N: a controller on a
+    timer under ``rotorpy_plant``'s /clock answers first at t_1. Odometry stamped off the
+    grid (a plant that publishes at its own rate) is skipped; a twist given in the body frame
+    is rotated into the world frame.
 
     Raises
     ------
     RunFailedError
-        If a sample k = 0 ... N is missing for any of those topics (the message counts how
+        If a sample k = ``first`` ... N is missing for any of those topics (the message counts how
         many of each), or a stamp is off the Δt grid.
 
     """
     n = steps_for(t_final, dt)
-    samples = read_samples(path, namespace, dt)
-    missing = missing_samples(samples, n)
+    samples = read_samples(path, namespace, dt, off_grid_odometry=first > 0)
+    missing = missing_samples(samples, n, first)
     if any(missing.values()):
         label = next(name for name, count in missing.items() if count)
-        first = next(k for k in range(n + 1) if k not in samples[label])
-        raise RunFailedError(f'the bag {path} lacks {label} for sample k = {first} '
+        lost = next(k for k in range(first, n + 1) if k not in samples[label])
+        raise RunFailedError(f'the bag {path} lacks {label} for sample k = {lost} '
                              f'({sum(missing.values())} samples missing in all: '
-                             f'{per_topic(missing, n)})')
+                             f'{per_topic(missing, n, first)})')
     odom, force, desired, cert = (samples[name] for name in LOOP_SAMPLES)
-    ks = range(n + 1)
+    ks = range(first, n + 1)
     t = np.array([k * dt for k in ks])
     position = np.array([odom[k][0] for k in ks])
     desired_position = np.array([desired[k] for k in ks])
@@ -316,9 +321,12 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str) -
     return Run(scheme, dt, t_final, metrics, settling, np.zeros((), dtype=bool), '', series)
 
 
-def read_samples(path, namespace: str, dt: float) -> dict:
+def read_samples(path, namespace: str, dt: float, off_grid_odometry: bool = False) -> dict:
     """
     {topic: {k: sample}} of the :data:`LOOP_SAMPLES` topics in a bag, first sample per k.
+
+    Odometry is (position, world-frame velocity). With ``off_grid_odometry`` an odometry
+    stamped off the Δt grid is skipped (a plant publishing at its own rate), not refused.
 
     Raises
     ------
@@ -339,9 +347,9 @@ def read_samples(path, namespace: str, dt: float) -> dict:
             msg = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
             try:
                 if name == 'odom':
-                    p, v = msg.pose.pose.position, msg.twist.twist.linear
-                    odom.setdefault(_index(msg.header.stamp, dt_ns),
-                                    ((p.x, p.y, p.z), (v.x, v.y, v.z)))
+                    if off_grid_odometry and _ns(msg.header.stamp) % dt_ns:
+                        continue
+                    odom.setdefault(_index(msg.header.stamp, dt_ns), _odometry(msg))
                 elif name == 'force_setpoint':
                     f = msg.wrench.force
                     force.setdefault(_index(msg.header.stamp, dt_ns), (f.x, f.y, f.z))
@@ -364,16 +372,25 @@ def read_samples(path, namespace: str, dt: float) -> dict:
     return samples
 
 
-def missing_samples(samples: dict, last: int) -> dict:
-    """{topic: how many of the samples k = 0 ... ``last`` it lacks} for :func:`read_samples`."""
-    return {name: sum(1 for k in range(last + 1) if k not in table)
+def missing_samples(samples: dict, last: int, first: int = 0) -> dict:
+    """Count, per topic, the samples k = ``first`` ... ``last`` that it lacks."""
+    return {name: sum(1 for k in range(first, last + 1) if k not in table)
             for name, table in samples.items()}
 
 
-def per_topic(missing: dict, last: int) -> str:
-    """``odom 2675, force_setpoint 2675, ... of k = 0 ... 5000``: one line of counts."""
+def per_topic(missing: dict, last: int, first: int = 0) -> str:
+    """Say ``odom 2675, force_setpoint 2675, ... of k = 0 ... 5000``: one line of counts."""
     return ', '.join(f'{name} {count}' for name, count in missing.items()) + \
-        f' of k = 0 ... {last}'
+        f' of k = {first} ... {last}'
+
+
+def _odometry(msg) -> tuple:
+    """Return (position, world-frame velocity) of a nav_msgs/Odometry (REP-105 frames)."""
+    p, v, q = msg.pose.pose.position, msg.twist.twist.linear, msg.pose.pose.orientation
+    velocity = np.array((v.x, v.y, v.z))
+    if msg.child_frame_id != msg.header.frame_id:
+        velocity = rotate(np.array((q.x, q.y, q.z, q.w)), velocity)
+    return (p.x, p.y, p.z), tuple(velocity.tolist())
 
 
 def _ns(stamp) -> int:
