@@ -208,8 +208,16 @@ class RotorpyPlantNode(Node):
 
     # -- publishing -------------------------------------------------------------------------
     def stamp(self, ns: int) -> int:
-        """Return the stamp of plant time ``ns``: itself in lockstep, on the node clock else."""
-        return ns if self.lockstep or self.started_at is None else self.started_at + ns
+        """
+        Return the stamp of plant time ``ns``: itself in lockstep, on the node clock else.
+
+        In realtime the vehicle waiting at its initial state is stamped now.
+        """
+        if self.lockstep:
+            return ns
+        if self.started_at is None:
+            return self.get_clock().now().nanoseconds
+        return self.started_at + ns
 
     def publish_state(self, force: bool = False):
         """Publish the odometry of the plant's time (and /clock in lockstep)."""
