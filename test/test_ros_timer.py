@@ -25,6 +25,7 @@ import os
 from pathlib import Path
 import subprocess
 import sys
+import threading
 import time
 
 from conftest import wait_until
@@ -37,6 +38,7 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import pytest
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 pytestmark = pytest.mark.ros
@@ -192,3 +194,66 @@ def test_no_ok_while_newer_odometry_is_refused(launch, probe):
     first = next(i for i, s in enumerate(after) if 'behind the node clock' in s.message)
     assert all(s.level == DiagnosticStatus.ERROR for s in after[first:]), [
         (s.level, s.message[:60]) for s in after[first:]]
+
+
+def test_timer_sampling_leaves_its_failsafe_once_the_reference_comes(
+        launch, probe, fault_matrix):
+    # odometry with no reference: the ticks wait for their points, the failsafe holds; a
+    # reference that comes then must bring the law's answers back (it stayed in the failsafe
+    # for good before 141a8c3: only an answer cleared the wait that kept it there)
+    ns = '/lateref'
+    launch('fts_controller', '-r', f'__ns:={ns}', '-p', 'sampling:=timer')
+    node = probe.node
+    odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
+    ref_pub = node.create_publisher(MultiDOFJointTrajectory, f'{ns}/reference', qos.CONTROL)
+    diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
+    force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    cert_sub, certificates = probe.collect(Float64MultiArray, f'{ns}/certificate')
+    wait_until(lambda: odom_pub.get_subscription_count() and ref_pub.get_subscription_count(),
+               20, 'the controller to match')
+    probe.matched(diag_sub, force_sub, cert_sub)
+    state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    stop = threading.Event()
+
+    def source():                              # 100 Hz odometry, wall-clock stamps
+        while not stop.wait(0.01):
+            odom_pub.publish(cv.state_to_odometry(state, time.time_ns(), 'odom', 'base_link'))
+
+    def ours():
+        return [s for a in list(diags) for s in a.status if ns in s.name]
+    hover = (0.0, 0.0, 4.0 * 9.81)             # the failsafe's hold: -m g, ENU, 4 kg
+    thread = threading.Thread(target=source, daemon=True)
+    thread.start()
+    try:
+        failsafe = wait_until(lambda: [s for s in ours() if 'no reference' in s.message], 10,
+                              'the failsafe for the missing reference')[0]
+        assert failsafe.level == DiagnosticStatus.ERROR and 'failsafe hold' in failsafe.message
+        time.sleep(0.3)                        # it holds the hover force, every Δt
+        held = list(forces)
+        assert len(held) > 10 and not certificates
+        assert all(cv.wrench_to_force(f).tolist() == pytest.approx(hover) for f in held)
+        # a hover point 0.2 m above the held vehicle: the law's force is not the hover force
+        reference = cv.preview_to_trajectory(Hover((0.0, 0.0, 1.2)).preview(0, 0.01, 3000),
+                                             time.time_ns(), 10_000_000, 'odom')
+        seen, count, sent = len(ours()), len(forces), time.monotonic()
+        ref_pub.publish(reference)
+        wait_until(lambda: certificates, 5, 'a certificate after the reference')
+        recovered = time.monotonic() - sent
+        wait_until(lambda: len(certificates) > 20, 5, 'certificates flowing again')
+        wait_until(lambda: [s for s in ours()[seen:] if 'failsafe' not in s.message], 5,
+                   'a status that is not the failsafe')
+        time.sleep(0.3)
+    finally:
+        stop.set()
+        thread.join(2.0)
+    after = ours()[seen:]
+    last = after[-1]
+    assert last.level != DiagnosticStatus.ERROR and 'failsafe' not in last.message, [
+        (s.level, s.message[:80]) for s in after]
+    answers = [cv.wrench_to_force(f) for f in list(forces)[count:]][-10:]
+    assert len(answers) == 10
+    assert all(f.tolist() != pytest.approx(hover, abs=0.1) for f in answers)
+    fault_matrix.add('input', 'timer sampling: odometry for 0.5 s and more with no reference, '
+                     'then the reference', recovered,
+                     'ERROR "no reference for t_k ... failsafe hold", the hover force every Δt; '
+                     'answers of the law from the first tick the reference covers')
