@@ -55,7 +55,7 @@ import math
 import sys
 import time
 
-from dftc_ros.core.errors import DftcError
+from dftc_ros.core.errors import DftcError, PreviewError
 from dftc_ros.core.laws import feedforward_thrust, law_from
 from dftc_ros.core.model import norm, State
 from dftc_ros.core.monitor import CertificateMonitor, ERROR, OK, Quantiles, WARN
@@ -201,7 +201,12 @@ class FTSControllerNode(Node):
         try:
             msg = wire.decode(data, wire.ODOMETRY)
             if not self.timer_mode:
-                k = sample_index(conversions.from_time(msg.header.stamp), self.dt_ns)
+                try:
+                    k = sample_index(conversions.from_time(msg.header.stamp), self.dt_ns)
+                except PreviewError as error:
+                    raise PreviewError(f'{error} (sampling: odometry answers odometry on its '
+                                       'grid only; for a source with its own rate and stamps, '
+                                       'start the controller with -p sampling:=timer)') from None
             self.check_frame(msg.header.frame_id)
             state = conversions.odometry_to_state(msg, self.settings.position_limit,
                                                   self.settings.speed_limit)
