@@ -34,6 +34,7 @@ from dftc_ros.core.laws import (
 from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant
 from dftc_ros.core.simulate import simulate
+from dftc_ros.core.settings import NODE_SETTINGS
 from dftc_ros.core.timing import dt_nanoseconds, sample_index
 from dftc_ros.core.trajectory import Circle, Helix, Hover, ReferencePoint
 import numpy as np
@@ -220,7 +221,7 @@ def paper_text() -> str:
 def test_bundled_files_load(tmp_path):
     for path in sorted(CONFIG.glob('*.yaml')):
         params = load_params(path)
-        assert set(params) == {'lgvi_plant', 'fts_controller', 'trajectory_publisher'}
+        assert set(params) == set(NODE_SETTINGS)   # every node, defaults filled in
         law_from(params['fts_controller'])
 
 

@@ -207,8 +207,82 @@ def write(flights, out: Path, doc: Path | None, command: str, seconds: float) ->
         command=command, seconds=seconds / 60.0, table=table(flights),
         targets='\n'.join(f'- {t}' for t in targets(flights)),
         figures='\n\n'.join(f'![{n}]({rel}/{n})' for n in figures),
-        kappa_rate=FTS_GAINS.kappa_rate, json=f'{rel}/comparison.json', dryden=_dryden())
+        kappa_rate=FTS_GAINS.kappa_rate, json=f'{rel}/comparison.json', dryden=_dryden(),
+        ros_case=ros_case_text(out))
     doc.write_text(text)
+
+
+def ros_case(out: Path, doc: Path, command: str) -> dict:
+    """
+    Fly the bundled rotorpy case through the ROS nodes and offline; record and compare them.
+
+    ``dftc_sim --plant rotorpy`` (``config/rotorpy_helix.yaml``: rotorpy_plant in lockstep
+    on /clock, fts_controller on its timer) against :func:`quadrotor.rotorpy_run`, sample by
+    sample; the result goes to ``out/ros_case.json`` and its section of ``doc``.
+    """
+    from dftc_ros.config import load_params
+    from dftc_ros.sim.cases import config_dir
+    from dftc_ros.sim.orchestrate import ros_run
+    from dftc_ros.sim.quadrotor import rotorpy_run
+    params = load_params(config_dir() / 'rotorpy_helix.yaml')
+    import tempfile
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix='dftc_ros_case-') as scratch:  # bag, logs
+        ros = ros_run(params, scratch, quiet=True, timeout=300, plant='rotorpy_plant')
+    wall = time.perf_counter() - start
+    offline, flight = rotorpy_run(params)
+    error = np.linalg.norm(ros.position_error, axis=1)
+    after = ros.t >= 5.0 - 1e-9
+    result = {
+        'command': command, 'samples': int(ros.t.size), 'wall_time_s': round(wall, 1),
+        'max_position_difference_m': float(np.max(np.abs(ros.position - offline.position))),
+        'max_velocity_difference_m_s': float(np.max(np.abs(ros.velocity - offline.velocity))),
+        'max_force_difference_N': float(np.max(np.abs(ros.force - offline.force))),
+        'rms_error_m': float(np.sqrt(np.mean(error[after] ** 2))),
+        'offline_rms_error_m': flight.rms_error, 'dv_max': float(ros.metrics.dv_max),
+        'max_thrust_N': float(ros.metrics.max_thrust)}
+    (out / 'ros_case.json').write_text(json.dumps(result, indent=1) + '\n')
+    text = doc.read_text()
+    head, rest = text.split('<!-- ros-case:begin -->\n')
+    _, tail = rest.split('<!-- ros-case:end -->')
+    doc.write_text(head + '<!-- ros-case:begin -->\n' + ros_case_text(out)
+                   + '\n<!-- ros-case:end -->' + tail)
+    return result
+
+
+def ros_case_text(out: Path) -> str:
+    """Return the section on the case flown through ROS, from ``out/ros_case.json``."""
+    path = out / 'ros_case.json'
+    if not path.exists():
+        return ('## One case through ROS\n\nNot run yet: `python -m dftc_ros.sim.compare '
+                '--ros-case`.')
+    r = json.loads(path.read_text())
+    return f"""## One case through ROS
+
+Written by `{r['command']}`. The helix case above at Δt = 0.01 s with the
+discrete law and the paper's gains, flown by the nodes as separate processes over DDS:
+`dftc_sim --plant rotorpy` (`config/rotorpy_helix.yaml`): `rotorpy_plant` in lockstep
+(rotorpy integrating at 2 ms, odometry at 500 Hz with its own stamps, attitude and
+body-frame twist, /clock at the ticks), `fts_controller` with `sampling: timer` under that
+/clock (its first tick is t_1 = 0.01 s; the vehicle gets the hover thrust before),
+`trajectory_publisher` on /clock, the bag recorded and read back. Compared sample by sample
+with the same loop offline (`quadrotor.rotorpy_run`), k = 1 ... {r['samples']}:
+
+| | through ROS |
+|---|---|
+| max position difference from offline | {r['max_position_difference_m']:.2g} m |
+| max velocity difference | {r['max_velocity_difference_m_s']:.2g} m/s |
+| max force difference | {r['max_force_difference_N']:.2g} N |
+| RMS ‖b̃‖ over t ≥ 5 s | {r['rms_error_m'] * 1e3:.2f} mm \
+(offline {r['offline_rms_error_m'] * 1e3:.2f} mm) |
+| ΔV_max, max ‖F‖ | {r['dv_max']:.3g}, {r['max_thrust_N']:.2f} N |
+| wall time | {r['wall_time_s']:g} s for 10 s |
+
+The differences are the rounding of the body-frame twist (R(q)ᵀv out, R(q) back in): the
+controller's prediction of the odometry to its tick is exact here (the odometry is stamped at
+the tick, τ = 0), and the tick reads the odometry sent before /clock moved
+(`fts_controller.take_queued_odometry`). test/test_rotorpy_ros.py holds this to 1e-9 m on a
+3 s run."""
 
 
 def _dryden() -> str:
@@ -301,6 +375,10 @@ not the LGVI model the certificate is proved on, so it is not ~1e-26 here).
   grows with Δt, about as Δt³ for the discrete law (2e-9 m² at 2 ms, 6e-5 m² at 50 ms); the
   sampled continuous law's, in its own units (m²/s²), from 4e-4 to 0.26.
 
+<!-- ros-case:begin -->
+{ros_case}
+<!-- ros-case:end -->
+
 ## Figures
 
 Left: RMS against Δt per case (dotted: 10 mm, dashed: 30 mm; × a run that diverged).
@@ -329,6 +407,9 @@ def main(argv=None) -> int:
     parser.add_argument('--quick', action='store_true',
                         help='two Δt, two controllers, a 2 s helix: seconds, for the tests')
     parser.add_argument('--jobs', type=int, default=None, help='worker processes')
+    parser.add_argument('--ros-case', action='store_true',
+                        help='only fly the rotorpy case through the ROS nodes, compare it with '
+                             'the offline run and rewrite its section of the markdown')
     args = parser.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         parser.error('--jobs must be at least 1')
@@ -336,6 +417,11 @@ def main(argv=None) -> int:
                        else args.out.parent / 'comparison.md')
     command = 'python -m dftc_ros.sim.compare ' + ' '.join(
         shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+    if args.ros_case:
+        result = ros_case(args.out, doc, command.strip())
+        print(f'through ROS: max position difference from offline '
+              f'{result["max_position_difference_m"]:.2g} m; wrote {doc}')
+        return 0
     start = time.perf_counter()
     if args.quick:
         flights = run(QUICK['dts'], QUICK['plan'], QUICK['t_final'], args.jobs)
