@@ -33,8 +33,8 @@ from dftc_ros.core.laws import (
 )
 from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant
-from dftc_ros.core.simulate import simulate
 from dftc_ros.core.settings import NODE_SETTINGS
+from dftc_ros.core.simulate import simulate
 from dftc_ros.core.timing import dt_nanoseconds, sample_index
 from dftc_ros.core.trajectory import Circle, Helix, Hover, ReferencePoint
 import numpy as np
