@@ -24,7 +24,8 @@ import pytest
 
 pytestmark = pytest.mark.ros
 
-EXECUTABLES = ('trajectory_publisher', 'fts_controller', 'lgvi_plant', 'dftc_sim')
+EXECUTABLES = ('trajectory_publisher', 'fts_controller', 'lgvi_plant', 'rotorpy_plant',
+               'dftc_sim', 'dftc_bringup', 'dftc_monte_carlo')
 
 
 @pytest.fixture(scope='module')
@@ -50,7 +51,11 @@ def test_colcon_installs_executables_and_configs(install):
         assert os.access(lib / name, os.X_OK), name
     config = install / 'dftc_ros' / 'share' / 'dftc_ros' / 'config'
     assert {p.name for p in config.glob('*.yaml')} >= {
-        'paper_dt0p01.yaml', 'paper_dt0p05.yaml', 'paper_dt0p1.yaml', 'enu_helix.yaml'}
+        'paper_dt0p01.yaml', 'paper_dt0p05.yaml', 'paper_dt0p1.yaml', 'enu_helix.yaml',
+        'rotorpy_helix.yaml'}
+    # the viewers' layouts (docs/views.md) are installed beside them
+    assert {p.name for p in config.iterdir()} >= {
+        'foxglove_layout.json', 'plotjuggler_layout.xml', 'views.rviz', 'fastdds_discovery.xml'}
     marker = install / 'dftc_ros' / 'share' / 'ament_index' / 'resource_index' / 'packages'
     assert (marker / 'dftc_ros').exists()
     assert (install / 'dftc_ros' / 'share' / 'dftc_ros' / 'package.xml').exists()
@@ -84,3 +89,21 @@ def test_installed_controller_runs_like_ros2_run(install, probe, tmp_path):
     text = (tmp_path / 'controller.log').read_text()
     assert 'discrete FTS law' in text
     assert 'Traceback' not in text
+
+
+def test_colcon_test_counts_the_ament_linters(install):
+    # what a ROS package reviewer runs: colcon test (here the ament_flake8 and ament_pep257
+    # tests, pytest's marker "linter"; the whole suite is the README's test command) and
+    # colcon test-result --verbose over the same build base
+    root = install.parent
+    colcon = os.path.join(os.path.dirname(sys.executable), 'colcon')
+    tested = subprocess.run(
+        [colcon, 'test', '--base-paths', REPO, '--build-base', str(root / 'build'),
+         '--install-base', str(install), '--pytest-args', '-m', 'linter'],
+        cwd=root, capture_output=True, text=True, timeout=300)
+    assert tested.returncode == 0, tested.stdout + tested.stderr
+    result = subprocess.run(
+        [colcon, 'test-result', '--test-result-base', str(root / 'build'), '--verbose'],
+        cwd=root, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert 'Summary: 2 tests, 0 errors, 0 failures, 0 skipped' in result.stdout, result.stdout
