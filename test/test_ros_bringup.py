@@ -21,6 +21,7 @@ import sys
 import time
 
 from conftest import wait_until
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 import pytest
 
@@ -69,3 +70,34 @@ def test_two_vehicles_fly_until_one_ctrl_c_and_a_dead_node_comes_back(tmp_path, 
     fault_matrix.add('process', 'dftc_bringup: a controller of two vehicles killed (-9)', back,
                      'started again by the supervisor, the other vehicle flies on; one Ctrl-C '
                      'stops all six nodes and closes the bag, nothing left behind')
+
+
+def test_bringup_flies_rotorpy_on_the_wall_clock_until_ctrl_c(tmp_path, probe):
+    # rotorpy_plant in realtime, odometry stamped with the wall clock; the controller on its
+    # own timer (sampling:=timer) with the vehicle's mass from config/rotorpy_helix.yaml
+    ns = f'r{os.getpid()}'
+    bringup = subprocess.Popen(
+        [sys.executable, '-m', 'dftc_ros.sim.bringup', '--plant', 'rotorpy', '--namespace', ns,
+         '--logs', str(tmp_path / 'logs')], stderr=subprocess.PIPE, text=True,
+        env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    _, odometry = probe.collect(Odometry, f'/{ns}/odom')
+    _, accel = probe.collect(Vector3Stamped, f'/{ns}/accel_setpoint')
+    try:
+        wait_until(lambda: len(accel) > 100, 60, 'acceleration setpoints from the controller')
+        with probe.lock:
+            last = odometry[-1]
+        stamp = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9
+        assert abs(stamp - time.time()) < 1.0          # the wall clock, not a simulated one
+    finally:
+        bringup.send_signal(signal.SIGINT)
+        try:
+            _, err = bringup.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            bringup.kill()
+            raise
+    assert bringup.returncode == 0, err
+    assert f'up: 3 nodes (/{ns})' in err, err
+    log = (tmp_path / 'logs' / f'{ns}_fts_controller.log').read_text()
+    assert 'sampling on timer' in log and 'Traceback' not in log
+    time.sleep(0.3)
+    assert pids(f'__ns:=/{ns}') == [], 'nodes left behind'

@@ -22,11 +22,16 @@ Examples
     dftc_bringup --namespace uav1 --namespace uav2      # two vehicles, each with its clock
     dftc_bringup --record results/live                  # and a rosbag2 bag of every topic
     dftc_bringup --nodes fts_controller trajectory_publisher   # your own plant or odometry
+    dftc_bringup --plant rotorpy                        # rotorpy's quadrotor, wall clock
 
 Each node is its own process, started as ``ros2 run`` would, with ``--ros-args
 --params-file F`` and, per vehicle, ``-r __ns:=/NS -r /clock:=/NS/clock``. The plant runs in
 realtime (``mode:=realtime``, ``t_final:=0.0``: until stopped); the other nodes follow its
-``/clock`` (``use_sim_time:=true``). ``--set NODE:NAME:=VALUE`` passes ``-p NAME:=VALUE`` to
+``/clock`` (``use_sim_time:=true``). With ``--plant rotorpy`` the plant is ``rotorpy_plant``
+(``config/rotorpy_helix.yaml`` unless ``--params-file`` says otherwise), its odometry
+stamped with the wall clock, and the controller samples on its own timer on the wall clock
+(``sampling:=timer``, ``use_sim_time:=false``), as next to a real vehicle.
+``--set NODE:NAME:=VALUE`` passes ``-p NAME:=VALUE`` to
 that node (every vehicle's), ``--ros-arg NODE:ARG`` any other ROS argument. A node that dies
 is started again (at most ``--restarts`` times, with its last log lines printed); Ctrl-C or
 SIGTERM stops every node (SIGINT, then SIGTERM, then SIGKILL) and the recorder, leaving no
@@ -54,15 +59,19 @@ from dftc_ros.sim.orchestrate import dds_environment, NodeProcess, stop_all
 POLL = 0.1  # s between supervision checks
 #: What the bring-up gives each node on top of the parameters file.
 LIVE = {'lgvi_plant': ['-p', 'mode:=realtime', '-p', 't_final:=0.0'],
-        'rotorpy_plant': ['-p', 'mode:=realtime', '-p', 't_final:=0.0'],
         'fts_controller': ['-p', 'use_sim_time:=true'],
         'trajectory_publisher': ['-p', 'use_sim_time:=true']}
+#: The same with rotorpy_plant: everything on the wall clock, the controller on its timer.
+LIVE_ROTORPY = {'rotorpy_plant': ['-p', 'mode:=realtime', '-p', 't_final:=0.0',
+                                  '-p', 'use_sim_time:=false'],
+                'fts_controller': ['-p', 'use_sim_time:=false', '-p', 'sampling:=timer'],
+                'trajectory_publisher': ['-p', 'use_sim_time:=false']}
 
 
 def node_arguments(node: str, params_file: Path, namespace: str, sets: list[str],
-                   ros_args: list[str]) -> list[str]:
+                   ros_args: list[str], live: dict | None = None) -> list[str]:
     """Return the ``--ros-args`` of one node of one vehicle."""
-    args = ['--ros-args', '--params-file', str(params_file), *LIVE.get(node, [])]
+    args = ['--ros-args', '--params-file', str(params_file), *(live or LIVE).get(node, [])]
     if namespace:
         args += ['-r', f'__ns:={namespace}', '-r', f'/clock:={namespace}/clock']
     for item in sets:
@@ -146,12 +155,16 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='dftc_bringup', description=__doc__.lstrip().splitlines()[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog='\n'.join(__doc__.lstrip().splitlines()[2:11]))
-    p.add_argument('--params-file', default='enu_helix.yaml',
+    p.add_argument('--params-file', default=None,
                    help='a ROS 2 parameters YAML for the nodes (a path, or a bundled config '
-                        'by name; default enu_helix.yaml)')
+                        'by name; default enu_helix.yaml, rotorpy_helix.yaml with --plant '
+                        'rotorpy)')
+    p.add_argument('--plant', choices=('lgvi', 'rotorpy'), default='lgvi',
+                   help="the vehicle: lgvi (the paper's point mass, default) or rotorpy "
+                        "(rotorpy's quadrotor on the wall clock)")
     p.add_argument('--namespace', action='append', default=[],
                    help='one vehicle per namespace (repeat for several); default: the root')
-    p.add_argument('--nodes', nargs='+', default=list(run_nodes()), choices=NODES,
+    p.add_argument('--nodes', nargs='+', default=None, choices=NODES,
                    help='which nodes to bring up (default: lgvi_plant, fts_controller, '
                         'trajectory_publisher; rotorpy_plant is the other plant)')
     p.add_argument('--set', action='append', default=[], metavar='NODE:NAME:=VALUE',
@@ -178,7 +191,10 @@ def main(argv=None) -> int:
         namespaces = [namespace_of(n) for n in args.namespace] or ['']
         if len(set(namespaces)) != len(namespaces):
             raise UsageError('a namespace is given twice')
-        params_file = resolve_params_file(args.params_file).resolve()
+        rotorpy = args.plant == 'rotorpy'
+        params_file = resolve_params_file(args.params_file or (
+            'rotorpy_helix.yaml' if rotorpy else 'enu_helix.yaml')).resolve()
+        nodes = args.nodes or list(run_nodes('rotorpy_plant' if rotorpy else 'lgvi_plant'))
         load_params(params_file)             # the nodes would refuse it: say so now
         if args.restarts < 0 or args.domain is not None and not 0 <= args.domain <= 232:
             raise UsageError('--restarts must be >= 0 and --domain in 0 ... 232')
@@ -192,8 +208,9 @@ def main(argv=None) -> int:
     logs = Path(args.logs) if args.logs else Path(os.environ.get('TMPDIR', '/tmp')) / (
         f'dftc_bringup-{os.getpid()}')
     logs.mkdir(parents=True, exist_ok=True)
-    specs = [(ns, node, node_arguments(node, params_file, ns, args.set, args.ros_arg))
-             for ns in namespaces for node in args.nodes]
+    live = LIVE_ROTORPY if rotorpy else LIVE
+    specs = [(ns, node, node_arguments(node, params_file, ns, args.set, args.ros_arg, live))
+             for ns in namespaces for node in nodes]
     supervisor = Supervisor(specs, logs, env, args.restarts, say)
 
     def request_stop(signum, frame):
