@@ -37,6 +37,17 @@ def rotorpy_params(**overrides):
 
 
 @pytest.mark.ros
+def test_rotorpy_flying_the_force_setpoint_equals_the_offline_run(tmp_path):
+    # command: force: the plant takes F and makes a = F/m + g with the vehicle's mass
+    params = rotorpy_params(t_final=1.0, command='force')
+    ros = ros_run(params, tmp_path, quiet=True, timeout=120, plant='rotorpy_plant')
+    ref, _ = rotorpy_run(params)
+    assert ros.t.shape == ref.t.shape == (100,)
+    assert np.max(np.abs(ros.position - ref.position)) <= 1e-9
+    assert np.max(np.abs(ros.force - ref.force)) <= 1e-9
+
+
+@pytest.mark.ros
 def test_rotorpy_through_ros_equals_the_offline_run(tmp_path):
     # lockstep: the plant publishes odometry at 500 Hz with its own stamps, /clock at the
     # ticks; the controller samples on its timer under /clock from the odometry it predicts
