@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>dftc_ros</name>
-  <version>0.2.0</version>
+  <version>0.3.0</version>
   <description>
     Discrete-time finite-time-stable (FTS) position tracking control of unmanned vehicles:
     an FTS controller node, a trajectory publisher, an LGVI plant simulator, and the
