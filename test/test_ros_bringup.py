@@ -28,6 +28,16 @@ import pytest
 pytestmark = pytest.mark.ros
 
 
+def interrupt(bringup) -> str:
+    """Ctrl-C the bring-up, as a terminal would; return its stderr."""
+    bringup.send_signal(signal.SIGINT)
+    try:
+        return bringup.communicate(timeout=20)[1]
+    except subprocess.TimeoutExpired:
+        bringup.kill()
+        raise
+
+
 def pids(pattern: str) -> list[int]:
     done = subprocess.run(['pgrep', '-f', pattern], capture_output=True, text=True)
     return [int(p) for p in done.stdout.split()]
@@ -56,12 +66,7 @@ def test_two_vehicles_fly_until_one_ctrl_c_and_a_dead_node_comes_back(tmp_path, 
         count = len(boxes[two])
         wait_until(lambda: len(boxes[two]) > count + 20, 10, 'the other vehicle flying on')
     finally:
-        bringup.send_signal(signal.SIGINT)
-        try:
-            _, err = bringup.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            bringup.kill()
-            raise
+        err = interrupt(bringup)
     assert bringup.returncode == 0, err
     assert f'up: 6 nodes (/{one}, /{two})' in err and 'starting it again (1/3)' in err, err
     assert 'bag closed' in err and (tmp_path / 'live' / 'bag' / 'metadata.yaml').exists()
@@ -89,12 +94,7 @@ def test_bringup_flies_rotorpy_on_the_wall_clock_until_ctrl_c(tmp_path, probe):
         stamp = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9
         assert abs(stamp - time.time()) < 1.0          # the wall clock, not a simulated one
     finally:
-        bringup.send_signal(signal.SIGINT)
-        try:
-            _, err = bringup.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            bringup.kill()
-            raise
+        err = interrupt(bringup)
     assert bringup.returncode == 0, err
     assert f'up: 3 nodes (/{ns})' in err, err
     log = (tmp_path / 'logs' / f'{ns}_fts_controller.log').read_text()

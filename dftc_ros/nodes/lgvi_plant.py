@@ -48,13 +48,13 @@ from __future__ import annotations
 import sys
 
 from dftc_ros.core.errors import DftcError
-from dftc_ros.core.monitor import ERROR, OK, WARN
+from dftc_ros.core.monitor import OK, WARN
 from dftc_ros.core.plant import plant_from
 from dftc_ros.core.settings import PlantSettings, steps_for
 from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
-from dftc_ros.ros.runner import EXIT_FAILED, EXIT_OK, run_node
+from dftc_ros.ros.runner import EXIT_OK, run_node, SelfEnding
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -75,7 +75,7 @@ RUNNING = 'running'
 FINISHED = 'finished'
 
 
-class LGVIPlantNode(Node):
+class LGVIPlantNode(SelfEnding, Node):
     """The simulated vehicle; its clock is the simulation's /clock."""
 
     def __init__(self, startup=None):
@@ -182,16 +182,6 @@ class LGVIPlantNode(Node):
         response.success = True
         response.message = f'reset to t = 0 s from {was}; now {self.phase}'
         return response
-
-    def finish(self, code: int):
-        if not self.finished.done():
-            self.finished.set_result(code)
-
-    def fail(self, message: str):
-        """Log and report ``message``, then stop the process with exit code 1."""
-        self.get_logger().error(message)
-        self.report(ERROR, message)
-        self.finish(EXIT_FAILED)
 
     # -- publishing -------------------------------------------------------------------------
     def t(self) -> float:
@@ -314,10 +304,6 @@ class LGVIPlantNode(Node):
             self.report(OK, 'waiting for ~/start: publishing the initial state at t = 0 s')
         else:
             self.report(OK, RUNNING)
-
-    def on_diagnostics(self):
-        if self.status is not None:
-            self.report(*self.status)
 
     def report(self, level: int, message: str):
         """Publish the plant's status on /diagnostics (on a change, and once a period)."""

@@ -53,12 +53,12 @@ import math
 import sys
 
 from dftc_ros.core.errors import DftcError
-from dftc_ros.core.monitor import ERROR, OK, WARN
+from dftc_ros.core.monitor import OK, WARN
 from dftc_ros.core.settings import RotorpyPlantSettings, steps_for
 from dftc_ros.core.timing import dt_nanoseconds, sample_stamp
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
-from dftc_ros.ros.runner import EXIT_FAILED, EXIT_OK, run_node
+from dftc_ros.ros.runner import EXIT_OK, run_node, SelfEnding
 from dftc_ros.sim.quadrotor import GRAVITY, Quadrotor, Wind
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -89,7 +89,7 @@ def quadrotor_of(settings) -> Quadrotor:
                      settings.initial_position, settings.initial_velocity, settings.aero)
 
 
-class RotorpyPlantNode(Node):
+class RotorpyPlantNode(SelfEnding, Node):
     """rotorpy's quadrotor as a ROS 2 plant: commands in, odometry (and /clock) out."""
 
     def __init__(self, startup=None):
@@ -196,15 +196,6 @@ class RotorpyPlantNode(Node):
         response.message = f'reset to t = 0 s from {was}; now {self.phase}'
         self.get_logger().info(response.message)
         return response
-
-    def finish(self, code: int):
-        if not self.finished.done():
-            self.finished.set_result(code)
-
-    def fail(self, message: str):
-        self.get_logger().error(message)
-        self.report(ERROR, message)
-        self.finish(EXIT_FAILED)
 
     # -- publishing -------------------------------------------------------------------------
     def stamp(self, ns: int) -> int:
@@ -379,10 +370,6 @@ class RotorpyPlantNode(Node):
                             '(~/reset runs again)')
         else:
             self.report(OK, self.phase)
-
-    def on_diagnostics(self):
-        if self.status is not None:
-            self.report(*self.status)
 
     def report(self, level: int, message: str):
         self.status = (level, message)

@@ -22,6 +22,7 @@ import sys
 import threading
 
 from dftc_ros.core.errors import DftcError
+from dftc_ros.core.monitor import ERROR
 from dftc_ros.ros.parameters import startup_values
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -31,6 +32,33 @@ from rclpy.signals import install_signal_handlers, SignalHandlerOptions
 from rclpy.task import Future
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
+
+
+class SelfEnding:
+    """
+    Mixin of a node that can end its own process: the plants.
+
+    ``finished`` is the future :func:`run_node` waits on; the node keeps ``status``
+    ((level, message) last reported) and has ``report(level, message)``.
+    """
+
+    def finish(self, code: int):
+        """End the process with exit code ``code`` (once)."""
+        if not self.finished.done():
+            self.finished.set_result(code)
+
+    def fail(self, message: str):
+        """Log and report ``message`` as ERROR, then end the process with exit code 1."""
+        self.get_logger().error(message)
+        self.report(ERROR, message)
+        self.finish(EXIT_FAILED)
+
+    def on_diagnostics(self):
+        """Report the last status again (a /diagnostics heartbeat)."""
+        if self.status is not None:
+            self.report(*self.status)
+
+
 MAX_DROPPED = 1000  # messages rclpy failed to take before the node gives up
 WAKE_PERIOD = 0.25  # s, wall: the longest the loop sleeps without looking at the context
 
