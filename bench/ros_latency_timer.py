@@ -51,12 +51,12 @@ each tick gap makes a 'sample gap' WARN and the next answer OK, and every such c
 level goes out on /diagnostics at once (some hundreds of reports per second at 1 kHz). The
 processing figure runs from the law call to the publication, so its tail is mostly the
 process preempted on an oversubscribed machine. Not done: odometry below the tick rate (one
-wake-up per tick fewer), a tick that reports only once per gap. The last reports of each run name the failsafe
-('no reference', from 10 s of windows on): in timer mode the controller's ReferenceTrack never
-forgets the points behind it (``forget_before`` is given k·Δt of its own k, not its t_k on
-the node clock), so once it holds its ``capacity`` of 10 000 points it drops every new one,
-the farthest ahead first; each window's ``add`` also re-sorts all 10 000 (a node bug, found
-here, not yet fixed).
+wake-up per tick fewer), a tick that reports only once per gap. The last reports of each run
+name the failsafe ('no reference', from 10 s of windows on): in timer mode the controller's
+ReferenceTrack never forgets the points behind it (``forget_before`` is given k·Δt of its
+own k, not its t_k on the node clock), so once it holds its ``capacity`` of 10 000 points it
+drops every new one, the farthest ahead first; each window's ``add`` also re-sorts all
+10 000 (a node bug, found here, not yet fixed).
 
 Run alone: ``python bench/ros_latency_timer.py [--quick]`` prints the figures as JSON;
 ``python bench/ros_latency_timer.py --rate 1000 --seconds 10`` one timer-mode measurement.
