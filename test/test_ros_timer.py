@@ -257,3 +257,43 @@ def test_timer_sampling_leaves_its_failsafe_once_the_reference_comes(
                      'then the reference', recovered,
                      'ERROR "no reference for t_k ... failsafe hold", the hover force every Δt; '
                      'answers of the law from the first tick the reference covers')
+
+
+def test_timer_sampling_forgets_the_reference_behind_its_ticks(launch, probe):
+    # a long run: 11 windows of 1000 points, more than the 10 000 a ReferenceTrack holds. The
+    # controller must forget the points behind its last answer (it forgot by its own tick
+    # count k·Δt, never anything, and once full it dropped every new window: 'no reference')
+    ns = '/long'
+    launch('fts_controller', '-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock',
+           '-p', 'sampling:=timer', '-p', 'use_sim_time:=true')
+    node = probe.node
+    clock_pub = node.create_publisher(Clock, f'{ns}/clock', qos.CLOCK)
+    odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
+    ref_pub = node.create_publisher(MultiDOFJointTrajectory, f'{ns}/reference', qos.CONTROL)
+    force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
+    wait_until(lambda: odom_pub.get_subscription_count() and clock_pub.get_subscription_count()
+               and ref_pub.get_subscription_count(), 20, 'the controller to match')
+    probe.matched(force_sub, diag_sub)
+    hover = Hover((0.0, 0.0, 1.0))
+    state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    step = 500_000_000                         # the simulated clock moves 0.5 s at a time
+    start = 1000 * 10**9                       # from t = 1000 s (the ticks' k·Δt is not t_k)
+    for i in range(240):                       # for 120 s
+        t = start + i * step
+        if i % 20 == 0:                        # a window of 1000 points, 10 s, every 10 s
+            ref_pub.publish(cv.preview_to_trajectory(hover.preview(0, 0.01, 1001), t,
+                                                     10_000_000, 'odom'))
+        odom_pub.publish(cv.state_to_odometry(state, t, 'odom', 'base_link'))
+        clock_pub.publish(cv.clock(t))
+        time.sleep(0.01)
+    late = start + 110 * 10**9
+    wait_until(lambda: [f for f in list(forces) if cv.from_time(f.header.stamp) >= late], 10,
+               'forces after 110 s of simulated time')
+    time.sleep(1.0)                            # reference_timeout is 0.5 s
+    statuses = [s for a in list(diags) for s in a.status if ns in s.name]
+    assert not [s for s in statuses if 'no reference' in s.message], \
+        [s.message for s in statuses if 'no reference' in s.message][:1]
+    hover_force = (0.0, 0.0, 4.0 * 9.81)
+    last = [f for f in list(forces) if cv.from_time(f.header.stamp) >= late]
+    assert last and all(abs(f.wrench.force.z - hover_force[2]) < 1e-6 for f in last)

@@ -19,8 +19,8 @@ For each valid odometry sample (stamp t_k) it publishes one geometry_msgs/Wrench
 stamped t_k in the world frame, the certificate (std_msgs/Float64MultiArray labelled by
 ``conversions.CERTIFICATE_FIELDS``), the same by name on ``certificate_fields``
 (diagnostic_msgs/DiagnosticArray, ``conversions.CERTIFICATE_KEYS``: what Foxglove and
-PlotJuggler plot by name, docs/views.md) and /diagnostics (at once when the level changes, else
-at most every 0.1 s on a change of message, and once a second). All maths is in
+PlotJuggler plot by name, docs/views.md) and /diagnostics (at once when the level rises above
+the one last published, any other change at most every 0.1 s, and once a second). All maths is in
 ``dftc_ros.core``; this node screens inputs, keeps the preview, and reports. ``flown_path``
 (nav_msgs/Path of the positions it answered) goes out on a wall timer every
 ``flown_path_period``, one pose per message, never from the sample path.
@@ -130,6 +130,9 @@ class FTSControllerNode(Node):
         self.late = collections.deque(maxlen=LATE_WINDOW)  # answered later than Δt?
         self.demanding = None         # (last k, message) of a reference beyond the limits
         self.last_diagnostics = None
+        self.published = None         # (level, message) last on /diagnostics
+        self.status_values = {}
+        self.answered_ns = None       # t_k of the last answer, ns (odometry's or the tick's)
         self.change = None            # (settings, law) checked by on_set_parameters
         self.force_pub = self.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
         # the same command as the kinematic acceleration a = F/m + g, as autopilots take it
@@ -186,8 +189,8 @@ class FTSControllerNode(Node):
             return
         self.check_demand(points)
         self.track.add(points)
-        if self.monitor.last_k is not None:  # forget what lies behind the loop
-            self.track.forget_before(sample_stamp(self.monitor.last_k, self.dt_ns))
+        if self.answered_ns is not None:  # forget what lies behind the loop
+            self.track.forget_before(self.answered_ns)
         for k in sorted(self.pending):              # (always empty in timer sampling)
             preview = self.window(k)
             if preview is not None:
@@ -291,6 +294,7 @@ class FTSControllerNode(Node):
         if self.clock.restarted:
             self.monitor.restart()
             self.monitor.last_k = None
+            self.answered_ns = None
             self.latest = None
             self.report(WARN, f'the node clock jumped to {now * 1e-9:.6f} s (a simulator reset '
                               'or a clock jump): the recursion restarts here')
@@ -348,6 +352,7 @@ class FTSControllerNode(Node):
         way = 'back' if k < before else 'forward'
         self.monitor.restart()
         self.monitor.last_k = None
+        self.answered_ns = None
         self.last_state = self.certificate = None
         self.pending.clear()
         self.waiting_since = self.waiting_for = None
@@ -420,6 +425,7 @@ class FTSControllerNode(Node):
         recovering = self.status[0] == ERROR or self.in_failsafe
         verdict = self.monitor.judge(k, float(out.lyapunov), bool(out.saturated), ns * 1e-9,
                                      recovering)
+        self.answered_ns = ns
         self.certificate = conversions.certificate_message(out, ns, verdict.rise)
         self.certificate_pub.publish(self.certificate)
         if self.settings.certificate_fields:
@@ -492,6 +498,8 @@ class FTSControllerNode(Node):
         (steady) for its points. The first look that finds a fault only marks it: the second,
         odom_timeout/10 later, acts (a stalled machine reads its queued odometry in between).
         """
+        if self.status != self.published:
+            self.publish_status()        # a change held back by the rate limit
         if self.last_valid_odom is None:
             return
         reason = self.fault()
@@ -589,24 +597,36 @@ class FTSControllerNode(Node):
         self.report(ERROR, reason, {'rejected': self.rejected})
 
     def report(self, level: int, message: str, values: dict | None = None):
-        """Publish /diagnostics on a change of level or message, or once a period."""
-        now = self.wall.now()
+        """Take the status; publish /diagnostics when :meth:`publish_status` finds it due."""
         changed = (level, message) != self.status
-        since = (math.inf if self.last_diagnostics is None
-                 else (now - self.last_diagnostics).nanoseconds * 1e-9)
-        # at once when the level changes; a new message at the same level at most every
-        # DIAGNOSTICS_MIN_PERIOD (a message naming t_k changes every sample); else once a period
-        due = (level != self.status[0] or since >= DIAGNOSTICS_PERIOD
-               or (changed and since >= DIAGNOSTICS_MIN_PERIOD))
         if level == ERROR and changed:
             self.get_logger().error(message, throttle_duration_sec=1.0)
         elif level == WARN and level > self.status[0]:
             self.get_logger().warn(message, throttle_duration_sec=1.0)
-        self.status = (level, message)
+        self.status, self.status_values = (level, message), values or {}
+        self.publish_status()
+
+    def publish_status(self):
+        """
+        Publish the status if it is due: at once above the level last published, else once.
+
+        A status above the last published level goes out at once; any other change at most
+        every DIAGNOSTICS_MIN_PERIOD (a message naming t_k changes every sample, and a tick
+        that flips between a gap's WARN and OK would flood the topic), the watchdog
+        publishing a change still pending within that period; an unchanged status once a
+        DIAGNOSTICS_PERIOD.
+        """
+        now = self.wall.now()
+        since = (math.inf if self.last_diagnostics is None
+                 else (now - self.last_diagnostics).nanoseconds * 1e-9)
+        level, message = self.status
+        above = self.published is None or level > self.published[0]
+        due = (above or since >= DIAGNOSTICS_PERIOD
+               or (self.status != self.published and since >= DIAGNOSTICS_MIN_PERIOD))
         if not due:
             return
-        self.last_diagnostics = now
-        values = {**(values or {}), **self.latency.report('latency'),
+        self.last_diagnostics, self.published = now, self.status
+        values = {**self.status_values, **self.latency.report('latency'),
                   **self.processing.report('processing')}
         self.diagnostics_pub.publish(conversions.diagnostics(
             f'{self.get_fully_qualified_name()}: FTS law', level, message, self.get_namespace(),
