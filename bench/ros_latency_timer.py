@@ -38,25 +38,22 @@ run (``processing``, answered share, CPU; for ``tick_to_write`` its odom_k sent 
 written). The first second is warm-up; CPU share is utime + stime from /proc/<pid>/stat over
 the measured window, in per cent of one core.
 
-Limits: the target (p99 ≤ 0.5 ms at 1 kHz) is not met on this shared two-core machine. In
-three ``bash .ci/dev bench --only ros_latency_timer`` runs of three repeats each on
-2026-12-15 (other processes busy 0.4-0.95 cores) the processing p50 was 206-291 µs (the
-odometry mode's 200-250 µs) but the p99 of the last report 0.44-2.5 ms, the median of the
-per-second reports 0.38-2.2 ms, their worst 1.8-5.7 ms; only 35-63 % of the ticks were
-answered, at 72-93 % of a core. The controller is saturated: rclpy's timer skips the periods
-it missed, so a slow tick costs the next ones. cProfile of the controller in this run (6 s):
-half its time is rclpy's executor rebuilding the wait set (``_wait_for_ready_callbacks``),
-woken twice per millisecond (the 1 kHz timer and the 1 kHz odometry); ``on_tick`` a third;
-each tick gap makes a 'sample gap' WARN and the next answer OK, and every such change of
-level goes out on /diagnostics at once (some hundreds of reports per second at 1 kHz). The
-processing figure runs from the law call to the publication, so its tail is mostly the
-process preempted on an oversubscribed machine. Not done: odometry below the tick rate (one
-wake-up per tick fewer), a tick that reports only once per gap. The last reports of each run
-name the failsafe ('no reference', from 10 s of windows on): in timer mode the controller's
-ReferenceTrack never forgets the points behind it (``forget_before`` is given k·Δt of its
-own k, not its t_k on the node clock), so once it holds its ``capacity`` of 10 000 points it
-drops every new one, the farthest ahead first; each window's ``add`` also re-sorts all
-10 000 (a node bug, found here, not yet fixed).
+Limits: the target is p99 ≤ 0.5 ms at 1 kHz. Before the reference-track fix (the track never
+forgot the points behind a timer controller's ticks: full at 10 000 points it dropped every
+new window, re-sorting all 10 000 on each, and the run ended in the 'no reference'
+failsafe) and the /diagnostics rate limit (each tick gap flipped the status between a gap's
+WARN and OK, each flip published at once), three runs on 2026-12-15 (other processes busy
+0.4-0.95 cores) gave a p99 of 0.44-2.5 ms with 35-63 % of the ticks answered. After both,
+two runs on the same day, the machine otherwise idle: p50/p99 241/432 and 198/428 µs
+(odometry mode 203/411, 208/372 µs), 81 % of the ticks answered at 101-102 % of a core:
+the target is met, but a
+1 kHz timer beside 1 kHz odometry saturates the controller's core, and rclpy's timer skips
+the periods it missed. cProfile (6 s, before the fixes): half of the controller's time is
+rclpy's executor rebuilding its wait set (``_wait_for_ready_callbacks``), woken twice per
+millisecond (the timer and the odometry); ``on_tick`` a third. The processing figure runs
+from the law call to the publication, so its tail is mostly the process preempted. Not
+done: odometry below the tick rate (one wake-up per tick fewer), a wait set kept between
+waits (no public rclpy API).
 
 Run alone: ``python bench/ros_latency_timer.py [--quick]`` prints the figures as JSON;
 ``python bench/ros_latency_timer.py --rate 1000 --seconds 10`` one timer-mode measurement.
