@@ -235,7 +235,7 @@ def test_a_disk_too_small_for_the_run_is_refused_before_anything_starts(tmp_path
                                                                         fault_matrix):
     out = tmp_path / 'out'
     started = time.monotonic()
-    # 1e11 steps of 4 kB: no disk has that room
+    # 1e11 steps of 6 kB: no disk has that room
     code = main(['--dt', '1e-4', '--t-final', '1e7', '--out', str(out), '--no-plots', '--quiet'])
     elapsed = time.monotonic() - started
     assert code == 1

@@ -62,15 +62,17 @@ from dftc_ros.sim.domain import claimed_domain
 RUN_POLL = 0.05        # s between supervision checks
 STOP_GRACE = (4.0, 2.0)  # s to wait after SIGINT, then after SIGTERM, before SIGKILL
 GRAPH_POLL = 0.2       # s between checks for a foreign publisher on the loop's topics
-#: Disk space a run needs per step, bytes: its bag (1.6 kB a step for the bundled configs)
-#: and run.csv (0.45 kB), doubled; and a fixed allowance for logs, plots and the rest.
-BYTES_PER_STEP, BYTES_FIXED = 4096, 16 * 2**20
+#: Disk space a run needs per step, bytes: its bag (2.8 kB a step for the bundled configs, with
+#: the views' topics) and run.csv (0.45 kB), doubled; and a fixed allowance for logs, plots
+#: and the rest.
+BYTES_PER_STEP, BYTES_FIXED = 6144, 16 * 2**20
 #: Which node of the run publishes each topic of the loop ('plant': the run's plant).
 LOOP_PUBLISHERS = {'odom': 'plant', 'force_setpoint': 'fts_controller',
                    'reference': 'trajectory_publisher', 'certificate': 'fts_controller',
                    'clock': 'plant'}
-#: rotorpy_plant publishes odometry at its own rate: this many bytes a step more per odom.
-ODOM_BYTES = 1500
+#: rotorpy_plant publishes odometry at its own rate: this many bytes a step more per odom
+#: (a recorded Odometry is 0.8 kB; 6.1 kB a step at 500 Hz and Δt = 0.01 s, measured).
+ODOM_BYTES = 1600
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint of a node not yet known
 UNKNOWN_GRACE = 3.0    # s a loop publisher may stay nameless before it counts as foreign
