@@ -35,6 +35,7 @@ import secrets
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 from dftc_ros.sim.domain import free_domain_id
@@ -179,6 +180,44 @@ def last_json(child: Child) -> dict:
             except ValueError:
                 continue
     raise RuntimeError(f'{" ".join(child.argv)} printed no result:\n{child.tail()}')
+
+
+def probe_run(target: list[str], probe: list[str], name: str, timeout: float,
+              prefix: str) -> dict:
+    """
+    Run ``probe`` against ``target`` on a fresh domain and namespace; return its result.
+
+    ``target`` and ``probe`` are argv lists in which ``{namespace}`` and (probe only)
+    ``{pid}``, the target's process id, are filled in. The result is the probe's last JSON
+    line, with the domain and namespace; ``name`` names the target in errors.
+    """
+    env = isolated_env(UDP)
+    namespace = unique_namespace()
+    children = []
+    with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
+        try:
+            node = Child([a.format(namespace=namespace) for a in target], env,
+                         Path(tmp) / 'target.log')
+            children.append(node)
+            child = Child([a.format(namespace=namespace, pid=node.pid) for a in probe], env,
+                          Path(tmp) / 'probe.log')
+            children.append(child)
+            code = child.wait(timeout)
+            if code != 0:
+                raise RuntimeError(f'the probe exited with {code}:\n{child.tail()}\n'
+                                   f'{name}:\n{node.tail()}')
+            if node.proc.poll() is not None:
+                raise RuntimeError(f'{name} exited during the run:\n{node.tail()}')
+            result = last_json(child)
+        finally:
+            stop_all(children)
+    result.update(domain_id=int(env['ROS_DOMAIN_ID']), namespace=namespace)
+    return result
+
+
+def quoted(argv: list[str]) -> str:
+    """Return ``argv`` as a command line with paths relative to the repository."""
+    return ' '.join(argv[:1] + [a.replace(str(ROOT) + '/', '') for a in argv[1:]])
 
 
 def stop_all(children) -> None:

@@ -50,7 +50,6 @@ import gc
 import json
 from pathlib import Path
 import sys
-import tempfile
 import threading
 import time
 
@@ -58,16 +57,12 @@ from common import Figure
 import numpy as np
 from ros_common import (
     busy_cores,
-    Child,
     cpu_seconds,
-    isolated_env,
-    last_json,
     machine_ticks,
+    probe_run,
+    quoted,
     ROOT,
     shm_transport,
-    stop_all,
-    UDP,
-    unique_namespace,
 )
 import ros_pingpong
 
@@ -96,36 +91,17 @@ def controller_command(rate: float) -> list[str]:
 
 def measure(rate: float, seconds: float, target: str = 'controller') -> dict:
     """One probe run against ``target`` (``controller`` or ``echo``) on a fresh domain."""
-    env = isolated_env(UDP)
-    namespace = unique_namespace()
-    children = []
-    with tempfile.TemporaryDirectory(prefix='dftc_latency_') as tmp:
-        try:
-            if target == 'controller':
-                argv = controller_command(rate)
-                launched = argv + ['-r', f'__ns:={namespace}']
-            else:
-                argv = [sys.executable, str(ros_pingpong.SCRIPT), '--role', 'pong']
-                launched = argv + ['--namespace', namespace]
-            node = Child(launched, env, Path(tmp) / 'target.log')
-            children.append(node)
-            probe = Child([sys.executable, str(SCRIPT), '--role', 'probe', '--rate', f'{rate:g}',
-                           '--seconds', f'{seconds:g}', '--target', target,
-                           '--namespace', namespace,
-                           '--target-pid', str(node.pid)], env, Path(tmp) / 'probe.log')
-            children.append(probe)
-            code = probe.wait(seconds + WARMUP_S + MATCH_TIMEOUT + 60.0)
-            if code != 0:
-                raise RuntimeError(f'the probe exited with {code}:\n{probe.tail()}\n'
-                                   f'{target}:\n{node.tail()}')
-            if node.proc.poll() is not None:
-                raise RuntimeError(f'{target} exited during the run:\n{node.tail()}')
-            result = last_json(probe)
-        finally:
-            stop_all(children)
-    result.update(target=target, command=' '.join(argv[:1] + [a.replace(str(ROOT) + '/', '')
-                                                              for a in argv[1:]]),
-                  domain_id=int(env['ROS_DOMAIN_ID']), namespace=namespace)
+    if target == 'controller':
+        argv = controller_command(rate)
+        launched = argv + ['-r', '__ns:={namespace}']
+    else:
+        argv = [sys.executable, str(ros_pingpong.SCRIPT), '--role', 'pong']
+        launched = argv + ['--namespace', '{namespace}']
+    result = probe_run(launched, [sys.executable, str(SCRIPT), '--role', 'probe', '--rate',
+                                  f'{rate:g}', '--seconds', f'{seconds:g}', '--target', target,
+                                  '--namespace', '{namespace}', '--target-pid', '{pid}'],
+                       target, seconds + WARMUP_S + MATCH_TIMEOUT + 60.0, 'dftc_latency_')
+    result.update(target=target, command=quoted(argv))
     return result
 
 

@@ -67,7 +67,6 @@ import gc
 import json
 from pathlib import Path
 import sys
-import tempfile
 import threading
 import time
 
@@ -75,16 +74,11 @@ from common import Figure
 import numpy as np
 from ros_common import (
     busy_cores,
-    Child,
     cpu_seconds,
-    isolated_env,
-    last_json,
     machine_ticks,
-    ROOT,
+    probe_run,
+    quoted,
     shm_transport,
-    stop_all,
-    UDP,
-    unique_namespace,
 )
 import ros_latency
 from ros_latency import closed_loop, PREVIEW_POINTS, stats, WARMUP_S
@@ -108,30 +102,14 @@ def controller_command(rate: float) -> list[str]:
 
 def measure(rate: float, seconds: float) -> dict:
     """One probe run against a timer-sampling fts_controller on a fresh domain."""
-    env = isolated_env(UDP)
-    namespace = unique_namespace()
     argv = controller_command(rate)
-    children = []
-    with tempfile.TemporaryDirectory(prefix='dftc_latency_timer_') as tmp:
-        try:
-            node = Child(argv + ['-r', f'__ns:={namespace}'], env, Path(tmp) / 'target.log')
-            children.append(node)
-            probe = Child([sys.executable, str(SCRIPT), '--role', 'probe', '--rate', f'{rate:g}',
-                           '--seconds', f'{seconds:g}', '--namespace', namespace,
-                           '--target-pid', str(node.pid)], env, Path(tmp) / 'probe.log')
-            children.append(probe)
-            code = probe.wait(seconds + WARMUP_S + MATCH_TIMEOUT + 60.0)
-            if code != 0:
-                raise RuntimeError(f'the probe exited with {code}:\n{probe.tail()}\n'
-                                   f'controller:\n{node.tail()}')
-            if node.proc.poll() is not None:
-                raise RuntimeError(f'the controller exited during the run:\n{node.tail()}')
-            result = last_json(probe)
-        finally:
-            stop_all(children)
-    result.update(command=' '.join(argv[:1] + [a.replace(str(ROOT) + '/', '')
-                                               for a in argv[1:]]),
-                  domain_id=int(env['ROS_DOMAIN_ID']), namespace=namespace)
+    result = probe_run(argv + ['-r', '__ns:={namespace}'],
+                       [sys.executable, str(SCRIPT), '--role', 'probe', '--rate', f'{rate:g}',
+                        '--seconds', f'{seconds:g}', '--namespace', '{namespace}',
+                        '--target-pid', '{pid}'],
+                       'the controller', seconds + WARMUP_S + MATCH_TIMEOUT + 60.0,
+                       'dftc_latency_timer_')
+    result.update(command=quoted(argv))
     return result
 
 
