@@ -37,11 +37,15 @@ def rotorpy_params(**overrides):
 
 
 @pytest.mark.ros
-def test_rotorpy_flying_the_force_setpoint_equals_the_offline_run(tmp_path):
-    # command: force: the plant takes F and makes a = F/m + g with the vehicle's mass
-    params = rotorpy_params(t_final=1.0, command='force')
+def test_rotorpy_flying_the_force_setpoint_in_wind_equals_the_offline_run(tmp_path):
+    # command: force: the plant takes F and makes a = F/m + g with the vehicle's mass; in
+    # Dryden gusts by the plant's parameters, the same gust as offline
+    params = rotorpy_params(t_final=1.0, command='force', wind='dryden',
+                            wind_velocity=[2.0, 0.0, 0.0], wind_seed=4)
     ros = ros_run(params, tmp_path, quiet=True, timeout=120, plant='rotorpy_plant')
     ref, _ = rotorpy_run(params)
+    calm, _ = rotorpy_run(rotorpy_params(t_final=1.0))
+    assert np.max(np.abs(ref.position - calm.position)) > 1e-3     # the wind blew
     assert ros.t.shape == ref.t.shape == (100,)
     assert np.max(np.abs(ros.position - ref.position)) <= 1e-9
     assert np.max(np.abs(ros.force - ref.force)) <= 1e-9
