@@ -195,6 +195,9 @@ def test_the_sample_clock_counts_ticks_on_its_own_grid():
     assert clock.tick(1_012_000_000) is None                  # fired twice for k = 1
     assert clock.tick(1_040_000_000) == (4, 1_040_000_000)    # missed ticks: a gap
     assert clock.tick(5_000_000) == (0, 5_000_000) and clock.restarted   # a reset
+    assert clock.tick(35_000_000) == (3, 35_000_000) and not clock.restarted
+    # back by two samples only (a plant's ~/reset shortly after its start): a reset too
+    assert clock.tick(15_000_000) == (0, 15_000_000) and clock.restarted
 
 
 def test_the_model_predicts_with_the_force_in_effect():

@@ -24,6 +24,7 @@ from conftest import wait_until
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 import pytest
+from std_msgs.msg import Float64MultiArray
 
 pytestmark = pytest.mark.ros
 
@@ -87,8 +88,10 @@ def test_bringup_flies_rotorpy_on_the_wall_clock_until_ctrl_c(tmp_path, probe):
         env=dict(os.environ, PYTHONUNBUFFERED='1'))
     _, odometry = probe.collect(Odometry, f'/{ns}/odom')
     _, accel = probe.collect(Vector3Stamped, f'/{ns}/accel_setpoint')
+    _, certificates = probe.collect(Float64MultiArray, f'/{ns}/certificate')
     try:
         wait_until(lambda: len(accel) > 100, 60, 'acceleration setpoints from the controller')
+        wait_until(lambda: len(certificates) > 100, 30, 'answers of the law (certificates)')
         with probe.lock:
             last = odometry[-1]
         stamp = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9

@@ -271,10 +271,11 @@ def test_timer_sampling_forgets_the_reference_behind_its_ticks(launch, probe):
     odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
     ref_pub = node.create_publisher(MultiDOFJointTrajectory, f'{ns}/reference', qos.CONTROL)
     force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    cert_sub, certificates = probe.collect(Float64MultiArray, f'{ns}/certificate')
     diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
     wait_until(lambda: odom_pub.get_subscription_count() and clock_pub.get_subscription_count()
                and ref_pub.get_subscription_count(), 20, 'the controller to match')
-    probe.matched(force_sub, diag_sub)
+    probe.matched(force_sub, cert_sub, diag_sub)
     hover = Hover((0.0, 0.0, 1.0))
     state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
     step = 500_000_000                         # the simulated clock moves 0.5 s at a time
@@ -288,8 +289,9 @@ def test_timer_sampling_forgets_the_reference_behind_its_ticks(launch, probe):
         clock_pub.publish(cv.clock(t))
         time.sleep(0.01)
     late = start + 110 * 10**9
-    wait_until(lambda: [f for f in list(forces) if cv.from_time(f.header.stamp) >= late], 10,
-               'forces after 110 s of simulated time')
+    # the law's answers (certificates), not a failsafe's hover force
+    wait_until(lambda: [c for c in list(certificates) if c.data[0] * 1e9 >= late - 1e3], 10,
+               'answers of the law after 110 s of simulated time')
     time.sleep(1.0)                            # reference_timeout is 0.5 s
     statuses = [s for a in list(diags) for s in a.status if ns in s.name]
     assert not [s for s in statuses if 'no reference' in s.message], \

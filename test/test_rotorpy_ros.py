@@ -28,6 +28,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
+from std_msgs.msg import Float64MultiArray
 
 ROTORPY = os.path.join(CONFIG, 'rotorpy_helix.yaml')
 
@@ -84,12 +85,14 @@ def test_rotorpy_through_ros_equals_the_offline_run(tmp_path):
     assert {m.child_frame_id for m in odometry} == {'base_link'}
     tilted = [m for m in odometry if abs(m.pose.pose.orientation.w) < 0.999]
     assert tilted, 'the quadrotor never tilted: the attitude is not published'
-    m = tilted[-1]
+    on_grid = [m for m in tilted if (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
+               % dt_ns == 0 and m.header.stamp.sec * 10**9 + m.header.stamp.nanosec > 0]
+    assert len(on_grid) > 100
+    m = on_grid[len(on_grid) // 2]
+    k = (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // dt_ns
     o, v = m.pose.pose.orientation, m.twist.twist.linear
     world = rotate(np.array((o.x, o.y, o.z, o.w)), np.array((v.x, v.y, v.z)))
-    k = int(round(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) / 0.01)
-    if 1 <= k <= 300 and (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) % dt_ns == 0:
-        np.testing.assert_allclose(world, ros.velocity[k - 1], atol=1e-12)
+    np.testing.assert_allclose(world, ros.velocity[k - 1], atol=1e-12)  # the run's k = 1 ...
     assert np.linalg.norm(world - (v.x, v.y, v.z)) > 1e-6   # not the world-frame velocity
 
 
@@ -106,6 +109,23 @@ def test_a_rotorpy_scenario_that_does_not_fit_is_refused_naming_the_setting():
             {'dt': 0.02}, running=False)))
 
 
+def test_rotorpy_mistakes_are_refused_before_anything_flies(capsys):
+    from dftc_ros.core.settings import RotorpyPlantSettings
+    from dftc_ros.sim import bringup, cli
+    with pytest.raises(InvalidParameterError, match="'body_frame' = 'odom' is the world frame"):
+        RotorpyPlantSettings(body_frame='odom')
+    params = rotorpy_params(dt=0.5, t_final=2.0)
+    with pytest.raises(InvalidParameterError, match='must be below fts_controller.odom_timeout'):
+        rotorpy_scenario(params)
+    assert cli.main(['--sweep', '--plant', 'rotorpy', '--out', 'unused']) == 2
+    assert "--sweep is the paper's point mass" in capsys.readouterr().err
+    # the bring-up's rotorpy flies a 0.5 kg vehicle: a 4 kg controller model is refused,
+    # unless --set gives it the vehicle's mass
+    assert bringup.main(['--plant', 'rotorpy', '--params-file', 'enu_helix.yaml']) == 2
+    assert "fts_controller.mass = 4 kg is not the hummingbird's 0.5 kg" in \
+        capsys.readouterr().err
+
+
 def test_the_dryden_wind_is_the_same_however_it_is_drawn():
     # the node draws its gusts stretch by stretch (a run may have no end): the same series
     # as drawn at once, and numpy's global generator left as it was
@@ -118,13 +138,21 @@ def test_the_dryden_wind_is_the_same_however_it_is_drawn():
     np.testing.assert_array_equal(np.array([pieces.at(j * 0.002) for j in range(len(whole))]),
                                   whole)
     np.testing.assert_array_equal(np.random.get_state()[1], before)
+    # a run without an end keeps its memory flat: what lies far behind is dropped
+    endless = WindSeries(wind)
+    for j in range(20_000):                               # 40 s
+        endless.at(j * 0.002)
+    assert len(endless.values) <= 2 * WindSeries.KEEP + WindSeries.STRETCH
+    np.testing.assert_array_equal(endless.at(19_999 * 0.002), wind.series(40.0)[19_999])
+    with pytest.raises(ValueError, match='was dropped'):
+        endless.at(1.0)
 
 
 @pytest.mark.ros
 def test_rotorpy_in_realtime_next_to_a_controller_on_the_wall_clock(probe, launch):
     # what a user runs by hand: the plant in realtime, odometry stamped with the wall clock
     # at 100 Hz; the controller on its own 100 Hz timer; a hover setpoint at the start
-    from diagnostic_msgs.msg import DiagnosticArray
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from geometry_msgs.msg import Vector3Stamped
     from nav_msgs.msg import Odometry
     launch('rotorpy_plant', '-p', 'odom_rate:=100.0', '-p', 'initial_position:=[0.0,0.0,1.0]')
@@ -133,9 +161,11 @@ def test_rotorpy_in_realtime_next_to_a_controller_on_the_wall_clock(probe, launc
     launch('trajectory_publisher', '-p', 'type:=hover', '-p', 'centre:=[0.0,0.0,1.0]')
     odom_sub, odom = probe.collect(Odometry, 'odom')
     accel_sub, accel = probe.collect(Vector3Stamped, 'accel_setpoint')
+    cert_sub, certificates = probe.collect(Float64MultiArray, 'certificate')
     _, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
-    probe.matched(odom_sub, accel_sub, timeout=30.0)
-    wait_until(lambda: len(accel) > 300, 60.0, '300 acceleration setpoints')
+    probe.matched(odom_sub, accel_sub, cert_sub, timeout=30.0)
+    # the law's answers (a failsafe's hover would count as setpoints, not as certificates)
+    wait_until(lambda: len(certificates) > 300, 60.0, '300 answers of the law')
     with probe.lock:
         last = odom[-1]
         answers = list(accel)
@@ -147,3 +177,43 @@ def test_rotorpy_in_realtime_next_to_a_controller_on_the_wall_clock(probe, launc
     assert np.isfinite(values).all()
     plant = [s for d in diagnostics for s in d.status if 'rotorpy' in s.name]
     assert plant and plant[-1].message == 'running'
+    controller = [s for d in diagnostics for s in d.status if 'FTS law' in s.name]
+    assert controller and controller[-1].level != DiagnosticStatus.ERROR, controller[-1].message
+
+
+@pytest.mark.ros
+def test_rotorpy_lockstep_waits_paused_then_flies_again_after_a_reset(probe, launch):
+    # held at t = 0 until ~/start the simulation is paused, not lost: no failsafe; after
+    # t_final, ~/reset puts the clock back to 0 and the controller flies the run again
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from nav_msgs.msg import Odometry
+    from std_srvs.srv import Trigger
+    sim = ['-p', 'use_sim_time:=true']
+    launch('rotorpy_plant', '--params-file', ROTORPY, '-p', 'autostart:=false',
+           '-p', 't_final:=0.5')
+    launch('fts_controller', '--params-file', ROTORPY, *sim)
+    launch('trajectory_publisher', '--params-file', ROTORPY, *sim)
+    odom_sub, odom = probe.collect(Odometry, 'odom')
+    _, certificates = probe.collect(Float64MultiArray, 'certificate')
+    _, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+    probe.matched(odom_sub, timeout=30.0)
+    start = probe.node.create_client(Trigger, '/rotorpy_plant/start')
+    reset = probe.node.create_client(Trigger, '/rotorpy_plant/reset')
+    assert start.wait_for_service(timeout_sec=20) and reset.wait_for_service(timeout_sec=20)
+    time.sleep(1.5)                                   # three odom_timeout at t = 0
+    errors = [s.message for d in list(diagnostics) for s in d.status
+              if 'FTS law' in s.name and s.level == DiagnosticStatus.ERROR]
+    assert not errors, errors[:1]
+
+    def t_of(c):
+        return round(c.data[0], 6)
+    start.call_async(Trigger.Request())
+    wait_until(lambda: any(t_of(c) == 0.5 for c in list(certificates)), 30, 'the run to t_final')
+    count = len(certificates)
+    done = reset.call_async(Trigger.Request())
+    wait_until(lambda: done.done(), 10, 'the reset')
+    start.call_async(Trigger.Request())               # autostart false: ~/start again
+    wait_until(lambda: any(t_of(c) == 0.5 for c in list(certificates)[count:]), 30,
+               'the run flown again after ~/reset')
+    again = [t_of(c) for c in list(certificates)[count:]]
+    assert again[0] == 0.01 and len(again) == len(set(again)) == 50   # t_1 ... t_50, once each

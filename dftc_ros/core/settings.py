@@ -133,10 +133,20 @@ TrajectorySettings = _settings_class(
     'Settings of ``trajectory_publisher``: the fields of ``params.TRAJECTORY``, checked.',
     _check_frames)
 
+
+def _check_rotorpy_frames(settings) -> None:
+    _check_frames(settings)
+    if settings.body_frame == settings.world_frame:
+        raise InvalidParameterError(
+            f"parameter 'body_frame' = {settings.body_frame!r} is the world frame: rotorpy_plant "
+            'publishes the twist in the body frame (REP-105), and a reader would take it as a '
+            'world-frame twist')
+
+
 RotorpyPlantSettings = _settings_class(
     'RotorpyPlantSettings', 'rotorpy_plant', ROTORPY_PLANT,
     'Settings of ``rotorpy_plant``: the fields of ``params.ROTORPY_PLANT``, checked.',
-    _check_frames)
+    _check_rotorpy_frames)
 
 #: The settings class of each node, by executable name.
 NODE_SETTINGS = {cls.node: cls for cls in (PlantSettings, ControllerSettings,

@@ -99,9 +99,9 @@ class SampleClock:
     A controller's own sample times t_k = t_0 + k·Δt (ns), from the ticks of a timer.
 
     The first tick sets t_0. Each later tick is mapped to the nearest k; a tick that maps to
-    a k already sampled is ``None`` (a timer that fired twice); one more than ``max_jump``
-    samples before the last (the node clock jumped back: a simulator reset) or after it (a
-    jump forward) restarts the grid there, and says so with ``restarted``.
+    the k last sampled is ``None`` (a timer that fired twice); one before it (the node clock
+    went back: a simulator reset) or more than ``max_jump`` samples after it (a jump forward)
+    restarts the grid there, and says so with ``restarted``.
     """
 
     def __init__(self, dt_ns: int, max_jump: int):
@@ -115,10 +115,10 @@ class SampleClock:
         self.restarted = False
         if self.start is not None:
             k = round((now - self.start) / self.dt_ns)
-            if self.k is not None and not -self.max_jump <= k - self.k <= self.max_jump:
+            if self.k is not None and (k < self.k or k - self.k > self.max_jump):
                 self.restarted = True
                 self.start = None
-            elif self.k is not None and k <= self.k:
+            elif self.k is not None and k == self.k:
                 return None
         if self.start is None:
             self.start, k = now, 0

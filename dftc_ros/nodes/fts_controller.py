@@ -118,6 +118,7 @@ class FTSControllerNode(Node):
         self.timer_mode = self.settings.sampling == 'timer'
         self.clock = SampleClock(self.dt_ns, self.max_jump())
         self.latest = None            # (stamp ns, State) of the newest valid odometry
+        self.latest_clock = 0         # the node clock (ns) when it was taken
         self.force_in_effect = np.zeros(3)
         self.reused_ticks = 0         # ticks that found no odometry newer than the last tick
         self.used_stamp = None
@@ -133,6 +134,8 @@ class FTSControllerNode(Node):
         self.published = None         # (level, message) last on /diagnostics
         self.status_values = {}
         self.answered_ns = None       # t_k of the last answer, ns (odometry's or the tick's)
+        self.waiting_tick = None      # timer sampling: (k, t_k) of a tick not answered yet
+        self.latest_moved = None      # steady time the newest odometry's stamp last moved on
         self.change = None            # (settings, law) checked by on_set_parameters
         self.force_pub = self.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
         # the same command as the kinematic acceleration a = F/m + g, as autopilots take it
@@ -191,6 +194,8 @@ class FTSControllerNode(Node):
         self.track.add(points)
         if self.answered_ns is not None:  # forget what lies behind the loop
             self.track.forget_before(self.answered_ns)
+        if self.waiting_tick is not None:           # timer sampling: a tick waits for it
+            self.answer_tick()
         for k in sorted(self.pending):              # (always empty in timer sampling)
             preview = self.window(k)
             if preview is not None:
@@ -258,6 +263,8 @@ class FTSControllerNode(Node):
         """Timer sampling: keep the newest valid odometry; refuse the future and the past."""
         now = self.get_clock().now().nanoseconds
         tolerance = round(self.settings.odom_timeout * 1e9)
+        if self.latest is not None and now < self.latest_clock:
+            self.latest = None     # the node clock went back (a simulator reset): a new stream
         if stamp > now + tolerance:
             self.reject(f'rejected odometry: stamp {stamp * 1e-9:.6f} s is '
                         f'{(stamp - now) * 1e-9:.3f} s ahead of the node clock (odom_timeout '
@@ -280,7 +287,9 @@ class FTSControllerNode(Node):
             b, _ = self.law.model.predict(self.latest[1].position, self.latest[1].velocity,
                                           self.force_in_effect, (stamp - self.latest[0]) * 1e-9)
             self.prediction_error = float(norm(state.position - b))
-        self.latest = (stamp, state)
+        if self.latest is not None:
+            self.latest_moved = self.wall.now()      # the source's time moves on
+        self.latest, self.latest_clock = (stamp, state), now
         self.stream_alive()
 
     def on_tick(self):
@@ -291,23 +300,31 @@ class FTSControllerNode(Node):
         if tick is None:
             return
         k, t_k = tick
-        if self.clock.restarted:
+        self.take_queued_odometry()
+        if self.clock.restarted:                     # answered below, on the new grid
             self.monitor.restart()
             self.monitor.last_k = None
             self.answered_ns = None
-            self.latest = None
+            self.flown.clear()
+            if self.latest is not None and now < self.latest_clock:
+                self.latest = None                   # from before the jump
             self.report(WARN, f'the node clock jumped to {now * 1e-9:.6f} s (a simulator reset '
                               'or a clock jump): the recursion restarts here')
-            return
-        self.take_queued_odometry()
+        self.track.forget_before(t_k)                # no tick needs what lies before t_k
+        self.waiting_tick = (k, t_k)
+        self.answer_tick()
+
+    def answer_tick(self):
+        """Timer sampling: answer the waiting tick, if its odometry and reference are here."""
+        k, t_k = self.waiting_tick
         if self.latest is None:
             return                                   # nothing to answer from
         preview = self.track.window(t_k, self.dt_ns, self.law.preview_points)
         if preview is None:
             if self.waiting_since is None:
                 self.waiting_since, self.waiting_for = self.wall.now(), t_k
-            return
-        self.waiting_since = self.waiting_for = None  # this tick's reference is here
+            return                                   # answered when the reference comes
+        self.waiting_since = self.waiting_for = self.waiting_tick = None
         if self.in_failsafe and self.fault() is not None:
             return                                   # the failsafe's turn
         stamp, measured = self.latest
@@ -326,12 +343,15 @@ class FTSControllerNode(Node):
 
         A tick and an odometry sample that became ready together are run timers first by
         rclpy's executor; taking what is queued first makes a tick under /clock use the
-        odometry stamped at or before it that was sent before the clock moved, whatever
-        order the executor would have run them in (``rotorpy_plant``'s lockstep is
-        deterministic through this).
+        odometry that reached this node before the clock moved, whatever order the executor
+        would have run them in. ``rotorpy_plant`` in lockstep publishes the odometry of t_k
+        before /clock = t_k; DDS does not promise that two topics arrive in the order they
+        were sent, so its determinism rests on that order holding on one machine (it has in
+        every run here; a tick that found older odometry would answer from its prediction
+        and the ROS run would differ from the offline one: the parity tests would say so).
         """
         sub = self.odom_sub
-        while True:
+        for _ in range(qos.CONTROL.depth):          # what the queue can hold, at most
             with sub.handle:
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
             if taken is None:
@@ -518,6 +538,10 @@ class FTSControllerNode(Node):
         force = self.law.model.hover_force if hold else np.zeros(3)
         self.force_in_effect = force
         stamp = self.get_clock().now().nanoseconds
+        if self.timer_mode and self.clock.k is not None:
+            # at the last tick handled, never at a tick time the ticker has not seen: a
+            # lockstep plant takes the command stamped t_k as the answer to its tick
+            stamp = min(stamp, self.clock.start + self.clock.k * self.dt_ns)
         self.force_pub.publish(conversions.force_to_wrench(
             force, stamp, self.settings.world_frame, WrenchStamped()))
         self.accel_pub.publish(conversions.acceleration_setpoint(
@@ -531,10 +555,14 @@ class FTSControllerNode(Node):
         node_age = (now - node_time).nanoseconds * 1e-9
         steady_age = (steady - steady_time).nanoseconds * 1e-9
         timeout = self.settings.odom_timeout
-        if self.timer_mode and (steady - self.last_tick).nanoseconds * 1e-9 > timeout:
+        if (self.timer_mode and (steady - self.last_tick).nanoseconds * 1e-9 > timeout
+                and self.latest_moved is not None
+                and (steady - self.latest_moved).nanoseconds * 1e-9 <= timeout):
+            # (odometry that repeats one stamp while the clock stands still is a paused
+            # simulation, as a lockstep plant waiting for ~/start: no fault)
             return ('the sample clock does not tick: no timer tick for more than odom_timeout '
-                    f'{timeout:g} s on the steady clock while odometry comes (use_sim_time '
-                    'without /clock?)')
+                    f'{timeout:g} s on the steady clock while odometry comes with newer stamps '
+                    '(use_sim_time without /clock?)')
         if node_age > timeout or steady_age > timeout:
             clock = 'node' if node_age > timeout else 'steady'
             stopped = ('; the node clock has not moved since (use_sim_time without /clock?)'

@@ -144,7 +144,8 @@ class RotorpyPlantNode(SelfEnding, Node):
         self.last_odom_ns = None
         self.last_command = self.wall.now()
         self.waiting_since = self.wall.now()
-        self.started_at = None       # realtime: the node clock at t = 0 (ns)
+        self.started_at = None       # realtime: the node clock at t = 0 (ns), for stamps
+        self.started_steady = None   # realtime: the steady clock then (ns), for integrating
         self.stale = False
         self.saturated = 0.0
         self.controllers = 0
@@ -172,6 +173,7 @@ class RotorpyPlantNode(SelfEnding, Node):
             self.advance_to_next_tick()   # [0, t_1) at hover: no tick at t_0
         else:
             self.started_at = self.get_clock().now().nanoseconds
+            self.started_steady = self.wall.now().nanoseconds
             self.publish_state(force=True)
 
     def on_start(self, request, response):
@@ -340,11 +342,14 @@ class RotorpyPlantNode(SelfEnding, Node):
             if self.settings.stale_command == 'hover':
                 self.command = np.zeros(3)
         step_ns = dt_nanoseconds(self.settings.step)
-        due = self.get_clock().now().nanoseconds - self.started_at
+        # integrate to the steady clock (a step of the system clock neither freezes nor
+        # rushes the vehicle); the stamps are the node clock's at t = 0 plus the plant's time
+        due = self.wall.now().nanoseconds - self.started_steady
         behind = due - self.ns
         if behind > MAX_CATCH_UP * 1e9:      # the machine stalled: do not fly it all at once
             self.get_logger().warn(f'{behind * 1e-9:.2f} s behind the wall clock: skipping '
                                    'ahead', throttle_duration_sec=5.0)
+            self.started_steady += behind - step_ns
             self.started_at += behind - step_ns
             behind = step_ns
         steps = behind // step_ns

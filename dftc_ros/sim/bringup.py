@@ -98,6 +98,18 @@ def check_overrides(sets: list[str], ros_args: list[str]) -> None:
             raise UsageError(f'--set {item!r}: expected NODE:NAME:=VALUE')
 
 
+def model_overrides(sets: list[str]) -> dict:
+    """Return the controller's ``mass`` and ``gravity`` among --set items, as YAML reads them."""
+    import yaml
+    found = {}
+    for item in sets:
+        node, _, assignment = item.partition(':')
+        name, _, value = assignment.partition(':=')
+        if node == 'fts_controller' and name in ('mass', 'gravity'):
+            found[name] = yaml.safe_load(value)
+    return found
+
+
 def namespace_of(name: str) -> str:
     """'/uav1' for 'uav1' or '/uav1'; '' for none; a UsageError for what ROS refuses."""
     name = '/' + name.strip('/') if name.strip('/') else ''
@@ -195,7 +207,11 @@ def main(argv=None) -> int:
         params_file = resolve_params_file(args.params_file or (
             'rotorpy_helix.yaml' if rotorpy else 'enu_helix.yaml')).resolve()
         nodes = args.nodes or list(run_nodes('rotorpy_plant' if rotorpy else 'lgvi_plant'))
-        load_params(params_file)             # the nodes would refuse it: say so now
+        params = load_params(params_file)    # the nodes would refuse it: say so now
+        if rotorpy:                          # the controller's model must be the vehicle
+            from dftc_ros.sim.quadrotor import check_vehicle
+            check_vehicle(params['rotorpy_plant'], params['fts_controller'].changed(
+                model_overrides(args.set), running=False))
         if args.restarts < 0 or args.domain is not None and not 0 <= args.domain <= 232:
             raise UsageError('--restarts must be >= 0 and --domain in 0 ... 232')
     except (UsageError, DftcError) as error:

@@ -192,7 +192,7 @@ def parser() -> argparse.ArgumentParser:
                          "(rotorpy's quadrotor, rotorpy_plant in lockstep)")
     ap.add_argument('--scheme', choices=SCHEMES, help='override fts_controller.scheme')
     ap.add_argument('--dt', type=float, help='override dt (s) of all three nodes')
-    ap.add_argument('--t-final', type=float, help='override lgvi_plant.t_final (s)')
+    ap.add_argument('--t-final', type=float, help="override the plant's t_final (s)")
     ap.add_argument('--out', default='results', metavar='DIR', help='output folder')
     ap.add_argument('--timeout', type=float, default=120.0,
                     help='wall-clock limit of one ROS run, s (default 120)')
@@ -242,6 +242,9 @@ def main(argv=None) -> int:
                 sweep(args, out)
                 _say(args, f'wrote {out / "dv_max_vs_dt.png"}')
         elif args.sweep:
+            if args.plant != 'lgvi':
+                raise UsageError("--sweep is the paper's point mass (the LGVI plant); for "
+                                 'rotorpy, python -m dftc_ros.sim.compare sweeps Δt')
             sweep(args, out)
             _say(args, f'wrote {out / "dv_max_vs_dt.png"}')
         else:

@@ -235,6 +235,7 @@ def ros_case(out: Path, doc: Path, command: str) -> dict:
     after = ros.t >= 5.0 - 1e-9
     result = {
         'command': command, 'samples': int(ros.t.size), 'wall_time_s': round(wall, 1),
+        't_final': float(ros.t_final),
         'max_position_difference_m': float(np.max(np.abs(ros.position - offline.position))),
         'max_velocity_difference_m_s': float(np.max(np.abs(ros.velocity - offline.velocity))),
         'max_force_difference_N': float(np.max(np.abs(ros.force - offline.force))),
@@ -276,13 +277,14 @@ with the same loop offline (`quadrotor.rotorpy_run`), k = 1 ... {r['samples']}:
 | RMS ‖b̃‖ over t ≥ 5 s | {r['rms_error_m'] * 1e3:.2f} mm \
 (offline {r['offline_rms_error_m'] * 1e3:.2f} mm) |
 | ΔV_max, max ‖F‖ | {r['dv_max']:.3g}, {r['max_thrust_N']:.2f} N |
-| wall time | {r['wall_time_s']:g} s for 10 s |
+| wall time | {r['wall_time_s']:g} s for {r['t_final']:g} s |
 
 The differences are the rounding of the body-frame twist (R(q)ᵀv out, R(q) back in): the
 controller's prediction of the odometry to its tick is exact here (the odometry is stamped at
 the tick, τ = 0), and the tick reads the odometry sent before /clock moved
-(`fts_controller.take_queued_odometry`). test/test_rotorpy_ros.py holds this to 1e-9 m on a
-3 s run."""
+(`fts_controller.take_queued_odometry`; DDS does not promise the order of two topics, so
+this rests on their arriving in the order sent, as in every run here).
+test/test_rotorpy_ros.py holds this to 1e-9 m on a 3 s run."""
 
 
 def _dryden() -> str:

@@ -361,8 +361,9 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
               + (f', namespace {ns}' if ns else ''), file=sys.stderr, flush=True)
     processes = []
     loop_topics = [t.name for t in recorded_topics(ns)[:5]]
-    # rotorpy_plant's controller answers nothing before ~/start (no tick at t_0): what
-    # it publishes must be matched instead of heard
+    # with rotorpy_plant the controller answers nothing before ~/start (its timer ticks
+    # on the plant's /clock, which stays at 0, so there is no t_0 to answer): what it
+    # publishes must be matched instead of heard
     answers = [f'{ns}/force_setpoint', f'{ns}/certificate', f'{ns}/accel_setpoint']
     heard_first = [t for t in loop_topics if not rotorpy or t not in answers]
     handled = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)

@@ -142,11 +142,13 @@ class WindSeries:
     stretches and whatever else uses numpy's generator meanwhile.
     """
 
-    STRETCH = 5000  # samples drawn at a time (10 s)
+    STRETCH = 500   # samples drawn at a time (1 s)
+    KEEP = 2500     # samples kept behind the last one asked for by :meth:`at` (5 s)
 
     def __init__(self, wind: Wind):
         self.wind = wind
         self.values = np.zeros((0, 3))
+        self.offset = 0  # index of values[0]: what lies far behind is dropped
         if wind.kind == 'dryden':
             saved = np.random.get_state()
             np.random.seed(wind.seed)
@@ -159,8 +161,15 @@ class WindSeries:
 
     def upto(self, n: int) -> np.ndarray:
         """Return the first ``n`` samples, shape (n, 3), drawing those not drawn yet."""
-        while len(self.values) < n:
-            count = max(n - len(self.values), self.STRETCH)
+        if self.offset:
+            raise ValueError('upto() after at() dropped the start of the series')
+        self.extend(n)
+        return self.values[:n]
+
+    def extend(self, n: int) -> None:
+        """Draw the samples up to index n (exclusive) not drawn yet."""
+        while self.offset + len(self.values) < n:
+            count = max(n - self.offset - len(self.values), self.STRETCH)
             if self.wind.kind != 'dryden':
                 more = np.tile(self.constant, (count, 1))
             else:
@@ -173,12 +182,24 @@ class WindSeries:
                 finally:
                     np.random.set_state(saved)
             self.values = np.concatenate((self.values, more))
-        return self.values[:n]
 
     def at(self, t: float) -> np.ndarray:
-        """Return the wind velocity at t, m/s (held over each ``WIND_STEP``)."""
+        """
+        Return the wind velocity at t, m/s (held over each ``WIND_STEP``).
+
+        A constant wind is not stored; of a Dryden series, what lies more than ``KEEP``
+        samples behind t is dropped, so a run without an end keeps its memory flat.
+        """
+        if self.wind.kind != 'dryden':
+            return self.constant
         j = int(t / WIND_STEP + 1e-9)
-        return self.upto(j + 1)[j]
+        if j < self.offset:
+            raise ValueError(f'the wind at t = {t:g} s was dropped (the series went on)')
+        self.extend(j + 1)
+        if j - self.offset > 2 * self.KEEP:
+            drop = j - self.offset - self.KEEP
+            self.values, self.offset = self.values[drop:].copy(), self.offset + drop
+        return self.values[j - self.offset]
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,7 +290,8 @@ class Quadrotor:
         self.max_thrust = n * k_eta * self.params['rotor_speed_max'] ** 2
         hover_speed = math.sqrt(self.mass * -GRAVITY[2] / (n * k_eta))
         self._wind = WindSeries(wind or Wind())
-        self._wind.upto(int(math.ceil((duration + step) / WIND_STEP)) + 2)
+        if self._wind.wind.kind == 'dryden':  # drawn up front: the same gust for every run
+            self._wind.extend(int(math.ceil((duration + step) / WIND_STEP)) + 2)
         self._model = Multirotor(self.params, control_abstraction='cmd_acc', aero=aero)
         self._state = {'x': np.array(initial_position, dtype=float),
                        'v': np.array(initial_velocity, dtype=float),
@@ -742,21 +764,39 @@ def rotorpy_scenario(params: dict) -> tuple:
     plant, controller = params['rotorpy_plant'], params['fts_controller']
     trajectory = params['trajectory_publisher']
     Scenario(plant, controller, trajectory)          # one dt, at least one step
-    mass = float(VEHICLES[plant.vehicle]['mass'])
     if controller.sampling != 'timer':
         raise InvalidParameterError('fts_controller.sampling must be timer with rotorpy_plant: '
                                     'its odometry comes at its own rate, off the grid')
+    check_vehicle(plant, controller)
+    if not plant.dt < controller.odom_timeout:
+        raise InvalidParameterError(
+            f'dt = {plant.dt:g} s must be below fts_controller.odom_timeout = '
+            f'{controller.odom_timeout:g} s: in lockstep the odometry of t_k is up to dt ahead '
+            "of the controller's clock")
+    wind = Wind(plant.wind, plant.wind_velocity, plant.wind_sigma, plant.wind_altitude,
+                plant.wind_seed)
+    case = Case('rotorpy', trajectory_from(trajectory), plant.t_final, plant.initial_position,
+                wind, None, plant.initial_velocity, plant.aero)
+    return plant, controller, case
+
+
+def check_vehicle(plant, controller) -> None:
+    """
+    Refuse a controller whose model is not the vehicle of ``rotorpy_plant`` settings.
+
+    Raises
+    ------
+    InvalidParameterError
+        If ``fts_controller.mass`` is not the vehicle's or its gravity not rotorpy's.
+
+    """
+    mass = float(VEHICLES[plant.vehicle]['mass'])
     if controller.mass != mass:
         raise InvalidParameterError(f'fts_controller.mass = {controller.mass:g} kg is not the '
                                     f"{plant.vehicle}'s {mass:g} kg")
     if tuple(controller.gravity) != tuple(GRAVITY.tolist()):
         raise InvalidParameterError(f'fts_controller.gravity = {list(controller.gravity)} is '
                                     f"not rotorpy's {GRAVITY.tolist()}")
-    wind = Wind(plant.wind, plant.wind_velocity, plant.wind_sigma, plant.wind_altitude,
-                plant.wind_seed)
-    case = Case('rotorpy', trajectory_from(trajectory), plant.t_final, plant.initial_position,
-                wind, None, plant.initial_velocity, plant.aero)
-    return plant, controller, case
 
 
 def rotorpy_run(params: dict):
