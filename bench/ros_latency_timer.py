@@ -44,9 +44,9 @@ new window, re-sorting all 10 000 on each, and the run ended in the 'no referenc
 failsafe) and the /diagnostics rate limit (each tick gap flipped the status between a gap's
 WARN and OK, each flip published at once), three runs on 2026-12-15 (other processes busy
 0.4-0.95 cores) gave a p99 of 0.44-2.5 ms with 35-63 % of the ticks answered. After both,
-two runs on the same day, the machine otherwise idle: p50/p99 241/432 and 198/428 µs
-(odometry mode 203/411, 208/372 µs), 81 % of the ticks answered at 101-102 % of a core:
-the target is met, but a
+three runs on the same day, the machine otherwise idle: p50/p99 241/432, 198/428 and (after
+the review fixes of the same day) 225/409 µs (odometry mode 203/411, 208/372, 219/371 µs),
+81-85 % of the ticks answered at 101-102 % of a core: the target is met, but a
 1 kHz timer beside 1 kHz odometry saturates the controller's core, and rclpy's timer skips
 the periods it missed. cProfile (6 s, before the fixes): half of the controller's time is
 rclpy's executor rebuilding its wait set (``_wait_for_ready_callbacks``), woken twice per
