@@ -166,11 +166,46 @@ def run(quick: bool = False) -> list[Figure]:
     return figures
 
 
-def _number(text):
+def _number(text, missing=''):
+    """Return a /diagnostics value as a float, ``missing`` if it is absent or not a number."""
     try:
         return float(text)
     except (TypeError, ValueError):
-        return ''
+        return missing
+
+
+def window_starts(total: int) -> list[int]:
+    """
+    Return the samples at which trajectory_publisher sends a window, over ``total`` samples.
+
+    Its rule: a new window from t_{k+1} once less than half of the last one lies ahead, so
+    one message per n/2 samples (n = ``PREVIEW_POINTS``).
+    """
+    starts, end = [0], PREVIEW_POINTS
+    for k in range(total):
+        if end - (k + 1) < max(3, PREVIEW_POINTS // 2):
+            starts.append(k + 1)
+            end = k + 1 + PREVIEW_POINTS
+    return starts
+
+
+def take_in_batches(executor, state: dict, sent_all, drain_s: float) -> None:
+    """
+    Take the answers in batches until ``drain_s`` after the last send (``sent_all`` set).
+
+    Their times are the DDS reception stamps, so the probe need not wake for each one, and
+    stays light next to the controller; the subscription callbacks count ``state['taken']``.
+    """
+    drain_until = None
+    while drain_until is None or time.monotonic() < drain_until:
+        time.sleep(DRAIN_PERIOD)
+        idle = 0
+        while idle < 2:  # a spin_once(0) that ends a wait's batch takes nothing: two in a
+            before = state['taken']  # row that take nothing mean none is waiting
+            executor.spin_once(timeout_sec=0)
+            idle = idle + 1 if state['taken'] == before else 0
+        if drain_until is None and sent_all.is_set():
+            drain_until = time.monotonic() + drain_s
 
 
 # -- the probe ------------------------------------------------------------------------------
@@ -215,13 +250,7 @@ def probe_main(args) -> int:
     odoms = [serialize_message(conversions.state_to_odometry(
         State(loop.position[k], loop.velocity[k]), k * dt_ns, frame,
         'base_link')) for k in range(total)]
-    # trajectory_publisher's rule: a new window from t_{k+1} once less than half of the last
-    # one lies ahead, so one message per n/2 samples
-    starts, end = [0], PREVIEW_POINTS
-    for k in range(total):
-        if end - (k + 1) < max(3, PREVIEW_POINTS // 2):
-            starts.append(k + 1)
-            end = k + 1 + PREVIEW_POINTS
+    starts = window_starts(total)
     references = {k: serialize_message(conversions.preview_to_trajectory(
         trajectory.preview(k, dt, PREVIEW_POINTS), k * dt_ns, dt_ns, frame))
         for k in starts}
@@ -302,18 +331,7 @@ def probe_main(args) -> int:
         if controller:
             reference_pub.publish(references[0])
         sender.start()
-        # Take the answers in batches: their times are the DDS reception stamps, so the
-        # probe need not wake for each one, and stays light next to the controller.
-        drain_until = None
-        while drain_until is None or time.monotonic() < drain_until:
-            time.sleep(DRAIN_PERIOD)
-            idle = 0
-            while idle < 2:  # a spin_once(0) that ends a wait's batch takes nothing: two in a
-                before = state['taken']  # row that take nothing mean none is waiting
-                executor.spin_once(timeout_sec=0)
-                idle = idle + 1 if state['taken'] == before else 0
-            if drain_until is None and sent_all.is_set():
-                drain_until = time.monotonic() + DRAIN_S
+        take_in_batches(executor, state, sent_all, DRAIN_S)
         sender.join()
     finally:
         node.destroy_node()

@@ -81,7 +81,15 @@ from ros_common import (
     shm_transport,
 )
 import ros_latency
-from ros_latency import closed_loop, PREVIEW_POINTS, stats, WARMUP_S
+from ros_latency import (
+    _number,
+    closed_loop,
+    PREVIEW_POINTS,
+    stats,
+    take_in_batches,
+    WARMUP_S,
+    window_starts,
+)
 
 NAME = 'ros_latency_timer'
 TITLE = ('Controller processing, timer mode: fts_controller sampling on its own 1 kHz wall '
@@ -89,7 +97,6 @@ TITLE = ('Controller processing, timer mode: fts_controller sampling on its own 
 COMMAND = 'bash .ci/dev bench --only ros_latency_timer'
 SCRIPT = Path(__file__).resolve()
 DRAIN_S = 0.3      # s after the last odometry, before the probe stops listening
-DRAIN_PERIOD = 0.01  # s between the probe's batches of taking answers
 START_DELAY = 4.0  # s from choosing the wall-clock start to the first odometry (serializing)
 MATCH_TIMEOUT = 30.0
 REPEATS = 3        # timer and odometry runs, alternated; medians
@@ -125,7 +132,7 @@ def run(quick: bool = False) -> list[Figure]:
         return float(np.median(values)) if values else float('nan')
 
     def node_figure(run, key):
-        return _number(run['diagnostics'].get(key))
+        return _number(run['diagnostics'].get(key), float('nan'))
 
     processing = {q: [node_figure(r, f'processing_p{q}_us') for r in timer] for q in (50, 99)}
     base = {q: [node_figure(r, f'processing_p{q}_us') for r in odometry] for q in (50, 99)}
@@ -188,13 +195,6 @@ def run(quick: bool = False) -> list[Figure]:
     ]
 
 
-def _number(text):
-    try:
-        return float(text)
-    except (TypeError, ValueError):
-        return float('nan')
-
-
 # -- the probe ------------------------------------------------------------------------------
 def probe_main(args) -> int:
     from dftc_ros.core.model import State
@@ -215,12 +215,7 @@ def probe_main(args) -> int:
     total = warmup + int(round(args.seconds * args.rate))
     loop, trajectory, frame = closed_loop(dt, total + 1)
     states = [State(loop.position[k], loop.velocity[k]) for k in range(total)]
-    starts, end = [0], PREVIEW_POINTS    # trajectory_publisher's rule (bench/ros_latency.py)
-    for k in range(total):
-        if end - (k + 1) < max(3, PREVIEW_POINTS // 2):
-            starts.append(k + 1)
-            end = k + 1 + PREVIEW_POINTS
-    previews = {k: trajectory.preview(k, dt, PREVIEW_POINTS) for k in starts}
+    previews = {k: trajectory.preview(k, dt, PREVIEW_POINTS) for k in window_starts(total)}
     del loop
 
     rclpy.init()
@@ -291,16 +286,7 @@ def probe_main(args) -> int:
 
         sender = threading.Thread(target=send, daemon=True)
         sender.start()
-        drain_until = None
-        while drain_until is None or time.monotonic() < drain_until:
-            time.sleep(DRAIN_PERIOD)
-            idle = 0
-            while idle < 2:  # two spin_once(0) in a row that take nothing: none is waiting
-                before = state['taken']
-                executor.spin_once(timeout_sec=0)
-                idle = idle + 1 if state['taken'] == before else 0
-            if drain_until is None and sent_all.is_set():
-                drain_until = time.monotonic() + DRAIN_S
+        take_in_batches(executor, state, sent_all, DRAIN_S)
         sender.join()
     finally:
         node.destroy_node()
