@@ -62,8 +62,13 @@ def test_a_mocap_like_source_is_flown_with_the_defaults(tmp_path, fault_matrix):
                      f'error {result["hover_error_m"] * 1e3:.2f} mm after 6 s')
 
 
-def test_timer_sampling_follows_a_simulated_clock_through_a_reset(launch, probe, fault_matrix):
-    ns = '/timer'
+def simulated_clock_controller(launch, probe, ns: str):
+    """
+    Start fts_controller on timer sampling under a /clock the test publishes, in ``ns``.
+
+    Returns the test's publishers of /clock, odom and reference, and the lists that fill
+    with the controller's forces, certificates and /diagnostics, once all are matched.
+    """
     launch('fts_controller', '-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock',
            '-p', 'sampling:=timer', '-p', 'use_sim_time:=true')
     node = probe.node
@@ -71,10 +76,17 @@ def test_timer_sampling_follows_a_simulated_clock_through_a_reset(launch, probe,
     odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
     ref_pub = node.create_publisher(MultiDOFJointTrajectory, f'{ns}/reference', qos.CONTROL)
     force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    cert_sub, certificates = probe.collect(Float64MultiArray, f'{ns}/certificate')
     diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
     wait_until(lambda: odom_pub.get_subscription_count() and clock_pub.get_subscription_count()
                and ref_pub.get_subscription_count(), 20, 'the controller to match')
-    probe.matched(force_sub, diag_sub)
+    probe.matched(force_sub, cert_sub, diag_sub)
+    return clock_pub, odom_pub, ref_pub, forces, certificates, diags
+
+
+def test_timer_sampling_follows_a_simulated_clock_through_a_reset(launch, probe, fault_matrix):
+    ns = '/timer'
+    clock_pub, odom_pub, ref_pub, forces, _, diags = simulated_clock_controller(launch, probe, ns)
     hover = Hover((0.0, 0.0, 1.0))
     state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
 
@@ -264,18 +276,8 @@ def test_timer_sampling_forgets_the_reference_behind_its_ticks(launch, probe):
     # controller must forget the points behind its last answer (it forgot by its own tick
     # count k·Δt, never anything, and once full it dropped every new window: 'no reference')
     ns = '/long'
-    launch('fts_controller', '-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock',
-           '-p', 'sampling:=timer', '-p', 'use_sim_time:=true')
-    node = probe.node
-    clock_pub = node.create_publisher(Clock, f'{ns}/clock', qos.CLOCK)
-    odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
-    ref_pub = node.create_publisher(MultiDOFJointTrajectory, f'{ns}/reference', qos.CONTROL)
-    force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
-    cert_sub, certificates = probe.collect(Float64MultiArray, f'{ns}/certificate')
-    diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
-    wait_until(lambda: odom_pub.get_subscription_count() and clock_pub.get_subscription_count()
-               and ref_pub.get_subscription_count(), 20, 'the controller to match')
-    probe.matched(force_sub, cert_sub, diag_sub)
+    clock_pub, odom_pub, ref_pub, forces, certificates, diags = simulated_clock_controller(
+        launch, probe, ns)
     hover = Hover((0.0, 0.0, 1.0))
     state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
     step = 500_000_000                         # the simulated clock moves 0.5 s at a time
@@ -299,3 +301,35 @@ def test_timer_sampling_forgets_the_reference_behind_its_ticks(launch, probe):
     hover_force = (0.0, 0.0, 4.0 * 9.81)
     last = [f for f in list(forces) if cv.from_time(f.header.stamp) >= late]
     assert last and all(abs(f.wrench.force.z - hover_force[2]) < 1e-6 for f in last)
+
+
+def test_a_best_effort_odometry_source_is_named_or_heard(launch, probe):
+    # many bridges publish odometry best effort (sensor-data QoS): a reliable subscription
+    # never matches it. The controller must say so on /diagnostics, with the way out, and
+    # with odom_reliability:=best_effort it must fly it
+    from rclpy.qos import qos_profile_sensor_data
+    launch('fts_controller', '-r', '__ns:=/be_reliable', '-p', 'sampling:=timer')
+    launch('fts_controller', '-r', '__ns:=/be_best', '-p', 'sampling:=timer',
+           '-p', 'odom_reliability:=best_effort')
+    launch('trajectory_publisher', '-r', '__ns:=/be_best', '-p', 'type:=hover',
+           '-p', 'centre:=[0.0,0.0,1.0]')
+    node = probe.node
+    pubs = [node.create_publisher(Odometry, f'/{ns}/odom', qos_profile_sensor_data)
+            for ns in ('be_reliable', 'be_best')]
+    cert_sub, certificates = probe.collect(Float64MultiArray, '/be_best/certificate')
+    diag_sub, diags = probe.collect(DiagnosticArray, '/diagnostics')
+    probe.matched(cert_sub, diag_sub)
+    state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+
+    def said():
+        return [s for a in list(diags) for s in a.status if '/be_reliable' in s.name
+                and s.level == DiagnosticStatus.ERROR and 'odom_reliability:=best_effort'
+                in s.message]
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and not (said() and len(certificates) > 50):
+        for pub in pubs:
+            pub.publish(cv.state_to_odometry(state, time.time_ns(), 'odom', 'base_link'))
+        time.sleep(0.01)
+    assert said(), 'no /diagnostics ERROR naming the incompatible QoS'
+    assert 'RELIABILITY' in said()[0].message
+    assert len(certificates) > 50                 # the best-effort subscription flies it

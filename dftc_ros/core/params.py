@@ -305,6 +305,11 @@ CONTROLLER = _table(
               'is kept and the rest shrunk; a force with no part against gravity becomes 0',
               0.0, 90.0, open_max=True),
     ParamSpec('world_frame', STRING, 'odom', '', 'frame the odometry pose must be given in'),
+    ParamSpec('odom_reliability', STRING, 'reliable', '', 'QoS reliability of the odom '
+              'subscription: reliable (the bundled plants; a lockstep loop needs every sample) '
+              'or best_effort, which also matches a best-effort publisher (sensor-data QoS, '
+              'as many motion-capture and autopilot bridges publish odometry)',
+              choices=('reliable', 'best_effort'), read_only=True),
     ParamSpec('odom_timeout', DOUBLE, 0.5, 's', 'time without valid odometry, on the node clock '
               '(sim time with use_sim_time) or on the steady clock, after which the controller '
               'enters its failsafe',

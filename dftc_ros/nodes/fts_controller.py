@@ -78,6 +78,7 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import qos_policy_name_from_kind
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -161,8 +162,9 @@ class FTSControllerNode(Node):
         # would not match. A lost publisher is seen through liveliness, stale data by the
         # odom_timeout watchdog below.
         self.odom_sub = self.create_subscription(
-            Odometry, 'odom', self.on_odometry, qos.CONTROL, raw=True,
-            event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
+            Odometry, 'odom', self.on_odometry, qos.odometry(self.settings.odom_reliability),
+            raw=True, event_callbacks=SubscriptionEventCallbacks(
+                liveliness=self.on_liveliness, incompatible_qos=self.on_incompatible_odometry))
         self.watchdog = self.create_timer(self.watch_period(), self.on_watchdog,
                                           clock=self.wall)
         if self.timer_mode:           # on the node clock: /clock under use_sim_time
@@ -263,8 +265,7 @@ class FTSControllerNode(Node):
         """Timer sampling: keep the newest valid odometry; refuse the future and the past."""
         now = self.get_clock().now().nanoseconds
         tolerance = round(self.settings.odom_timeout * 1e9)
-        if self.latest is not None and now < self.latest_clock:
-            self.latest = None     # the node clock went back (a simulator reset): a new stream
+        self.forget_odometry_before_a_jump(now)
         if stamp > now + tolerance:
             self.reject(f'rejected odometry: stamp {stamp * 1e-9:.6f} s is '
                         f'{(stamp - now) * 1e-9:.3f} s ahead of the node clock (odom_timeout '
@@ -306,13 +307,17 @@ class FTSControllerNode(Node):
             self.monitor.last_k = None
             self.answered_ns = None
             self.flown.clear()
-            if self.latest is not None and now < self.latest_clock:
-                self.latest = None                   # from before the jump
+            self.forget_odometry_before_a_jump(now)
             self.report(WARN, f'the node clock jumped to {now * 1e-9:.6f} s (a simulator reset '
                               'or a clock jump): the recursion restarts here')
         self.track.forget_before(t_k)                # no tick needs what lies before t_k
         self.waiting_tick = (k, t_k)
         self.answer_tick()
+
+    def forget_odometry_before_a_jump(self, now: int):
+        """Drop the newest odometry if the node clock went back since (a simulator reset)."""
+        if self.latest is not None and now < self.latest_clock:
+            self.latest = None
 
     def answer_tick(self):
         """Timer sampling: answer the waiting tick, if its odometry and reference are here."""
@@ -397,6 +402,16 @@ class FTSControllerNode(Node):
                                          f'(m‖a_d − g‖ at t = {times[worst] * 1e-9:.3f} s), '
                                          f'above the thrust limit {limit:.1f} N: it cannot be '
                                          'followed')
+
+    def on_incompatible_odometry(self, event):
+        """Say on /diagnostics that an odometry publisher cannot reach the controller, and why."""
+        policy = qos_policy_name_from_kind(event.last_policy_kind)
+        hint = (': a best-effort source (sensor-data QoS) needs -p odom_reliability:=best_effort'
+                if policy == 'RELIABILITY' and self.settings.odom_reliability == 'reliable'
+                else '')
+        self.report(ERROR, f'an odometry publisher on {self.odom_sub.topic_name} offers a QoS '
+                           f'incompatible with the controller ({policy}): none of its messages '
+                           f'reach it{hint}')
 
     def on_liveliness(self, event):
         if event.alive_count == 0 and self.last_valid_odom is not None:
@@ -518,8 +533,8 @@ class FTSControllerNode(Node):
         (steady) for its points. The first look that finds a fault only marks it: the second,
         odom_timeout/10 later, acts (a stalled machine reads its queued odometry in between).
         """
-        if self.status != self.published:
-            self.publish_status()        # a change held back by the rate limit
+        self.publish_status()            # a change held back by the rate limit, or the
+        #                                  once-a-period report of an idle controller
         if self.last_valid_odom is None:
             return
         reason = self.fault()

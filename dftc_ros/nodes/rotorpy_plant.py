@@ -157,7 +157,6 @@ class RotorpyPlantNode(SelfEnding, Node):
             self.phase = RUNNING
         self.timer.reset()
         if self.phase == RUNNING:
-            self.heartbeat.cancel()
             self.start_running()
         else:
             self.heartbeat.reset()
@@ -169,12 +168,12 @@ class RotorpyPlantNode(SelfEnding, Node):
         self.heartbeat.cancel()
         self.waiting_since = self.last_command = self.wall.now()
         if self.lockstep:
-            self.publish_state(force=True)
+            self.publish_state()
             self.advance_to_next_tick()   # [0, t_1) at hover: no tick at t_0
         else:
             self.started_at = self.get_clock().now().nanoseconds
             self.started_steady = self.wall.now().nanoseconds
-            self.publish_state(force=True)
+            self.publish_state()
 
     def on_start(self, request, response):
         response.success = self.phase == WAITING_FOR_START
@@ -212,7 +211,7 @@ class RotorpyPlantNode(SelfEnding, Node):
             return self.get_clock().now().nanoseconds
         return self.started_at + ns
 
-    def publish_state(self, force: bool = False):
+    def publish_state(self):
         """Publish the odometry of the plant's time (and /clock in lockstep)."""
         s = self.quad.state
         self.odom_pub.publish(conversions.pose_twist_to_odometry(

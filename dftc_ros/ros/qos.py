@@ -26,6 +26,16 @@ CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
 
+
+def odometry(reliability: str) -> QoSProfile:
+    """Return the controller's odom subscription profile: CONTROL, or it best effort."""
+    if reliability == 'reliable':
+        return CONTROL
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=CONTROL.depth,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 #: /clock as published by the plant; reliable, so it also serves best-effort subscribers.
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                    reliability=ReliabilityPolicy.RELIABLE)
