@@ -52,6 +52,7 @@ setup(
             'dftc_sim = dftc_ros.sim.cli:main',
             'dftc_monte_carlo = dftc_ros.sim.monte_carlo:main',
             'dftc_bringup = dftc_ros.sim.bringup:main',
+            'dftc_campaign = dftc_ros.sim.campaign:main',
         ],
     },
 )
