@@ -379,7 +379,9 @@ def run_campaign(campaign: Campaign, out, client, progress=None) -> dict:
     futures = {client.submit(fly_flight, campaign.plant, flight.params, key=f'flight-{flight.key}',
                              retries=RETRIES): flight for flight in missing}
     failed = sum(1 for f in campaign.flights if done.get(f.key, {}).get('failed'))
-    with open(out / JOURNAL, 'a', encoding='utf-8') as journal:
+    with open(out / JOURNAL, 'a+', encoding='utf-8') as journal:
+        if journal.tell() and not _ends_a_line(out / JOURNAL):
+            journal.write('\n')  # after the torn line of a client killed while writing it
         for count, future in enumerate(as_completed(futures), 1):
             try:
                 outcome = future.result()
@@ -400,6 +402,12 @@ def run_campaign(campaign: Campaign, out, client, progress=None) -> dict:
              'wall_seconds': round(time.monotonic() - start, 3)}
     _write_about(campaign, out, {'status': 'done'} | stats | {'cluster': cluster_of(client)})
     return stats
+
+
+def _ends_a_line(path: Path) -> bool:
+    with open(path, 'rb') as stream:
+        stream.seek(-1, os.SEEK_END)
+        return stream.read(1) == b'\n'
 
 
 def write_results(campaign: Campaign, done: dict, path: Path) -> None:
