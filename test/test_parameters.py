@@ -76,7 +76,7 @@ def test_no_ros_args_gives_nothing():
 
 
 @pytest.mark.parametrize('text, message', [
-    (None, 'cannot be read: No such file'),
+    (None, "cannot be read: 'p.yaml' does not exist"),
     ('a: [1\n', 'not valid YAML'),
     ('- 1\n', 'expected "node_name: ros__parameters'),
     ('/**:\n  ros__parameters:\n    gravity: [0, 0, 9.81]\n', 'mixes types'),

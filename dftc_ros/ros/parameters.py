@@ -23,19 +23,14 @@ result in its post-set callback; :func:`as_declared_types` (a pre-set callback) 
 integer stand for a double, as ``ros2 param set /fts_controller beta 1`` sends it.
 
 Start-up keys are read from the node's own command line by :func:`startup_values`, not from
-rclpy's private state. Which sections of a ``--params-file`` apply to a node named ``name`` in
-namespace ``ns``:
-
-- ``/**`` or ``**``: every node (a *wildcard* section);
-- ``name``, ``/**/name``, ``<ns>/name`` (``/name`` in the root namespace): this node (its
-  *own* section), as are ``-p key:=value`` and ``-p name:key:=value``.
-
-Nested ``ns: name: ros__parameters`` forms are read as rcl reads them (``ns/name``); sections
-for other nodes, or with other wildcards (``/uav*/name``), are not read here (rclpy still
-applies what they hold). In its own section or ``-p`` a key its table does not
-know stops the node, naming the closest known key; in a wildcard section it is left to ROS,
-which accepts such keys (``robot_name``, ``qos_overrides.*``), with a warning when it looks
-like a typo of a parameter of ours (``core.params.wildcard_typo``).
+rclpy's private state, with the reader of ``dftc_ros.config`` (rcl's rules): the sections of
+a ``--params-file`` that rcl gives a node (``config.applies``: its name, ``uav1:
+fts_controller:`` nesting, ``*`` and ``/**``) are its *own* sections, as are ``-p key:=value``
+and ``-p name:key:=value``, unless they name no node (``/**``, ``/uav1/*``: *shared*
+sections). In its own section or ``-p`` a key its table does not know stops the node, naming
+the closest known key; in a shared section it is left to ROS, which accepts such keys
+(``robot_name``, ``qos_overrides.*``), with a warning when it looks like a typo of a
+parameter of ours (``core.params.wildcard_typo``).
 """
 
 from __future__ import annotations
@@ -43,6 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 
+from dftc_ros.config import applies, is_wildcard, parse_value, read_sections
 from dftc_ros.core.errors import DftcError, InvalidParameterError
 from dftc_ros.core.params import (
     BOOL,
@@ -64,14 +60,12 @@ from rcl_interfaces.msg import (
 )
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
-import yaml
 
 _TYPES = {DOUBLE: ParameterType.PARAMETER_DOUBLE,
           DOUBLE_ARRAY: ParameterType.PARAMETER_DOUBLE_ARRAY,
           STRING: ParameterType.PARAMETER_STRING,
           BOOL: ParameterType.PARAMETER_BOOL,
           INTEGER: ParameterType.PARAMETER_INTEGER}
-WILDCARDS = ('/**', '**')
 #: ROS arguments that take a value, besides -p/--param, -r/--remap and --params-file.
 _WITH_VALUE = ('-e', '--enclave', '--log-level', '--log-file-name', '--log-config-file')
 
@@ -106,9 +100,9 @@ def startup_values(argv, name: str) -> StartupValues:
     """
     Return the start-up parameters that ``argv`` gives a node whose default name is ``name``.
 
-    Reads every ``--ros-args`` block: ``--params-file F`` (YAML), ``-p``/``--param
-    key:=value`` (the value read as YAML, as rcl does) and the ``__node``/``__ns`` remaps
-    that decide which sections are the node's own (module docstring).
+    Reads every ``--ros-args`` block: ``--params-file F``, ``-p``/``--param key:=value``
+    (the value typed as rcl types it) and the ``__node``/``__ns`` remaps that decide which
+    sections the node reads (module docstring).
 
     Raises
     ------
@@ -147,90 +141,19 @@ def startup_values(argv, name: str) -> StartupValues:
             elif key == '__ns':
                 namespace = '/' + to.strip('/')
     fqn = namespace.rstrip('/') + '/' + node
-    own_keys = {node, '/**/' + node, fqn, fqn.lstrip('/')}
     own, shared = {}, {}
     for path in files:
-        for key, values in _sections(path):
-            if key in WILDCARDS:
-                shared.update(values)
-            elif key in own_keys:
-                own.update(values)
+        for section, values in read_sections(path).items():
+            if applies(section, fqn):
+                (shared if is_wildcard(section) else own).update(values)
     for rule in params:
         target, sep, text = rule.partition(':=')
         scope, _, key = target.rpartition(':')
         if not sep or not key:
             raise InvalidParameterError(f'-p {rule!r}: expected name:=value')
         if scope in ('', node, fqn):
-            own[key] = _yaml_value(text, f'-p {rule!r}')
+            own[key] = parse_value(text, f'-p {rule!r}')
     return StartupValues(own, shared)
-
-
-def _sections(path: str):
-    """(key, flat {name: value}) of each section of a parameters file that has parameters."""
-    try:
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-    except OSError as error:
-        raise InvalidParameterError(
-            f'parameters file {path!r} cannot be read: {error.strerror}') from None
-    except (yaml.YAMLError, UnicodeDecodeError) as error:
-        raise InvalidParameterError(f'parameters file {path!r} is not valid YAML: '
-                                    + ' '.join(str(error).split())) from None
-    if not isinstance(document, dict):
-        raise InvalidParameterError(
-            f'parameters file {path!r}: expected "node_name: ros__parameters: ..."')
-    for key, body in document.items():
-        yield from _node_sections(path, str(key), body)
-
-
-def _node_sections(path: str, key: str, body):
-    """
-    Yield the sections under ``key``: ``key: ros__parameters: ...`` or nested namespaces.
-
-    ``uav1: trajectory_publisher: ros__parameters: ...`` is the section
-    ``uav1/trajectory_publisher``, as rcl reads it. What rcl would refuse ("Cannot have a
-    value before ros__parameters") is refused here, in one line, before ``rclpy.init``.
-    """
-    if not isinstance(body, dict):
-        raise InvalidParameterError(
-            f'parameters file {path!r}: {key}: expected "ros__parameters:" or a node name '
-            f'below it, got {body!r}')
-    if 'ros__parameters' not in body:
-        for name, inner in body.items():
-            yield from _node_sections(path, f'{key.rstrip("/")}/{name}', inner)
-        return
-    if not isinstance(body['ros__parameters'], dict):
-        raise InvalidParameterError(
-            f'parameters file {path!r}: {key}: ros__parameters must hold "name: value" '
-            f'lines, got {body["ros__parameters"]!r}')
-    values = _flat(body['ros__parameters'])
-    for name, value in values.items():
-        if value is None:
-            raise InvalidParameterError(f'parameters file {path!r}: {key}: {name} has no value')
-        if isinstance(value, list) and len({type(v) for v in value}) > 1:
-            raise InvalidParameterError(
-                f'parameters file {path!r}: {key}: {name} = {value} mixes types; '
-                'ROS needs one type per list (write 0.0, not 0)')
-    yield key, values
-
-
-def _flat(values: dict, prefix: str = '') -> dict:
-    """Nested parameter mappings as ROS names them: ``a: {b: 1}`` is ``a.b``."""
-    flat = {}
-    for key, value in values.items():
-        if isinstance(value, dict):
-            flat.update(_flat(value, f'{prefix}{key}.'))
-        else:
-            flat[f'{prefix}{key}'] = value
-    return flat
-
-
-def _yaml_value(text: str, where: str):
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise InvalidParameterError(f'{where}: not a YAML value: '
-                                    + ' '.join(str(error).split())) from None
 
 
 def declare_settings(node, settings_class, startup: StartupValues | None = None):

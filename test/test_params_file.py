@@ -1,0 +1,186 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+One parameter-file reader: ``dftc_ros.config`` against rcl and a real rclpy node, in-process.
+
+Each file of the table goes through three readers: rcl itself (``rclpy.init`` with
+``--params-file``, then a node that declares whatever it is given), ``config.read_sections``
+with ``config.applies`` (the values a node gets), and the two ways the package turns a file
+into settings: ``config.load_params`` (dftc_sim, dftc_bringup) and a node's start-up path
+(``startup_values``, ``rclpy.init``, ``declare_settings`` on an rclpy node). They must agree:
+the same files refused, the same values with the same types.
+"""
+
+from pathlib import Path
+
+from dftc_ros.config import applies, load_params, read_sections
+from dftc_ros.core.errors import DftcError
+from dftc_ros.core.settings import NODE_SETTINGS
+from dftc_ros.ros.parameters import declare_settings, startup_values
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+
+PAPER = Path(__file__).resolve().parents[1] / 'config' / 'paper_dt0p01.yaml'
+OURS = ('fts_controller', 'lgvi_plant', 'trajectory_publisher')
+ROS_OWN = {'use_sim_time', 'start_type_description_service'}
+
+
+def section(name, body):
+    return f'{name}:\n  ros__parameters:\n' + ''.join(f'    {line}\n' for line in body)
+
+
+CASES = {
+    'the paper case': (PAPER.read_text(), '/'),
+    'a list mixing ints and doubles': (section('fts_controller', ['gravity: [0, 0, 9.81]']),
+                                       '/'),
+    'nested namespaces': ('uav1:\n  trajectory_publisher:\n    ros__parameters:\n'
+                          '      dt: 0.02\n      radius_x: 0.5\n', '/uav1'),
+    'nested namespaces, another vehicle': ('uav1:\n  fts_controller:\n    ros__parameters:\n'
+                                           '      beta: 0.02\n', '/'),
+    'the /** wildcard': (section('/**', ['dt: 0.02', 'robot_name: x500']), '/'),
+    'a /*/name section in a namespace': (section('/*/fts_controller', ['beta: 0.03']),
+                                         '/uav2'),
+    'a /*/name section in the root': (section('/*/fts_controller', ['beta: 0.03']), '/'),
+    'a later section wins': (section('fts_controller', ['beta: 0.02'])
+                             + section('/**', ['beta: 0.03']), '/'),
+    'an int for a double': (section('fts_controller', ['beta: 1', 'P: [1, 2, 3]']), '/'),
+    'numbers as C reads them': (section('fts_controller', ['beta: 1e-2', 'max_tilt: 3e1',
+                                                           'kappa: .5']), '/'),
+    'an octal and a hex integer': (section('trajectory_publisher', ['preview_points: 010'])
+                                   + section('lgvi_plant', ['clock_decimation: 0x10']), '/'),
+    'rcl spellings of true and false': (section('/**', ['use_sim_time: yes'])
+                                        + section('lgvi_plant', ['use_sim_time: Off']), '/'),
+    'a quoted number is text': (section('fts_controller', ['beta: "0.01"']), '/'),
+    'a nan': (section('fts_controller', ['beta: .nan']), '/'),
+    'no value': (section('fts_controller', ['beta:']), '/'),
+    'an alias': (section('fts_controller', ['beta: &b 0.02', 'kappa: *b']), '/'),
+    'a value before ros__parameters': ('fts_controller:\n  beta: 0.02\n', '/'),
+    'a bad node name': (section('/uav*/fts_controller', ['beta: 0.02']), '/'),
+    'an unknown key in its own section': (section('fts_controller', ['betta: 0.02']), '/'),
+    'a nested parameter map': (section('/**', ['qos_overrides:', '  /odom:',
+                                               '    subscription:', '      depth: 5']), '/'),
+}
+
+
+def typed(value):
+    """Return a value with its type, comparable even when it is nan: ('float', 'nan')."""
+    if isinstance(value, (bool, int, float, str)):
+        return type(value).__name__, repr(value)
+    return 'list', [typed(v) for v in value]       # a list, or rclpy's array.array
+
+
+def rcl_values(path, name, namespace):
+    """Return what rcl gives node ``namespace/name`` from ``path``: {key: value} or 'refused'."""
+    context = Context()
+    try:
+        rclpy.init(args=['--ros-args', '--params-file', str(path)], context=context)
+    except RuntimeError:         # rclpy's RCLError: rcl could not parse the file
+        return 'refused'
+    try:
+        node = Node(name, namespace=namespace, context=context, enable_rosout=False,
+                    start_parameter_services=False,
+                    automatically_declare_parameters_from_overrides=True)
+        values = {key: typed(p.value) for key, p in node.get_parameters_by_prefix('').items()}
+        node.destroy_node()
+        return values
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def config_values(path, name, namespace):
+    """Return what ``config``'s reader gives the same node, typed the same way, or 'refused'."""
+    try:
+        sections = read_sections(path)
+    except DftcError:
+        return 'refused'
+    values = {}
+    for key, given in sections.items():
+        if applies(key, namespace.rstrip('/') + '/' + name):
+            values.update(given)
+    return {key: typed(value) for key, value in values.items()}
+
+
+def node_settings(path, name, namespace):
+    """Return the settings a node of ours starts with (runner.run_node's steps)."""
+    argv = ['--ros-args', '--params-file', str(path), '-r', f'__ns:={namespace}']
+    context = Context()
+    try:
+        startup = startup_values(['exe', *argv], name)
+        rclpy.init(args=argv, context=context)
+    except (DftcError, RuntimeError):
+        return 'refused'
+    try:
+        node = Node(name, context=context, enable_rosout=False, start_parameter_services=False)
+        try:
+            return declare_settings(node, NODE_SETTINGS[name], startup)
+        except (DftcError, ParameterException):
+            return 'refused'
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def loaded_settings(path, namespace):
+    try:
+        return load_params(path, warn=None, namespace=namespace)
+    except DftcError:
+        return 'refused'
+
+
+@pytest.mark.parametrize('text, namespace', CASES.values(), ids=CASES)
+def test_config_reads_a_file_as_rcl_and_the_nodes_do(tmp_path, text, namespace):
+    path = tmp_path / 'params.yaml'
+    path.write_text(text)
+    for name in OURS:
+        rcl = rcl_values(path, name, namespace)
+        ours = config_values(path, name, namespace)
+        if rcl != 'refused':
+            rcl = {k: v for k, v in rcl.items() if k not in ROS_OWN or k in ours}
+        assert ours == rcl, name
+    loaded = loaded_settings(path, namespace)       # all nodes, or the file refused
+    started = {name: node_settings(path, name, namespace) for name in OURS}
+    if loaded == 'refused':
+        assert 'refused' in started.values()
+    else:
+        assert {name: loaded[name] for name in OURS} == started
+
+
+def test_the_cases_cover_both_verdicts_and_every_type(tmp_path):
+    verdicts, types = set(), set()
+    for text, namespace in CASES.values():
+        path = tmp_path / 'params.yaml'
+        path.write_text(text)
+        values = config_values(path, 'fts_controller', namespace)
+        verdicts.add(values == 'refused')
+        types |= set() if values == 'refused' else {kind for kind, _ in values.values()}
+    assert verdicts == {True, False}
+    assert {'bool', 'int', 'float', 'str', 'list'} <= types
+
+
+@pytest.mark.parametrize('text, message', [
+    ('', 'expected "node_name: ros__parameters'),
+    (section('fts_controler', ['beta: 0.02']), "unknown node 'fts_controler'"),
+])
+def test_config_is_stricter_than_rcl_only_where_a_typo_would_pass(tmp_path, text, message):
+    """An empty file and a node name that is not ours: rcl passes them by, dftc_sim refuses."""
+    path = tmp_path / 'params.yaml'
+    path.write_text(text)
+    assert rcl_values(path, 'fts_controller', '/') != 'refused'
+    with pytest.raises(DftcError, match=message):
+        load_params(path, warn=None)
