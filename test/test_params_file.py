@@ -184,3 +184,12 @@ def test_config_is_stricter_than_rcl_only_where_a_typo_would_pass(tmp_path, text
     assert rcl_values(path, 'fts_controller', '/') != 'refused'
     with pytest.raises(DftcError, match=message):
         load_params(path, warn=None)
+
+
+def test_bringup_checks_each_namespace_as_its_nodes_read_the_file(tmp_path, capsys):
+    from dftc_ros.sim.bringup import main
+    path = tmp_path / 'params.yaml'
+    path.write_text('uav2:\n  fts_controller:\n    ros__parameters:\n      beta: -1.0\n')
+    assert main(['--namespace', 'uav1', '--namespace', 'uav2', '--params-file', str(path),
+                 '--nodes', 'fts_controller', '--domain', '0', '--restarts', '-1']) == 2
+    assert "'beta' = -1 is outside" in capsys.readouterr().err

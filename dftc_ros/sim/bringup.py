@@ -207,11 +207,12 @@ def main(argv=None) -> int:
         params_file = resolve_params_file(args.params_file or (
             'rotorpy_helix.yaml' if rotorpy else 'enu_helix.yaml')).resolve()
         nodes = args.nodes or list(run_nodes('rotorpy_plant' if rotorpy else 'lgvi_plant'))
-        params = load_params(params_file)    # the nodes would refuse it: say so now
-        if rotorpy:                          # the controller's model must be the vehicle
-            from dftc_ros.sim.quadrotor import check_vehicle
-            check_vehicle(params['rotorpy_plant'], params['fts_controller'].changed(
-                model_overrides(args.set), running=False))
+        for namespace in namespaces:         # the nodes would refuse it: say so now
+            params = load_params(params_file, namespace=namespace or '/')
+            if rotorpy:                      # the controller's model must be the vehicle
+                from dftc_ros.sim.quadrotor import check_vehicle
+                check_vehicle(params['rotorpy_plant'], params['fts_controller'].changed(
+                    model_overrides(args.set), running=False))
         if args.restarts < 0 or args.domain is not None and not 0 <= args.domain <= 232:
             raise UsageError('--restarts must be >= 0 and --domain in 0 ... 232')
     except (UsageError, DftcError) as error:

@@ -40,12 +40,12 @@ from pathlib import Path
 import re
 import sys
 
-from dftc_ros.config import scenario_of
+from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.simulate import Run, run_scenario
 from dftc_ros.sim import plots, RunFailedError, UsageError
-from dftc_ros.sim.cases import case_params, PAPER_CASES, SCHEMES, SWEEP_STEPS
+from dftc_ros.sim.cases import PAPER_CASES, resolve_params_file, SCHEMES, SWEEP_STEPS
 from dftc_ros.sim.outputs import clear_outputs, RUN_OUTPUTS, write_run, write_table1
 
 #: A ROS namespace: '/' or '/name[/name...]' of letters, digits and underscores.
@@ -56,10 +56,11 @@ SWEEP_OUTPUTS = ('sweep.json', 'dv_max_vs_dt.png')
 
 
 def scenario_params(args, params_file, dt=None, t_final=None, scheme=None) -> dict:
-    """{node: settings} of one scenario: the YAML, then the CLI overrides."""
-    return case_params(params_file, dt=dt if dt is not None else args.dt,
-                       t_final=t_final if t_final is not None else args.t_final,
-                       scheme=scheme or args.scheme)
+    """{node: settings} of one scenario: the YAML, as --namespace reads it, then the CLI's."""
+    params = load_params(resolve_params_file(params_file), namespace=args.namespace or '/')
+    return with_overrides(params, {'dt': dt if dt is not None else args.dt, 'scheme':
+                                   scheme or args.scheme, 't_final': t_final if t_final
+                                   is not None else args.t_final})
 
 
 def run_case(args, params: dict, out: Path, label: str = '') -> tuple[dict, Run]:
