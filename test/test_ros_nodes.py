@@ -153,7 +153,8 @@ def test_namespaced_vehicles_fly_their_own_trajectories(launch, probe):
     assert b2 == pytest.approx((0.0, 0.0, 2.0), abs=1e-6)
 
 
-@pytest.mark.parametrize('name', ['fts_controller', 'trajectory_publisher', 'lgvi_plant'])
+@pytest.mark.parametrize('name', ['fts_controller', 'trajectory_publisher', 'lgvi_plant',
+                                  'rotorpy_plant'])
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_node_stops_cleanly_on_signal(launch, probe, name, sig):
     process = launch(name, '--params-file', PAPER)

@@ -47,6 +47,7 @@ pytestmark = pytest.mark.ros
 
 PAPER = os.path.join(CONFIG, 'paper_dt0p01.yaml')
 NODES = ('fts_controller', 'trajectory_publisher', 'lgvi_plant')
+SIGNALLED = NODES + ('rotorpy_plant',)  # every executable that builds a node
 DT_NS = dt_nanoseconds(0.01)
 
 
@@ -58,6 +59,13 @@ def plant_status(diagnostics):
     """Messages of the plant's DiagnosticStatus, in order."""
     return [s.message for array in list(diagnostics) for s in array.status
             if s.name.endswith('lgvi_plant: LGVI plant')]
+
+
+def finished_at(diagnostics):
+    """Return the times (value ``t``, s) at which the plant said it finished."""
+    return {float({v.key: v.value for v in s.values}['t']) for array in list(diagnostics)
+            for s in array.status if s.name.endswith('lgvi_plant: LGVI plant')
+            and s.message.startswith('finished: holding the last state')}
 
 
 def trigger(probe, service, timeout=15.0):
@@ -94,8 +102,7 @@ def test_three_nodes_started_with_no_parameters_fly(launch, probe):
     errors = tracking_errors(odoms)
     assert errors[0][0] == 0.0 and errors[0][1] > 0.5  # starts 1.17 m off the helix
     assert errors[-1][0] == 5.0 and errors[-1][1] < 1e-6  # and ends on it
-    wait_until(lambda: any(m.startswith('finished at t = 5.000000 s')
-                           for m in plant_status(diagnostics)), 5, 'the plant to say finished')
+    wait_until(lambda: 5.0 in finished_at(diagnostics), 5, 'the plant to say finished')
 
 
 # -- item 8: a realtime plant does not fall before its controller answers ---------------------
@@ -129,16 +136,23 @@ def test_realtime_plant_holds_the_initial_state_until_a_controller_answers(launc
 def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe):
     odom_sub, odoms = probe.collect(Odometry, 'odom')
     diag_sub, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
-    for name in NODES:
-        launch(name, *(['-p', 't_final:=0.5'] if name == 'lgvi_plant' else []))
+    plant = [launch(name, *(['-p', 't_final:=0.5'] if name == 'lgvi_plant' else []))
+             for name in NODES][-1]
     probe.matched(odom_sub)
     end = 50 * DT_NS
     wait_until(lambda: end in stamps(odoms), 60, 'the first run to reach t_final = 0.5 s')
     first = [m for m in list(odoms) if cv.from_time(m.header.stamp) == end][-1]
-    wait_until(lambda: any(m.startswith('finished at t = 0.500000 s; holding the last state')
-                           for m in plant_status(diagnostics)), 5, 'the plant to say finished')
+    wait_until(lambda: 0.5 in finished_at(diagnostics), 5, 'the plant to say finished')
     answer = trigger(probe, '/lgvi_plant/start')
     assert not answer.success and '~/reset' in answer.message, answer.message
+    # finished is a quiet state: a force after the end, even one off the Δt grid, is no news
+    force_pub = probe.node.create_publisher(WrenchStamped, '/force_setpoint', qos.CONTROL)
+    wait_until(lambda: force_pub.get_subscription_count() > 0, 10, 'the plant to match')
+    for _ in range(10):  # over a second: no answer comes to wait for, nothing happens
+        for ns in (end, end + DT_NS // 2):
+            force_pub.publish(cv.force_to_wrench((0.0, 0.0, -39.24), ns, 'odom'))
+        time.sleep(0.1)
+    assert 'ignored force setpoint' not in plant.log_path.read_text()
     count = len(odoms)
     answer = trigger(probe, '/lgvi_plant/reset')
     assert answer.success, answer.message
@@ -150,8 +164,8 @@ def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe
     # lockstep is deterministic: the same run, to the last bit
     assert cv.odometry_to_state(second).position.tolist() == \
         cv.odometry_to_state(first).position.tolist()
-    assert sum(m.startswith('finished at t = 0.500000 s')
-               for m in plant_status(diagnostics)[-3:]) >= 1
+    wait_until(lambda: plant_status(diagnostics)[-1].startswith('finished'), 5,
+               'the plant to say finished again')
 
 
 def test_reset_with_autostart_false_waits_for_start_again(launch, probe):
@@ -285,13 +299,13 @@ def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_mat
                                     or python_start and code in (1, -sig)):
                 failures.append((name, sig.name, round(float(delay), 2), code,
                                  round(took, 2), out[-600:]))
-    threads = [threading.Thread(target=node_runs, args=(name,)) for name in NODES]
+    threads = [threading.Thread(target=node_runs, args=(name,)) for name in SIGNALLED]
     for thread in threads:
         thread.start()
     for thread in threads:
         thread.join()
     assert not failures, failures
-    assert len(runs) == 30
+    assert len(runs) == 10 * len(SIGNALLED)
     fault_matrix.add('process', 'one SIGINT or SIGTERM 0.05-1.5 s after start (imports, '
                      'construction, discovery, spinning), 10 runs per node',
                      max(t for _, t in runs),

@@ -209,10 +209,10 @@ PLANT = _table(
               1, 1000),
     AUTOSTART,
     ParamSpec('wait_for_controller', BOOL, True, '', 'realtime: publish the initial state at '
-              't = 0 at 1/dt without stepping until the first force_setpoint stamped t = 0 '
-              'answers it (or ~/start, with autostart false); false: step from the start, with '
-              'zero force until a setpoint comes. Lockstep always waits for its answer',
-              read_only=True),
+              't = 0 every 0.05 s without stepping until a force_setpoint stamped t = 0 answers '
+              'it, at start-up and after ~/start too (autostart false); false: step from the '
+              'start, with zero force until a setpoint comes. Lockstep always waits for its '
+              'answer', read_only=True),
 )
 
 #: rotorpy_plant: rotorpy's quadrotor (dftc_ros.sim.quadrotor); its mass and gravity are the
@@ -264,8 +264,9 @@ ROTORPY_PLANT = _table(
               choices=('hover', 'hold')),
     WORLD_FRAME, BODY_FRAME, AUTOSTART,
     ParamSpec('wait_for_controller', BOOL, True, '', 'realtime: publish the initial state '
-              'without integrating until the first command comes (or ~/start, with autostart '
-              'false); false: integrate from the start at hover thrust', read_only=True),
+              'every 0.05 s without integrating until the first command comes, at start-up and '
+              'after ~/start too (autostart false); false: integrate from the start at hover '
+              'thrust. Lockstep always waits for its answer', read_only=True),
 )
 
 CONTROLLER = _table(

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The three ROS 2 nodes: thin adapters between topics and the core.
+The ROS 2 nodes: thin adapters between topics and the core.
 
 Imported as a node's executable, before the half second of imports of its module: a Ctrl-C
 in that time ends the process at once and quietly (the default action, as for SIGTERM),
@@ -28,7 +28,7 @@ import sys as _sys
 import _signal
 
 if (_sys.argv and _sys.argv[0].rsplit('/', 1)[-1] in
-        ('lgvi_plant', 'fts_controller', 'trajectory_publisher')):
+        ('lgvi_plant', 'fts_controller', 'trajectory_publisher', 'rotorpy_plant')):
     try:
         _signal.signal(_signal.SIGINT, _signal.SIG_DFL)
     except ValueError:      # not the main thread: leave the signals to that thread's owner

@@ -22,8 +22,9 @@ import sys
 import threading
 
 from dftc_ros.core.errors import DftcError
-from dftc_ros.core.monitor import ERROR
-from dftc_ros.ros.parameters import startup_values
+from dftc_ros.core.monitor import ERROR, WARN
+from dftc_ros.core.phase import RunSettings
+from dftc_ros.ros.parameters import as_declared_types, changed_settings, startup_values
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
@@ -39,7 +40,8 @@ class SelfEnding:
     Mixin of a node that can end its own process: the plants.
 
     ``finished`` is the future :func:`run_node` waits on; the node keeps ``status``
-    ((level, message) last reported) and has ``report(level, message)``.
+    ((level, message) last reported), has ``report(level, message)`` and ``act(action)``
+    (does what a :class:`dftc_ros.core.phase.PlantRun` call returned).
     """
 
     def finish(self, code: int):
@@ -57,6 +59,43 @@ class SelfEnding:
         """Report the last status again (a /diagnostics heartbeat)."""
         if self.status is not None:
             self.report(*self.status)
+
+    def show(self, status):
+        """Log and report ``status`` (level, message) if it is new; never after a failure."""
+        if tuple(status) != self.status and not self.finished.done():
+            level, message = status
+            (self.get_logger().warn if level == WARN else self.get_logger().info)(message)
+            self.report(level, message)
+
+    def watch_parameters(self, build=lambda new: None):
+        """
+        Check a parameter change as a whole on set, apply it after (``on_settings``).
+
+        ``build(new_settings)`` makes what the change needs (a plant), or raises.
+        """
+        table, self.change = type(self.settings).table, None
+
+        def check(params):
+            result, self.change = changed_settings(self.settings, params, build)
+            return result
+
+        def apply(params):
+            if self.change is not None:
+                (self.settings, built), self.change = self.change, None
+                self.on_settings(built)
+        self.add_pre_set_parameters_callback(lambda params: as_declared_types(table, params))
+        self.add_on_set_parameters_callback(check)
+        self.add_post_set_parameters_callback(apply)
+
+    def on_settings(self, built):
+        """Apply new settings (already checked) to the run."""
+        self.run.settings = RunSettings.of(self.settings)
+
+    def answer(self, reply, response):
+        """Answer a std_srvs/Trigger with a core reply, then do what the reply asks."""
+        response.success, response.message = reply.success, reply.message
+        self.act(reply.action)
+        return response
 
 
 MAX_DROPPED = 1000  # messages rclpy failed to take before the node gives up

@@ -1,0 +1,353 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The phases of a plant's run, one machine for both plants: when to publish, step, give up.
+
+A run goes: waiting for ~/start (``autostart: false``), waiting for a controller (realtime
+with ``wait_for_controller``: nothing steps before a command answers the initial state),
+running, finished (holding the last state, deaf to commands, until ``~/reset``). The node
+feeds :class:`PlantRun` the steady clock's readings (ns) and the commands it decodes, and does
+what each call returns (flags: publish the current sample, with /clock, step, fail), so the
+decisions can be tested on fake clocks. The physics stays in the node's plant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, NamedTuple
+
+from dftc_ros.core.monitor import OK, WARN
+from dftc_ros.core.settings import RotorpyPlantSettings, steps_for
+from dftc_ros.core.timing import dt_nanoseconds, NANOSECONDS, sample_index, sample_stamp
+import numpy as np
+
+WAITING_FOR_START = 'waiting for ~/start'
+WAITING_FOR_CONTROLLER = 'waiting for a controller'
+RUNNING = 'running'
+FINISHED = 'finished'
+
+HEARTBEAT_PERIOD = 0.05  # s, steady clock: the node's timer; the initial state while waiting
+RESEND_PERIOD = 0.25     # s, steady clock: lockstep re-sends the sample it waits at
+MAX_CATCH_UP = 0.1       # s: off the grid, realtime integrates at most this much per tick
+
+#: What a call asks the node to do, combined with ``|``.
+PUBLISH = 1   # publish the current sample: odometry at ``t_ns``
+CLOCK = 2     # and /clock = ``t_ns`` with it
+STEP = 4      # fly ``command`` from ``t_ns`` to ``target_ns``, then call ``stepped``
+FAIL = 8      # stop with ``failure`` as the error
+LATE = 16     # fell behind the steady clock: skipped ``skipped_ns`` ahead
+
+_STATUS = {
+    WAITING_FOR_START: 'waiting for ~/start: publishing the initial state at t = 0 s',
+    WAITING_FOR_CONTROLLER: 'waiting for a controller: publishing the initial state at t = 0 s '
+                            'without stepping until a command answers it',
+    RUNNING: RUNNING,
+    FINISHED: 'finished: holding the last state (~/reset runs again)',
+}
+
+
+class Status(NamedTuple):
+    """A level (OK, WARN) and a message that holds as long as the condition does."""
+
+    level: int
+    message: str
+
+
+class Reply(NamedTuple):
+    """The answer to ~/start or ~/reset, and what the node does next (flags)."""
+
+    success: bool
+    message: str
+    action: int = 0
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """
+    What a plant's phases depend on; times in integer ns unless named in s.
+
+    Attributes
+    ----------
+    lockstep : bool
+        Step on the command stamped as the current sample (else on the steady clock).
+    autostart, wait_for_controller : bool
+        As the plants' parameters of these names.
+    force_timeout : float
+        s of the steady clock: lockstep gives up after it without an answer; realtime applies
+        its stale policy.
+    dt_ns : int
+        Δt: the grid of the samples.
+    step_ns : int
+        Off the grid, realtime integrates whole multiples of it.
+    end_ns : int | None
+        t_final; None runs until stopped.
+    on_grid : bool
+        The samples lie on the Δt grid and a command answers the one it is stamped with (the
+        LGVI plant; rotorpy in lockstep). Off it (rotorpy in realtime, stamped on the node
+        clock) any command answers.
+    first_answered : int
+        The first sample a command answers: 0, or 1 (rotorpy: [0, t_1) is flown at zero).
+    hold_stale : bool
+        Realtime: a stale command is held (else replaced by zero).
+    clock_decimation : int
+        /clock goes with every n-th step (always with a re-sent or waiting sample, and the last).
+    clock : bool
+        Whether the plant publishes /clock at all.
+    command : str
+        The commands' topic, as messages name it.
+    stale : str
+        The stale policy, as messages name it (``stale_force = zero``).
+    hint : str
+        What to check when publishers of ``command`` do not answer.
+
+    """
+
+    lockstep: bool
+    autostart: bool = True
+    wait_for_controller: bool = True
+    force_timeout: float = 5.0
+    dt_ns: int = 10_000_000
+    step_ns: int = 10_000_000
+    end_ns: int | None = None
+    on_grid: bool = True
+    first_answered: int = 0
+    hold_stale: bool = False
+    clock_decimation: int = 1
+    clock: bool = True
+    command: str = 'force_setpoint'
+    stale: str = 'stale_force = zero'
+    hint: str = ''
+
+    @classmethod
+    def of(cls, settings) -> RunSettings:
+        """Return the run settings of a ``PlantSettings`` or a ``RotorpyPlantSettings``."""
+        lockstep, dt_ns = settings.mode == 'lockstep', dt_nanoseconds(settings.dt)
+        end = (sample_stamp(steps_for(settings.t_final, settings.dt), dt_ns)
+               if settings.t_final > 0 else None)
+        common = {'lockstep': lockstep, 'autostart': settings.autostart,
+                  'wait_for_controller': settings.wait_for_controller,
+                  'force_timeout': settings.force_timeout, 'dt_ns': dt_ns}
+        if not isinstance(settings, RotorpyPlantSettings):
+            return cls(**common, step_ns=dt_ns, end_ns=end, hold_stale=settings.stale_force ==
+                       'hold', clock_decimation=settings.clock_decimation,
+                       stale=f'stale_force = {settings.stale_force}',
+                       hint='a controller answers only odometry it has a reference for (its '
+                            '/diagnostics says what it waits for)')
+        if not lockstep and settings.t_final > 0:
+            end = round(settings.t_final * NANOSECONDS)
+        return cls(**common, step_ns=dt_nanoseconds(settings.step), end_ns=end,
+                   on_grid=lockstep, first_answered=1, clock=lockstep,
+                   hold_stale=settings.stale_command == 'hold',
+                   command=f'{settings.command}_setpoint',
+                   stale=f'stale_command = {settings.stale_command}',
+                   hint='is fts_controller on sampling:=timer with use_sim_time, and the same '
+                        'dt?')
+
+
+_ZERO = np.zeros(3)
+
+
+class PlantRun:
+    """
+    The phase machine of a plant's run; every method takes the steady clock's ``now_ns``.
+
+    Attributes
+    ----------
+    phase : str
+        WAITING_FOR_START, WAITING_FOR_CONTROLLER, RUNNING or FINISHED.
+    k, t_ns : int
+        The current sample and its time (ns; off the grid k stays 0).
+    command : numpy.ndarray
+        What the next step flies (the plant's unit: N, or m/s²).
+    target_ns : int
+        Where the next step ends.
+    stale : bool
+        Realtime: no command for more than ``force_timeout``.
+    failure : str | None
+        Why the run gave up (after FAIL).
+
+    """
+
+    def __init__(self, settings: RunSettings):
+        self.settings = settings
+        self.phase = FINISHED
+        self.failure = None
+
+    # -- the phases -------------------------------------------------------------------------
+    def begin(self, now_ns: int) -> int:
+        """Start a run at t = 0 (at start-up and by ``reset``); return what to do."""
+        self.k, self.t_ns, self.target_ns, self.skipped_ns = 0, 0, 0, 0
+        self.command, self.stale, self.origin_ns = _ZERO, False, None
+        self.waiting_ns = self.sent_ns = self.command_ns = now_ns
+        self.publishers = 0
+        if not self.settings.autostart:
+            self.phase = WAITING_FOR_START
+            return self._out(PUBLISH | CLOCK)
+        return self._go(now_ns)
+
+    def start(self, now_ns: int) -> Reply:
+        """~/start: leave WAITING_FOR_START (for a controller, or running)."""
+        if self.phase == FINISHED:
+            return Reply(False, f'finished at t = {self.t:.6f} s: call ~/reset to run again'
+                         + ('' if self.settings.autostart else ', then ~/start'))
+        if self.phase != WAITING_FOR_START:
+            return Reply(False, f'already started ({self.phase})')
+        action = self._go(now_ns)
+        return Reply(True, f'started; now {self.phase}', action)
+
+    def reset(self, now_ns: int) -> Reply:
+        """~/reset: the run again from t = 0, as at start-up (the node resets its plant)."""
+        was = f'{self.phase} at t = {self.t:.6f} s'
+        action = self.begin(now_ns)
+        return Reply(True, f'reset to t = 0 s from {was}; now {self.phase}', action)
+
+    def _go(self, now_ns: int) -> int:
+        if not self.settings.lockstep and self.settings.wait_for_controller:
+            self.phase = WAITING_FOR_CONTROLLER
+            return self._out(PUBLISH | CLOCK)
+        return self._run(now_ns)
+
+    def _run(self, now_ns: int) -> int:
+        self.phase = RUNNING
+        self.waiting_ns = self.sent_ns = self.command_ns = self.origin_ns = now_ns
+        if self.settings.lockstep and self.k < self.settings.first_answered:
+            self.command, self.target_ns = _ZERO, sample_stamp(self.k + 1, self.settings.dt_ns)
+            return self._out(PUBLISH | CLOCK | STEP)
+        return self._out(PUBLISH | CLOCK)
+
+    # -- inputs -----------------------------------------------------------------------------
+    @property
+    def listening(self) -> bool:
+        """Whether commands matter now: a finished run takes none, and says nothing of them."""
+        return self.phase != FINISHED
+
+    def take(self, stamp_ns: int, command, now_ns: int) -> int:
+        """
+        Take a command stamped ``stamp_ns``; return what to do.
+
+        Lockstep steps on the one that answers the current sample; realtime holds the
+        latest, and a first answer ends WAITING_FOR_CONTROLLER.
+
+        Raises
+        ------
+        PreviewError
+            On the grid, a stamp that is not (the command is ignored).
+
+        """
+        if not self.listening:
+            return 0
+        s = self.settings
+        answers = not s.on_grid or sample_stamp(sample_index(stamp_ns, s.dt_ns),
+                                                s.dt_ns) == self.t_ns
+        if s.lockstep:
+            if self.phase != RUNNING or not answers:
+                return 0  # a duplicate, late or early answer: not the one the plant waits for
+            self.command, self.target_ns = command, sample_stamp(self.k + 1, s.dt_ns)
+            return STEP
+        self.command, self.command_ns, self.stale = command, now_ns, False
+        if self.phase == WAITING_FOR_CONTROLLER and answers:
+            return self._run(now_ns)
+        return 0
+
+    def stepped(self, now_ns: int) -> int:
+        """Count the step to ``target_ns`` done; return what to do (finish after the last)."""
+        s = self.settings
+        self.t_ns = self.target_ns
+        if s.on_grid:
+            self.k += 1
+        self.waiting_ns = self.sent_ns = now_ns
+        last = s.end_ns is not None and self.t_ns >= s.end_ns
+        if last:
+            self.phase = FINISHED
+        return self._out(PUBLISH | (CLOCK if last or self.k % s.clock_decimation == 0 else 0))
+
+    # -- timers -----------------------------------------------------------------------------
+    def on_timer(self, now_ns: int, publishers: Callable[[], int]) -> int:
+        """
+        Every HEARTBEAT_PERIOD: the initial state while waiting; lockstep's re-send.
+
+        ``publishers()`` counts the publishers of the commands; a change restarts the count
+        to ``force_timeout`` (a controller that came is given the whole of it).
+        """
+        if self.phase in (WAITING_FOR_START, WAITING_FOR_CONTROLLER):
+            return self._out(PUBLISH | CLOCK)
+        s = self.settings
+        if (self.phase != RUNNING or not s.lockstep
+                or now_ns - self.sent_ns < RESEND_PERIOD * NANOSECONDS):
+            return 0
+        self.sent_ns = now_ns
+        count = publishers()
+        if count != self.publishers:
+            self.publishers, self.waiting_ns = count, now_ns
+        if now_ns - self.waiting_ns > s.force_timeout * NANOSECONDS:
+            why = (f'no node publishes {s.command} here (is fts_controller running, in this '
+                   'namespace and ROS_DOMAIN_ID?)' if count == 0 else
+                   f'{count} publisher(s) of {s.command}, none answered: {s.hint}')
+            self.failure = (f'no {s.command} for t = {self.t:.6f} s (step {self.k}) within '
+                            f'force_timeout = {s.force_timeout} s: {why}; stopping')
+            return FAIL
+        return self._out(PUBLISH | CLOCK)
+
+    def tick(self, now_ns: int) -> int:
+        """Realtime, on the node's step timer: step with the command held, or stale's."""
+        s = self.settings
+        if self.phase != RUNNING or s.lockstep:
+            return 0
+        if now_ns - self.command_ns > s.force_timeout * NANOSECONDS:
+            self.stale = True
+            if not s.hold_stale:
+                self.command = _ZERO
+        if s.on_grid:  # one step of Δt a tick
+            self.target_ns = sample_stamp(self.k + 1, s.dt_ns)
+            return STEP
+        # off the grid: whole steps up to the steady clock, never more than MAX_CATCH_UP at once
+        behind, action = now_ns - self.origin_ns - self.t_ns, STEP
+        if behind > MAX_CATCH_UP * NANOSECONDS:
+            self.skipped_ns = behind - s.step_ns
+            self.origin_ns += self.skipped_ns
+            behind, action = s.step_ns, STEP | LATE
+        steps = behind // s.step_ns
+        if steps < 1:
+            return 0
+        self.target_ns = self.t_ns + steps * s.step_ns
+        return action
+
+    # -- outputs ----------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """The current sample's time, s."""
+        return self.t_ns / NANOSECONDS
+
+    def stamp(self, t_ns: int, now_ns: int) -> int:
+        """
+        Return the stamp of plant time ``t_ns``: itself on the grid, else on the steady clock.
+
+        Off the grid a vehicle not yet running is stamped ``now_ns``; the node moves a steady
+        stamp to its own clock.
+        """
+        if self.settings.on_grid:
+            return t_ns
+        return now_ns if self.origin_ns is None else self.origin_ns + t_ns
+
+    @property
+    def status(self) -> Status:
+        """What /diagnostics says: the phase, WARN while a stale command is applied."""
+        if self.phase == RUNNING and self.stale:
+            return Status(WARN, f'running; no {self.settings.command} for more than '
+                                f'force_timeout: applying {self.settings.stale}')
+        return Status(OK, _STATUS[self.phase])
+
+    def _out(self, action: int) -> int:
+        return action if self.settings.clock else action & ~CLOCK
