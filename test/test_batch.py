@@ -227,8 +227,9 @@ def test_monte_carlo_vehicle_is_the_one_vehicle_run_of_its_draw():
                             {'P': [4.0, 0.5, 0.0, 0.5, 4.0, 0.0, 0.0, 0.0, 4.0],
                              'max_tilt': 30.0})
     draw = monte_carlo.draw(params, 5, monte_carlo.Spread(), np.random.default_rng(2))
-    np.testing.assert_array_equal(draw.discrete.P, draw.discrete.P.transpose(0, 2, 1))
-    assert np.all(draw.discrete.P[:, 0, 1] != 0.0)
+    P = draw.values['P']
+    np.testing.assert_array_equal(P, P.transpose(0, 2, 1))
+    assert np.all(P[:, 0, 1] != 0.0)
     results = monte_carlo.run_all(params, draw, ['discrete'], [0.05], 2.0, 1e-2)
     batch, summary = results[('discrete', 0.05)]
     assert summary['vehicles'] == 5
@@ -236,8 +237,8 @@ def test_monte_carlo_vehicle_is_the_one_vehicle_run_of_its_draw():
     for i in range(5):
         model = VehicleModel(draw.mass[i], 0.05, control.gravity)
         weight = float(np.sqrt(sum(g * g for g in control.gravity)))
-        law = DiscreteFTSLaw(model, DiscreteGains(draw.discrete.P[i], draw.discrete.beta[i],
-                                                  draw.discrete.kappa[i], draw.discrete.p[i]),
+        law = DiscreteFTSLaw(model, DiscreteGains(P[i], draw.values['beta'][i],
+                                                  draw.values['kappa'][i], draw.values['p'][i]),
                              Limits(control.thrust_to_weight * draw.mass[i] * weight, 30.0))
         run = simulate(law, LGVIPlant(VehicleModel(draw.mass[i], 0.05, plant.gravity)),
                        Helix(), State(draw.initial.position[i], draw.initial.velocity[i]),

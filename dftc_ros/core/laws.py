@@ -33,6 +33,7 @@ eq. (17) is not given in the paper. It takes b_d, v_d, a_d at t_k and is held ov
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import NamedTuple
 
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError, PreviewError
@@ -373,8 +374,32 @@ def max_thrust_of(settings) -> float:
         g * g for g in settings.gravity)))
 
 
-def law_from(settings) -> DiscreteFTSLaw | SampledContinuousFTSLaw:
-    """Return the law that a ``ControllerSettings`` selects: ``scheme`` picks it, here only."""
+#: The settings that :func:`law_from` takes one per vehicle, for a batch.
+PER_VEHICLE = ('mass', 'P', 'beta', 'kappa', 'beta_rate', 'kappa_rate', 'p', 'P_r', 'kappa_t')
+
+
+def law_from(settings, **per_vehicle) -> DiscreteFTSLaw | SampledContinuousFTSLaw:
+    """
+    Return the law that a ``ControllerSettings`` selects: ``scheme`` picks it, here only.
+
+    ``per_vehicle`` gives settings of ``PER_VEHICLE`` one value per vehicle (arrays of N, P
+    and P_r as (N, 3) diagonals or (N, 3, 3)) for a batch of N: vehicle i gets the law of
+    the settings with its values, by the same rules (its own thrust limit from its mass,
+    β and κ from its rates).
+
+    Raises
+    ------
+    InvalidParameterError
+        For a name of ``per_vehicle`` that is not in ``PER_VEHICLE``, or a value the laws
+        refuse (naming the vehicle).
+
+    """
+    unknown = sorted(set(per_vehicle) - set(PER_VEHICLE))
+    if unknown:
+        raise InvalidParameterError(f'law_from takes one per vehicle only '
+                                    f'{", ".join(PER_VEHICLE)}; got {", ".join(unknown)}')
+    if per_vehicle:
+        settings = SimpleNamespace(**settings.as_parameters() | per_vehicle)
     model = VehicleModel(settings.mass, settings.dt, settings.gravity)
     limits = Limits(settings.max_thrust or max_thrust_of(settings), settings.max_tilt)
     if settings.scheme == 'continuous':
@@ -384,7 +409,7 @@ def law_from(settings) -> DiscreteFTSLaw | SampledContinuousFTSLaw:
     return DiscreteFTSLaw(model, DiscreteGains(settings.P, beta, kappa, settings.p), limits)
 
 
-def discrete_gains_of(settings) -> tuple[float, float]:
+def discrete_gains_of(settings) -> tuple:
     """
     (β, κ) of a ``ControllerSettings``: from the rates where given, else the raw gains.
 
@@ -392,9 +417,9 @@ def discrete_gains_of(settings) -> tuple[float, float]:
     itself each step (eq. 19), s_k = (b̃_kᵀPb̃_k)^{1-1/p} independent of Δt: β = beta_rate·Δt
     keeps that rate per second. κ acts on l_k, which is Δt times a velocity (eq. 16), against
     (l_kᵀl_k)^{1-1/p} ∝ Δt^{2-2/p} (eq. 30): κ = kappa_rate·Δt^{3-2/p} keeps its rate per second
-    (docs/model.md, "Gains per second").
+    (docs/model.md, "Gains per second"). Rates one per vehicle are all given or all 0.
     """
-    beta = settings.beta_rate * settings.dt if settings.beta_rate else settings.beta
+    beta = settings.beta_rate * settings.dt if np.any(settings.beta_rate) else settings.beta
     kappa = (settings.kappa_rate * settings.dt ** (3.0 - 2.0 / settings.p)
-             if settings.kappa_rate else settings.kappa)
+             if np.any(settings.kappa_rate) else settings.kappa)
     return beta, kappa

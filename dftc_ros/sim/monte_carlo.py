@@ -39,14 +39,7 @@ import sys
 import time
 
 from dftc_ros.core.errors import DftcError, InvalidParameterError
-from dftc_ros.core.laws import (
-    ContinuousGains,
-    DiscreteFTSLaw,
-    DiscreteGains,
-    Limits,
-    SampledContinuousFTSLaw,
-    SCHEME_TITLES,
-)
+from dftc_ros.core.laws import law_from, SCHEME_TITLES
 from dftc_ros.core.model import gain_matrix, State, VehicleModel
 from dftc_ros.core.plant import Disturbance, LGVIPlant
 from dftc_ros.core.settings import steps_for
@@ -110,14 +103,19 @@ class Draw:
     """
     The random inputs of one Monte Carlo run, shared by every scheme and Δt.
 
-    Arrays with one entry per vehicle: the initial state (N, 3), the mass (N,) and the gains
-    of both laws (P and P_r as (N, 3, 3) matrices).
+    ``initial`` holds the N initial states (N, 3); ``values`` the drawn settings of the
+    controller by name, one per vehicle, as ``core.laws.law_from`` takes them
+    (``PER_VEHICLE``): mass, p, P and P_r (N, 3, 3), and β, κ, κ_t, where the file gives
+    rates ``beta_rate``, ``kappa_rate`` instead of β, κ.
     """
 
     initial: State
-    mass: np.ndarray
-    discrete: DiscreteGains
-    continuous: ContinuousGains
+    values: dict
+
+    @property
+    def mass(self) -> np.ndarray:
+        """The mass of each vehicle, kg."""
+        return self.values['mass']
 
     @property
     def vehicles(self) -> int:
@@ -147,13 +145,19 @@ def draw(params: dict, n: int, spread: Spread, rng: np.random.Generator) -> Draw
         -spread.position, spread.position, (n, 3))
     velocity = np.asarray(plant.initial_velocity) + rng.uniform(
         -spread.velocity, spread.velocity, (n, 3))
-    mass = plant.mass * rng.uniform(1.0 - spread.mass, 1.0 + spread.mass, n)
-    p = rng.uniform(*spread.p, n)
-    P = scaled('P', control.P, factor(n, 3))
-    P_r = scaled('P_r', control.P_r, factor(n, 3))
-    return Draw(State(position, velocity), mass,
-                DiscreteGains(P, control.beta * factor(n), control.kappa * factor(n), p),
-                ContinuousGains(P_r, control.kappa_t * factor(n), p))
+    values = {'mass': plant.mass * rng.uniform(1.0 - spread.mass, 1.0 + spread.mass, n),
+              'p': rng.uniform(*spread.p, n), 'P': scaled('P', control.P, factor(n, 3)),
+              'P_r': scaled('P_r', control.P_r, factor(n, 3))}
+    for gain, rate in (('beta', 'beta_rate'), ('kappa', 'kappa_rate'), ('kappa_t', None)):
+        name = rate if rate and getattr(control, rate) else gain
+        values[name] = getattr(control, name) * factor(n)
+    return Draw(State(position, velocity), values)
+
+
+def group_law(control, draw_: Draw, scheme: str, dt: float):
+    """Return the law of ``scheme`` at Δt = ``dt`` with the drawn per-vehicle settings."""
+    return law_from(control.changed({'scheme': scheme, 'dt': dt}, running=False),
+                    **draw_.values)
 
 
 def quantiles(values: np.ndarray) -> dict:
@@ -189,36 +193,23 @@ def summarise(run: Run, seconds: float) -> dict:
     }
 
 
-def group_law(scheme: str, model: VehicleModel, draw_: Draw, limits: Limits):
-    """Return the law of ``scheme`` with the drawn per-vehicle gains."""
-    if scheme == 'discrete':
-        return DiscreteFTSLaw(model, draw_.discrete, limits)
-    return SampledContinuousFTSLaw(model, draw_.continuous, limits)
-
-
 def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
             tolerance: float) -> dict:
     """
     Run every (scheme, Δt) group; return {(scheme, dt): (Run, summary)}.
 
-    Every vehicle has the file's gravity, disturbance, trajectory and limits (``max_thrust``
-    or ``thrust_to_weight``, ``max_tilt``) and its own drawn mass, gains and initial state.
+    Every vehicle has the file's gravity, disturbance, trajectory and limits and its own
+    drawn mass, gains and initial state; ``law_from`` makes its law, as for one vehicle.
     """
     plant, control = params['lgvi_plant'], params['fts_controller']
     trajectory = trajectory_from(params['trajectory_publisher'])
     disturbance = Disturbance(plant.disturbance_force, plant.disturbance_amplitude,
                               plant.disturbance_frequency)
-    # the rule of law_from (laws.max_thrust_of), per vehicle: max_thrust, else
-    # thrust_to_weight times the vehicle's own m‖g‖ (0 and 0: no limit)
-    weight = float(np.sqrt(sum(g * g for g in control.gravity)))
-    limits = Limits(control.max_thrust or control.thrust_to_weight * draw_.mass * weight,
-                    control.max_tilt)
     results = {}
     for scheme in schemes:
         for dt in dts:
-            # the controller's model of the vehicle and the plant's, each from its node
-            law = group_law(scheme, VehicleModel(draw_.mass, dt, control.gravity), draw_,
-                            limits)
+            # the controller's model (law_from) and the plant's, each from its node
+            law = group_law(control, draw_, scheme, dt)
             plant_model = VehicleModel(draw_.mass, dt, plant.gravity)
             start = time.perf_counter()
             run = simulate(law, LGVIPlant(plant_model, disturbance), trajectory, draw_.initial,
@@ -311,11 +302,12 @@ def plot(results: dict, dts, t_final: float, tolerance: float, n: int, path) -> 
     plt.close(fig)
 
 
-def write_csv(results: dict, draw_: Draw, path) -> None:
+def write_csv(results: dict, draw_: Draw, control, path) -> None:
     """
     One row per vehicle and group: inputs and metrics.
 
-    P1, P2, P3 are the diagonal of the vehicle's P (discrete) or P_r (continuous).
+    P1, P2, P3 are the diagonal of the vehicle's P (discrete) or P_r (continuous); β, κ
+    and κ_t are those its law flew with (from the rates, if the file gives them).
     """
     columns = ['scheme', 'dt', 'vehicle', 'x0', 'y0', 'z0', 'vx0', 'vy0', 'vz0', 'mass', 'p',
                'P1', 'P2', 'P3', 'beta_or_kappa_t', 'kappa', 'dV_max', 'settling_time',
@@ -324,14 +316,13 @@ def write_csv(results: dict, draw_: Draw, path) -> None:
     with open(path, 'w') as out:
         out.write(','.join(columns) + '\n')
         for (scheme, dt), (run, _) in results.items():
-            g = draw_.discrete if scheme == 'discrete' else draw_.continuous
-            matrix = g.P if scheme == 'discrete' else g.P_r
-            first = g.beta if scheme == 'discrete' else g.kappa_t
-            second = g.kappa if scheme == 'discrete' else np.full(n, np.nan)
+            g = group_law(control, draw_, scheme, dt).gains
+            discrete = scheme == 'discrete'
             m = run.metrics
             table = np.column_stack([
                 np.arange(n), draw_.initial.position, draw_.initial.velocity,
-                draw_.mass, g.p, np.diagonal(matrix, axis1=1, axis2=2), first, second,
+                draw_.mass, g.p, np.diagonal(g.P if discrete else g.P_r, axis1=1, axis2=2),
+                g.beta if discrete else g.kappa_t, g.kappa if discrete else np.full(n, np.nan),
                 m.dv_max, run.settling_time, m.final_position_error, m.max_thrust,
                 run.diverged])
             for row in table:
@@ -404,7 +395,7 @@ def main(argv=None) -> int:
     plot(results, dts, args.t_final, args.settling_tolerance, args.vehicles,
          out / 'monte_carlo.png')
     if args.csv:
-        write_csv(results, vehicles, out / 'vehicles.csv')
+        write_csv(results, vehicles, params['fts_controller'], out / 'vehicles.csv')
     if not args.quiet:
         for s in summary['groups']:
             st = s['settling_time']['p50']
