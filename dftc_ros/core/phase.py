@@ -75,60 +75,25 @@ class Reply(NamedTuple):
 
 @dataclass(frozen=True)
 class RunSettings:
-    """
-    What a plant's phases depend on; times in integer ns unless named in s.
+    """What a plant's phases depend on; times in integer ns, ``force_timeout`` in s."""
 
-    Attributes
-    ----------
-    lockstep : bool
-        Step on the command stamped as the current sample (else on the steady clock).
-    autostart, wait_for_controller : bool
-        As the plants' parameters of these names.
-    force_timeout : float
-        s of the steady clock: lockstep gives up after it without an answer; realtime applies
-        its stale policy.
-    dt_ns : int
-        Δt: the grid of the samples.
-    step_ns : int
-        Off the grid, realtime integrates whole multiples of it.
-    end_ns : int | None
-        t_final; None runs until stopped.
-    on_grid : bool
-        The samples lie on the Δt grid and a command answers the one it is stamped with (the
-        LGVI plant; rotorpy in lockstep). Off it (rotorpy in realtime, stamped on the node
-        clock) any command answers.
-    first_answered : int
-        The first sample a command answers: 0, or 1 (rotorpy: [0, t_1) is flown at zero).
-    hold_stale : bool
-        Realtime: a stale command is held (else replaced by zero).
-    clock_decimation : int
-        /clock goes with every n-th step (always with a re-sent or waiting sample, and the last).
-    clock : bool
-        Whether the plant publishes /clock at all.
-    command : str
-        The commands' topic, as messages name it.
-    stale : str
-        The stale policy, as messages name it (``stale_force = zero``).
-    hint : str
-        What to check when publishers of ``command`` do not answer.
-
-    """
-
-    lockstep: bool
-    autostart: bool = True
+    lockstep: bool                   # step on the command stamped as the current sample
+    autostart: bool = True           # as the plants' parameters of these names
     wait_for_controller: bool = True
-    force_timeout: float = 5.0
-    dt_ns: int = 10_000_000
-    step_ns: int = 10_000_000
-    end_ns: int | None = None
+    force_timeout: float = 5.0       # s, steady: lockstep gives up; realtime goes stale
+    dt_ns: int = 10_000_000          # Δt: the grid of the samples
+    step_ns: int = 10_000_000        # off the grid, realtime flies whole multiples of it
+    end_ns: int | None = None        # t_final; None runs until stopped
+    # on the grid (the LGVI plant, rotorpy in lockstep) a command answers the sample it is
+    # stamped with; off it (rotorpy in realtime, stamped on the node clock) any command does
     on_grid: bool = True
-    first_answered: int = 0
-    hold_stale: bool = False
-    clock_decimation: int = 1
-    clock: bool = True
-    command: str = 'force_setpoint'
-    stale: str = 'stale_force = zero'
-    hint: str = ''
+    first_answered: int = 0          # 1: rotorpy flies [0, t_1) at zero (no tick at t_0)
+    hold_stale: bool = False         # realtime: keep a stale command (else zero)
+    clock_decimation: int = 1        # /clock with every n-th step (and every sample re-sent)
+    clock: bool = True               # whether the plant publishes /clock at all
+    command: str = 'force_setpoint'  # for messages: the commands' topic,
+    stale: str = 'stale_force = zero'  # the stale policy,
+    hint: str = ''                   # what to check when publishers do not answer
 
     @classmethod
     def of(cls, settings) -> RunSettings:
@@ -163,21 +128,9 @@ class PlantRun:
     """
     The phase machine of a plant's run; every method takes the steady clock's ``now_ns``.
 
-    Attributes
-    ----------
-    phase : str
-        WAITING_FOR_START, WAITING_FOR_CONTROLLER, RUNNING or FINISHED.
-    k, t_ns : int
-        The current sample and its time (ns; off the grid k stays 0).
-    command : numpy.ndarray
-        What the next step flies (the plant's unit: N, or m/s²).
-    target_ns : int
-        Where the next step ends.
-    stale : bool
-        Realtime: no command for more than ``force_timeout``.
-    failure : str | None
-        Why the run gave up (after FAIL).
-
+    The node reads ``phase``, ``k`` and ``t_ns`` (the current sample and its time; off the
+    grid k stays 0), ``command`` and ``target_ns`` (what STEP flies, in the plant's unit: N or
+    m/s², and to when), ``failure`` (after FAIL) and ``status``.
     """
 
     def __init__(self, settings: RunSettings):
