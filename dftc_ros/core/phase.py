@@ -58,13 +58,6 @@ _STATUS = {
 }
 
 
-class Status(NamedTuple):
-    """A level (OK, WARN) and a message that holds as long as the condition does."""
-
-    level: int
-    message: str
-
-
 class Reply(NamedTuple):
     """The answer to ~/start or ~/reset, and what the node does next (flags)."""
 
@@ -191,13 +184,8 @@ class PlantRun:
         Take a command stamped ``stamp_ns``; return what to do.
 
         Lockstep steps on the one that answers the current sample; realtime holds the
-        latest, and a first answer ends WAITING_FOR_CONTROLLER.
-
-        Raises
-        ------
-        PreviewError
-            On the grid, a stamp that is not (the command is ignored).
-
+        latest, and a first answer ends WAITING_FOR_CONTROLLER. On the grid a stamp off it
+        raises :class:`~dftc_ros.core.errors.PreviewError` (the command is ignored).
         """
         if not self.listening:
             return 0
@@ -284,23 +272,22 @@ class PlantRun:
         return self.t_ns / NANOSECONDS
 
     def stamp(self, t_ns: int, now_ns: int) -> int:
-        """
-        Return the stamp of plant time ``t_ns``: itself on the grid, else on the steady clock.
-
-        Off the grid a vehicle not yet running is stamped ``now_ns``; the node moves a steady
-        stamp to its own clock.
-        """
+        """Return the stamp of ``t_ns``: itself on the grid, else steady (now_ns until running)."""
         if self.settings.on_grid:
             return t_ns
         return now_ns if self.origin_ns is None else self.origin_ns + t_ns
 
     @property
-    def status(self) -> Status:
-        """What /diagnostics says: the phase, WARN while a stale command is applied."""
+    def status(self) -> tuple[int, str]:
+        """
+        Return what /diagnostics says: (level, message), the message as stable as the state.
+
+        The phase, OK; WARN while a stale command is applied.
+        """
         if self.phase == RUNNING and self.stale:
-            return Status(WARN, f'running; no {self.settings.command} for more than '
-                                f'force_timeout: applying {self.settings.stale}')
-        return Status(OK, _STATUS[self.phase])
+            return WARN, (f'running; no {self.settings.command} for more than force_timeout: '
+                          f'applying {self.settings.stale}')
+        return OK, _STATUS[self.phase]
 
     def _out(self, action: int) -> int:
         return action if self.settings.clock else action & ~CLOCK
