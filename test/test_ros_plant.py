@@ -287,12 +287,18 @@ def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_mat
             quiet = 'Traceback' not in out and 'Exception ignored' not in out
             python_start = sig == signal.SIGINT and _before_our_code(out)  # rc -2, or 1
             # CPython itself catches a KeyboardInterrupt raised while it checks whether the
-            # script is an import path entry, prints "Failed checking if argv[0] is an import
-            # path entry" and runs on: that SIGINT never reaches a line of this package (seen
-            # once in five fresh-clone runs, at 0.05 s; dftc_sim and dftc_bringup follow a
-            # SIGINT with SIGTERM, then SIGKILL, after their grace periods)
-            swallowed = (sig == signal.SIGINT and code is None
-                         and out.startswith('Failed checking if argv[0] is an import path entry'))
+            # script is an import path entry ("Failed checking if argv[0] is an import path
+            # entry"), or in the weakref callback of an import lock ("Exception ignored in:
+            # <function _get_module_lock.<locals>.cb"), prints it and runs on. Neither can be
+            # in this package's imports, where SIGINT has its default action from
+            # dftc_ros/nodes/__init__.py on (no KeyboardInterrupt is raised there): it is
+            # Python's start-up or the entry-point script's importlib.metadata, before the
+            # first line of the package (each seen once in five fresh-clone runs, at 0.05 s;
+            # dftc_sim and dftc_bringup follow a SIGINT with SIGTERM, then SIGKILL, after their
+            # grace periods)
+            swallowed = (sig == signal.SIGINT and code is None and out.startswith((
+                'Failed checking if argv[0] is an import path entry',
+                'Exception ignored in: <function _get_module_lock.<locals>.cb')))
             if swallowed:
                 continue
             if code is None or not (quiet and code in (0, -sig)
