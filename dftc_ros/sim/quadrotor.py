@@ -48,10 +48,10 @@ import sys
 import types
 
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
-from dftc_ros.core.laws import law_from, Limits
+from dftc_ros.core.laws import discrete_gains_of, law_from, Limits
 from dftc_ros.core.model import norm
 from dftc_ros.core.settings import ControllerSettings, steps_for
-from dftc_ros.core.simulate import metrics_of
+from dftc_ros.core.simulate import Metrics, metrics_of, Run
 from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory
 import numpy as np
 from rotorpy.controllers.quadrotor_control import SE3Control
@@ -380,12 +380,14 @@ class Command:
     A controller's answer at t_k: the acceleration setpoint a (m/s², world frame).
 
     ``lyapunov`` and ``saturated`` are the FTS laws' certificate (𝒱_k, and whether their
-    limit clipped the force); None for the others.
+    limit clipped the force); None for the others. ``force`` is the FTS law's F_k (N, world
+    frame) as it computed it; for the others the flight takes m (a - g).
     """
 
     acceleration: np.ndarray
     lyapunov: float | None = None
     saturated: bool = False
+    force: np.ndarray | None = None
 
 
 class Controller:
@@ -417,9 +419,8 @@ class PerSecondGains:
     ``kappa_rate``) leaves the l-loop's rate growing as Δt^-(2-2/p) when Δt shrinks
     (×2.9 from 50 ms to 2 ms at p = 1.2). κ ∝ Δt^(3-2/p) keeps it. ``kappa_rate`` is in
     (m/s)^(2-2/p)/s; the paper's κ = 0.009 at Δt = 0.01 s, p = 1.2 is kappa_rate = 4.18.
-    ``base`` holds the other settings (P, limits, ...). The same rule as the core's
-    ``beta_rate``/``kappa_rate`` (``core.laws.discrete_gains_of``), kept here as the study's
-    record of it.
+    ``base`` holds the other settings (P, limits, ...). The rule is the core's
+    ``beta_rate``/``kappa_rate`` (``core.laws.discrete_gains_of``, applied here).
     """
 
     beta_rate: float = 1.0
@@ -431,10 +432,13 @@ class PerSecondGains:
 
     def settings(self, dt: float) -> ControllerSettings:
         """Return the ``ControllerSettings`` (raw β, κ) of these gains at period Δt = ``dt``."""
-        exponent = 1.0 if self.linear_kappa else 3.0 - 2.0 / self.p
-        return self.base.changed({'beta': self.beta_rate * dt, 'beta_rate': 0.0,
-                                  'kappa': self.kappa_rate * dt ** exponent,
-                                  'kappa_rate': 0.0, 'p': self.p}, running=False)
+        rates = self.base.changed({'dt': dt, 'p': self.p, 'beta_rate': self.beta_rate,
+                                   'kappa_rate': 0.0 if self.linear_kappa else self.kappa_rate},
+                                  running=False)
+        beta, kappa = discrete_gains_of(rates)
+        return rates.changed({'beta': beta, 'beta_rate': 0.0, 'kappa_rate': 0.0, 'kappa':
+                              self.kappa_rate * dt if self.linear_kappa else kappa},
+                             running=False)
 
 
 class FTSController(Controller):
@@ -464,7 +468,7 @@ class FTSController(Controller):
         out = self.law.force(state.position, state.velocity, preview)
         self.last = out
         return Command(self.law.model.acceleration(out.force), float(out.lyapunov),
-                       bool(out.saturated))
+                       bool(out.saturated), out.force)
 
 
 class SE3Controller(Controller):
@@ -610,7 +614,7 @@ class Flight:
     rms_error, max_error : float or None
         RMS and max ‖b̃_k‖ over t_k ≥ the case's transient, m; None if it diverged first.
     max_thrust : float
-        Largest commanded thrust m‖a_k - g‖, N.
+        Largest commanded thrust ‖F_k‖, N (``metrics.max_thrust``).
     max_rotor_thrust : float
         Largest collective thrust of the rotors, N.
     time_saturated : float
@@ -620,8 +624,12 @@ class Flight:
     reason : str
     dv_max : float or None
         ΔV_max of eq. (35) from the FTS law's 𝒱_k (0 if it never rose); None for the others.
+    metrics : Metrics
+        ``core.simulate.metrics_of`` of the ticks flown (𝒱_k, b̃_k, F_k), as an offline or a
+        ROS run accumulates them.
     series : dict
-        ``t``, ``position``, ``desired``, ``thrust``, ``lyapunov`` (ticks 0 … K).
+        ``t``, ``position``, ``velocity``, ``desired``, ``force``, ``thrust``, ``lyapunov``,
+        ``error`` (‖b̃_k‖), ticks ``first_tick`` … K.
 
     """
 
@@ -636,11 +644,12 @@ class Flight:
     diverged: bool
     reason: str
     dv_max: float | None
+    metrics: Metrics = field(repr=False, default=None)
     series: dict = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict:
-        """JSON-ready, without the series."""
-        return {k: v for k, v in self.__dict__.items() if k != 'series'}
+        """JSON-ready, without the series and the metrics."""
+        return {k: v for k, v in self.__dict__.items() if k not in ('series', 'metrics')}
 
 
 def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbird',
@@ -659,7 +668,8 @@ def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbi
                      case.initial_velocity, case.aero)
     controller.start(dt, case.trajectory, quad)
     n = steps_for(case.t_final, dt)
-    t_, pos, vel, des, thrust, lyap, err = [], [], [], [], [], [], []
+    series = {name: [] for name in ('t', 'position', 'velocity', 'desired', 'force',
+                                    'lyapunov')}
     rotor_peak, saturated, diverged, reason = 0.0, 0.0, False, ''
     for k in range(first_tick):
         held = quad.hold(np.zeros(3), dt)
@@ -681,34 +691,32 @@ def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbi
             break
         if on_tick is not None:
             on_tick(k, state, controller)
-        t_.append(k * dt)
-        pos.append(state.position)
-        vel.append(state.velocity)
-        des.append(desired)
-        err.append(error)
-        thrust.append(quad.mass * float(norm(command.acceleration - GRAVITY)))
-        lyap.append(np.nan if command.lyapunov is None else command.lyapunov)
+        force = (quad.mass * (command.acceleration - GRAVITY) if command.force is None
+                 else command.force)
+        for name, value in (('t', k * dt), ('position', state.position), ('desired', desired),
+                            ('velocity', state.velocity), ('force', force),
+                            ('lyapunov', np.nan if command.lyapunov is None
+                             else command.lyapunov)):
+            series[name].append(value)
         if k == n:
             break
         held = quad.hold(command.acceleration, dt)
         rotor_peak = max(rotor_peak, held.max_rotor_thrust)
         saturated += held.time_saturated
-    t_, err, lyap = np.array(t_), np.array(err), np.array(lyap)
-    after = t_ >= case.settled_from - 1e-9
+    series = {name: np.array(values) for name, values in series.items()}
+    series['force'] = series['force'].reshape(-1, 3)
+    position_error = series['position'].reshape(-1, 3) - series['desired'].reshape(-1, 3)
+    series['error'], series['thrust'] = norm(position_error), norm(series['force'])
+    metrics, _ = metrics_of(series['t'], series['lyapunov'], position_error, series['force'])
+    after = series['t'] >= case.settled_from - 1e-9
     rms = max_e = None
     if not diverged and after.any():
-        rms, max_e = float(np.sqrt(np.mean(err[after] ** 2))), float(err[after].max())
-    dv_max = None
-    if isinstance(controller, FTSController) and len(lyap):
-        position_error = np.array(pos) - np.array(des)
-        metrics, _ = metrics_of(t_, lyap, position_error, position_error)
-        dv_max = float(metrics.dv_max)
-    return Flight(controller.name, case.name, dt, rms, max_e,
-                  float(max(thrust)) if thrust else float('nan'), rotor_peak, saturated,
-                  diverged, reason, dv_max,
-                  {'t': t_, 'position': np.array(pos), 'velocity': np.array(vel),
-                   'desired': np.array(des),
-                   'thrust': np.array(thrust), 'lyapunov': lyap, 'error': err})
+        err = series['error'][after]
+        rms, max_e = float(np.sqrt(np.mean(err ** 2))), float(err.max())
+    fts = isinstance(controller, FTSController) and len(series['t'])
+    return Flight(controller.name, case.name, dt, rms, max_e, float(metrics.max_thrust),
+                  rotor_peak, saturated, diverged, reason,
+                  float(metrics.dv_max) if fts else None, metrics, series)
 
 
 #: The FTS gains chosen for rotorpy's hummingbird (docs/comparison.md): the paper's β, κ at
@@ -808,27 +816,19 @@ def rotorpy_run(params: dict):
     a_k held until t_{k+1}. The :class:`dftc_ros.core.simulate.Run` holds k = 1 ... N, as
     ``dftc_sim --plant rotorpy`` reads them back from its bag.
     """
-    from dftc_ros.core.simulate import metrics_of, Run
     plant, controller, case = rotorpy_scenario(params)
     outputs = []
     flight = fly(FTSController('fts_controller', controller), case, plant.dt, plant.vehicle,
-                 plant.step, first_tick=1,
-                 on_tick=lambda k, state, c: outputs.append((state, c.last)))
-    t = flight.series['t']
-    position = flight.series['position']
-    desired = flight.series['desired']
-    series = {'t': t, 'position': position, 'velocity': flight.series['velocity'],
-              'desired': desired,
-              'force': np.array([out.force for _, out in outputs]).reshape(-1, 3),
-              'position_error': position - desired,
-              'velocity_error': np.array([out.velocity_error for _, out in outputs]
+                 plant.step, first_tick=1, on_tick=lambda k, state, c: outputs.append(c.last))
+    s = flight.series
+    series = {'t': s['t'], 'position': s['position'], 'velocity': s['velocity'],
+              'desired': s['desired'], 'force': s['force'],
+              'position_error': s['position'] - s['desired'],
+              'velocity_error': np.array([out.velocity_error for out in outputs]
                                          ).reshape(-1, 3),
-              'lyapunov': np.array([float(out.lyapunov) for _, out in outputs]),
-              'position_lyapunov': np.array([float(out.position_lyapunov)
-                                             for _, out in outputs]),
-              'saturated': np.array([bool(out.saturated) for _, out in outputs])}
-    metrics, settling = metrics_of(t, series['lyapunov'], series['position_error'],
-                                   series['force'])
-    run = Run(controller.scheme, plant.dt, plant.t_final, metrics, settling,
-              np.array(flight.diverged), flight.reason, series)
+              'lyapunov': s['lyapunov'],
+              'position_lyapunov': np.array([float(out.position_lyapunov) for out in outputs]),
+              'saturated': np.array([bool(out.saturated) for out in outputs])}
+    run = Run(controller.scheme, plant.dt, plant.t_final, flight.metrics,
+              flight.metrics.settling(), np.array(flight.diverged), flight.reason, series)
     return run, flight
