@@ -48,7 +48,7 @@ DOCS = ROOT / 'docs' / 'benchmarks.md'
 # Module names in bench/, in the order of issue 5's targets. The ROS ones start node
 # processes on random domains of their own (bench/ros_common.py).
 BENCHMARKS = ('law_step', 'batch_sim', 'cdr_codec', 'ros_pingpong', 'ros_loop', 'ros_latency',
-              'ros_latency_timer', 'external_odometry')
+              'ros_latency_timer', 'external_odometry', 'campaign')
 
 
 def load(names):

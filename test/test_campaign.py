@@ -22,6 +22,7 @@ and two ``dask worker`` processes on 127.0.0.1 and kill a worker, then the clien
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -198,6 +199,28 @@ def test_a_rotorpy_row_is_dftc_sim_offline_and_a_vehicle_brings_its_mass(tmp_pat
     assert [f.params['fts_controller']['mass'] for f in vehicles.flights] == [0.5, 0.03]
 
 
+def test_the_progress_bar_says_done_total_failures_and_eta():
+    stream = io.StringIO()
+    bar = campaign.ProgressBar(stream, before=2, total=6)
+    bar(1, 4, 1, 10.0)
+    assert stream.getvalue() == f'\r[{"#" * 15:<30}] 3/6 flights, 1 failed, ETA 0:30 '
+    bar(4, 4, 1, 40.0)
+    assert stream.getvalue().endswith('6/6 flights, 1 failed, ETA 0:00 \n')
+
+
+def test_the_command_on_its_own_local_cluster_is_quiet_off_a_terminal(tmp_path, capsys,
+                                                                      monkeypatch):
+    monkeypatch.delenv('CI', raising=False)
+    spec = SPEC | {'grid': {'fts_controller.dt': [0.1]}}
+    assert campaign.main([write_spec(tmp_path / 'spec.yaml', spec), '--out',
+                          str(tmp_path / 'out'), '--workers', '1']) == 0
+    captured = capsys.readouterr()
+    assert captured.err == '' and captured.out.startswith(f'wrote {tmp_path / "out"}')
+    about = json.loads((tmp_path / 'out' / 'campaign.json').read_text())
+    assert about['cluster']['local'] and about['cluster']['threads'] == [1]
+    assert set(about['versions']) == {'dftc_ros', 'numpy', 'rotorpy', 'dask', 'distributed'}
+
+
 # --- real processes: a dask scheduler and two workers on 127.0.0.1 ---------------------------
 
 LONG = {'plant': 'lgvi', 'params_file': 'paper_dt0p01.yaml', 't_final': 3.0,
@@ -296,4 +319,3 @@ def test_a_killed_client_resumes_with_the_missing_flights_only(tmp_path, schedul
     assert about['flown'] == 16 - len(before) and about['cluster']['scheduler'] == scheduler
     keys = _journal(out)
     assert len(keys) == len(set(keys)) == 16 and not math.isnan(float(rows(out)[0]['rms_error']))
-

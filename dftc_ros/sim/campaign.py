@@ -166,32 +166,17 @@ def plan(spec: dict) -> Campaign:
     except InvalidParameterError as error:
         raise UsageError(f'spec: params_file: {error}') from None
     nodes = run_nodes(PLANTS[plant])
-    base = {node: base[node] for node in nodes}
     grid = _mapping(spec.get('grid', {}), 'grid')
     for name, values in grid.items():
         _node_parameter(name, nodes, 'grid')
         if not isinstance(values, list) or not values:
             raise UsageError(f'spec: grid.{name} must be a non-empty list of values')
-    cases = _mapping(spec.get('cases') or {'': {}}, 'cases')
+    cases = _mapping(spec.get('cases') or {}, 'cases')
     for name, changes in cases.items():
         for key in _mapping(changes or {}, f'cases.{name}'):
             _node_parameter(key, nodes, f'cases.{name}')
-    columns = (('case',) if 'cases' in spec else ()) + tuple(grid)
-    flights, seen = [], {}
-    for case, changes in cases.items():
-        for values in itertools.product(*grid.values()):
-            axes = dict(zip(grid, values))
-            params = base
-            for key, value in list((changes or {}).items()) + list(axes.items()):
-                params = _set(params, key, value)
-            if 'cases' in spec:
-                axes = {'case': case} | axes
-            flight = _flight(plant, params, axes)
-            if flight.key in seen:
-                raise UsageError(f'spec: flights {seen[flight.key]} and {axes} have the same '
-                                 'settings')
-            seen[flight.key] = axes
-            flights.append(flight)
+    columns = (('case',) if cases else ()) + tuple(grid)
+    flights = _expand(plant, {node: base[node] for node in nodes}, grid, cases)
     plot = spec.get('plot')
     if plot is not None:
         plot = _mapping(plot, 'plot')
@@ -201,8 +186,28 @@ def plan(spec: dict) -> Campaign:
                              f'y: AXIS}} with two different axes of {", ".join(columns)}; '
                              f'got {plot}')
     normal = {'plant': plant, 'params_file': str(params_file), 't_final': t_final,
-              'grid': grid, 'cases': spec.get('cases'), 'plot': plot}
-    return Campaign(normal, plant, columns, tuple(flights), plot)
+              'grid': grid, 'cases': cases, 'plot': plot}
+    return Campaign(normal, plant, columns, flights, plot)
+
+
+def _expand(plant: str, base: dict, grid: dict, cases: dict) -> tuple[Flight, ...]:
+    """Every case (or none) crossed with every combination of the grid, each flight checked."""
+    flights, seen = [], {}
+    for case, changes in (cases or {None: {}}).items():
+        for values in itertools.product(*grid.values()):
+            axes = dict(zip(grid, values))
+            params = base
+            for key, value in list((changes or {}).items()) + list(axes.items()):
+                params = _set(params, key, value)
+            if case is not None:
+                axes = {'case': case} | axes
+            flight = _flight(plant, params, axes)
+            if flight.key in seen:
+                raise UsageError(f'spec: flights {seen[flight.key]} and {axes} have the same '
+                                 'settings')
+            seen[flight.key] = axes
+            flights.append(flight)
+    return tuple(flights)
 
 
 def _mapping(value, where: str) -> dict:
@@ -370,6 +375,8 @@ def run_campaign(campaign: Campaign, out, client, progress=None) -> dict:
     ``failed``, ``wall_seconds``.
     """
     from distributed import as_completed
+    from distributed.client import CancelledError
+    from distributed.scheduler import KilledWorker
     start = time.monotonic()
     out = Path(out)
     done = check_out(campaign, out)
@@ -383,11 +390,14 @@ def run_campaign(campaign: Campaign, out, client, progress=None) -> dict:
         if journal.tell() and not _ends_a_line(out / JOURNAL):
             journal.write('\n')  # after the torn line of a client killed while writing it
         for count, future in enumerate(as_completed(futures), 1):
+            key = futures[future].key
             try:
                 outcome = future.result()
-            except Exception as error:  # noqa: BLE001 - e.g. KilledWorker: a row too
-                outcome = failed_row(f'{type(error).__name__}: {error}')
-            key = futures[future].key
+            except KilledWorker as error:  # it killed every worker it was given: a row too
+                outcome = failed_row(f'KilledWorker: {error}')
+            except CancelledError as error:  # the scheduler went away: nothing is journaled
+                raise RunFailedError(f'the cluster lost flight {key} ({error}); run again '
+                                     'with the same --out to fly the missing ones') from None
             done[key] = outcome
             failed += outcome['failed']
             journal.write(json.dumps({'key': key} | outcome) + '\n')
