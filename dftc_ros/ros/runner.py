@@ -64,7 +64,10 @@ class SelfEnding:
         """Log and report ``status`` (level, message) if it is new; never after a failure."""
         if tuple(status) != self.status and not self.finished.done():
             level, message = status
-            (self.get_logger().warn if level == WARN else self.get_logger().info)(message)
+            if level == WARN:  # rclpy: one severity per call site
+                self.get_logger().warn(message)
+            else:
+                self.get_logger().info(message)
             self.report(level, message)
 
     def watch_parameters(self, build=lambda new: None):
