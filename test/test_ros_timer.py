@@ -233,17 +233,16 @@ def test_timer_sampling_leaves_its_failsafe_once_the_reference_comes(
 
     def ours():
         return [s for a in list(diags) for s in a.status if ns in s.name]
-    hover = (0.0, 0.0, 4.0 * 9.81)             # the failsafe's hold: -m g, ENU, 4 kg
     thread = threading.Thread(target=source, daemon=True)
     thread.start()
     try:
         failsafe = wait_until(lambda: [s for s in ours() if 'no reference' in s.message], 10,
                               'the failsafe for the missing reference')[0]
-        assert failsafe.level == DiagnosticStatus.ERROR and 'failsafe hold' in failsafe.message
-        time.sleep(0.3)                        # it holds the hover force, every Δt
-        held = list(forces)
-        assert len(held) > 10 and not certificates
-        assert all(cv.wrench_to_force(f).tolist() == pytest.approx(hover) for f in held)
+        # the law never flew this vehicle: the failsafe does not claim it (no setpoint at
+        # all, so an autopilot keeps its own mode), and says so
+        assert failsafe.level == DiagnosticStatus.ERROR
+        assert 'nothing published: the law has not flown the vehicle yet' in failsafe.message
+        assert not forces and not certificates
         # a hover point 0.2 m above the held vehicle: the law's force is not the hover force
         reference = cv.preview_to_trajectory(Hover((0.0, 0.0, 1.2)).preview(0, 0.01, 3000),
                                              time.time_ns(), 10_000_000, 'odom')
@@ -264,11 +263,12 @@ def test_timer_sampling_leaves_its_failsafe_once_the_reference_comes(
         (s.level, s.message[:80]) for s in after]
     answers = [cv.wrench_to_force(f) for f in list(forces)[count:]][-10:]
     assert len(answers) == 10
-    assert all(f.tolist() != pytest.approx(hover, abs=0.1) for f in answers)
-    fault_matrix.add('input', 'timer sampling: odometry for 0.5 s and more with no reference, '
-                     'then the reference', recovered,
-                     'ERROR "no reference for t_k ... failsafe hold", the hover force every Δt; '
-                     'answers of the law from the first tick the reference covers')
+    assert all(f.tolist() != pytest.approx((0.0, 0.0, 4.0 * 9.81), abs=0.1) for f in answers)
+    fault_matrix.add('input', 'timer sampling: odometry for 0.5 s and more with no reference '
+                     '(the law never flew the vehicle), then the reference', recovered,
+                     'ERROR "no reference for t_k ... nothing published": no setpoint before '
+                     "the law's first answer; answers of the law from the first tick the "
+                     'reference covers')
 
 
 def test_timer_sampling_forgets_the_reference_behind_its_ticks(launch, probe):

@@ -37,9 +37,10 @@ FLOAT_NOISE_ABSOLUTE = 1e-20
 
 @dataclass(frozen=True)
 class Verdict:
-    """What one sample says about the certificate: a level, a reason and 𝒱_k - 𝒱_{k-1}."""
+    """What one sample says of the certificate: a level, a stable code, a reason, 𝒱_k - 𝒱_{k-1}."""
 
     level: int
+    code: str
     message: str
     rise: float
 
@@ -70,15 +71,17 @@ class CertificateMonitor:
                 if consecutive and self.last_lyapunov is not None else 0.0)
         self.last_k, self.last_lyapunov = k, lyapunov
         if saturated:
-            return Verdict(WARN, 'force clipped at max_thrust or max_tilt: the FTS certificate '
-                                 'does not hold while clipped, so a rise of V is expected', rise)
-        if gap and not recovering:
-            return Verdict(WARN, f'sample gap before t = {t:.6f} s: the law restarts from this '
-                                 'sample', rise)
-        if rise > max(FLOAT_NOISE * lyapunov, FLOAT_NOISE_ABSOLUTE):
-            return Verdict(WARN, f'Lyapunov value increased by {rise:.3e} at t = {t:.6f} s',
+            return Verdict(WARN, 'clipped', 'force clipped at max_thrust or max_tilt: the FTS '
+                           'certificate does not hold while clipped, so a rise of V is expected',
                            rise)
-        return Verdict(OK, 'recovered: tracking' if recovering else 'tracking', rise)
+        if gap and not recovering:
+            return Verdict(WARN, 'gap', f'sample gap before t = {t:.6f} s: the law restarts '
+                           'from this sample', rise)
+        if rise > max(FLOAT_NOISE * lyapunov, FLOAT_NOISE_ABSOLUTE):
+            return Verdict(WARN, 'lyapunov_rise',
+                           f'Lyapunov value increased by {rise:.3e} at t = {t:.6f} s', rise)
+        return Verdict(OK, 'recovered' if recovering else 'tracking',
+                       'recovered: tracking' if recovering else 'tracking', rise)
 
 
 class Quantiles:

@@ -1,0 +1,566 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The controller loop: what ``fts_controller`` answers to each input, with no ROS in it.
+
+:class:`ControllerLoop` takes odometry samples, reference points, timer ticks and watchdog
+looks, each with the clock readings the caller made (node clock and steady clock, integer
+ns: nothing here reads a clock), and returns the :class:`Command` s to publish; its
+:attr:`~ControllerLoop.status` is the one the node reports on /diagnostics, with a stable
+``code`` that the decisions key on (never the message text). The node decodes, calls this
+and publishes; the same object flies the offline stream scenarios, so a behaviour tested here
+is the node's.
+
+Rules (docs/reliability.md):
+
+- One stamp, one force: a failsafe output answers the oldest sample still waiting (the law
+  then never answers it), or else is stamped after every stamp already sent.
+- The failsafe takes over a vehicle the law has flown: before the first answer since start
+  (or since time jumped back) nothing is published, the status says what is missing.
+- Odometry stale on the node clock or on the steady clock (``odom_timeout``), or a sample
+  that waited ``reference_timeout`` (steady) for its reference, is a fault; the second look
+  in a row acts (a stalled machine reads its queued odometry in between).
+- A stream that resumes behind the last answer (a simulator reset, a clock set back) is a
+  new timeline: the recursion restarts there, the points held stay until replaced.
+"""
+
+from __future__ import annotations
+
+import collections
+from dataclasses import dataclass, field
+import math
+
+from dftc_ros.core.errors import DftcError, PreviewError
+from dftc_ros.core.laws import feedforward_thrust, LawOutput
+from dftc_ros.core.model import norm, State
+from dftc_ros.core.monitor import CertificateMonitor, ERROR, OK, Quantiles, WARN
+from dftc_ros.core.timing import sample_index, SampleClock, Timeline
+from dftc_ros.core.trajectory import ReferenceTrack
+import numpy as np
+
+MAX_PENDING = 50  # odometry samples held while their preview has not arrived
+MAX_JUMP = 10.0  # s, or 10 odom_timeout if longer: a stamp farther from the stream is a jump
+LATE_WINDOW = 100  # answers over which the share of late ones is judged
+LATE_SHARE = 0.05  # WARN when more of the last LATE_WINDOW answers came later than Δt
+LATENCY_WINDOW = 1000  # samples over which /diagnostics reports the latency quantiles
+WATCHDOG_DIVISIONS = 10  # the stale-odometry check runs every odom_timeout / 10
+DIAGNOSTICS_PERIOD = 1_000_000_000  # ns, steady: /diagnostics at least this often
+DIAGNOSTICS_MIN_PERIOD = 100_000_000  # ns, steady: a change at the same level, at most this often
+SECOND = 1e-9  # s per ns
+
+
+@dataclass(frozen=True)
+class Status:
+    """A level (OK, WARN, ERROR), a stable ``code``, the reason, and values by name."""
+
+    level: int
+    code: str
+    message: str
+    values: dict = field(default_factory=dict, compare=False)
+
+
+@dataclass(frozen=True, eq=False)
+class Command:
+    """
+    One output to publish: F (N) and a = F/m + g (m/s²), world frame, stamped ``stamp`` ns.
+
+    ``kind`` is ``law`` (with ``output``, the certificate's ``rise`` 𝒱_k - 𝒱_{k-1} and the
+    ``position`` answered), ``repeat`` (a re-sent sample: publish the last command again) or
+    ``failsafe``. ``arrived`` is the sample's reception (system clock, ns) and ``waited`` says
+    it waited for its reference, for the latency figures.
+    """
+
+    kind: str
+    stamp: int
+    force: np.ndarray
+    acceleration: np.ndarray
+    output: LawOutput | None = None
+    rise: float = 0.0
+    position: np.ndarray | None = None
+    arrived: int = 0
+    waited: bool = True
+
+
+class ControllerLoop:
+    """
+    The controller's decisions for one law and one ``ControllerSettings``.
+
+    Parameters
+    ----------
+    settings : ControllerSettings
+        Checked settings (``dt``, ``sampling``, the timeouts, the failsafe, the limits).
+    law : DiscreteFTSLaw or SampledContinuousFTSLaw
+        The law they select (``core.laws.law_from``).
+
+    """
+
+    def __init__(self, settings, law):
+        self.settings, self.law = settings, law
+        self.dt_ns = round(settings.dt * 1e9)
+        self.timer_mode = settings.sampling == 'timer'
+        self.track = ReferenceTrack()
+        self.timeline = Timeline(self.max_jump())
+        self.clock = SampleClock(self.dt_ns, self.max_jump())
+        self.monitor = CertificateMonitor()
+        self.pending = {}             # k -> (State, arrived): odometry waiting for its preview
+        self.waiting_tick = None      # timer sampling: (k, t_k) of a tick not answered yet
+        self.waiting_since = None     # steady ns since which a sample waits for its reference
+        self.last = None              # (Command, State answered) of the last output
+        self.engaged = False          # the law has answered since start / a jump back
+        self.latest = None            # timer sampling: (stamp, State, node ns) newest odometry
+        self.latest_moved = None      # steady ns the newest odometry's stamp last moved on
+        self.last_tick = None         # steady ns of the last tick
+        self.used_stamp = None
+        self.reused_ticks = 0
+        self.prediction_error = 0.0
+        self.last_valid = None        # (node ns, steady ns) of the last valid odometry
+        self.refused = None           # the last odometry refused since the last valid one
+        self.suspect = self.in_failsafe = False
+        self.demanding = None         # (last t ns, message) of a reference beyond the limits
+        self.rejected = 0
+        self.late = collections.deque(maxlen=LATE_WINDOW)
+        self.latency = Quantiles(LATENCY_WINDOW)     # ns, odom received -> force out
+        self.processing = Quantiles(LATENCY_WINDOW)  # ns, the law's call -> force out
+        self.status = Status(OK, 'waiting', 'waiting for odometry')
+        self.published = None         # (Status, steady ns) last due on /diagnostics
+        self.outbox = []              # statuses due on /diagnostics, not yet published
+        self.now = 0                  # the steady clock at the latest input, ns
+        self.log = []                 # (level, message) for the node's logger
+
+    # -- settings ---------------------------------------------------------------------------
+    def configure(self, settings, law) -> None:
+        """Take a checked change of the settings (``dt`` and ``sampling`` are read-only)."""
+        self.settings, self.law = settings, law
+        self.timeline.max_gap = self.clock.max_jump = self.max_jump()
+
+    def max_jump(self) -> int:
+        """Return the samples beyond which a stamp is a jump of the stream, not a gap in it."""
+        return max(1, math.ceil(max(MAX_JUMP, 10 * self.settings.odom_timeout)
+                                / self.settings.dt))
+
+    def watch_period(self) -> int:
+        """Period of the watchdog's looks, ns: Δt in failsafe, else odom_timeout/10 (≥ Δt)."""
+        if self.in_failsafe:
+            return self.dt_ns
+        return round(max(self.settings.dt, self.settings.odom_timeout / WATCHDOG_DIVISIONS) * 1e9)
+
+    # -- inputs -----------------------------------------------------------------------------
+    def refuse(self, what: str, reason: str) -> list:
+        """Refuse an input that could not be decoded or broke a rule: ERROR, no output."""
+        self.rejected += 1
+        code = f'rejected_{what}'
+        message = f'rejected {what}: {reason}'
+        if what == 'odometry':
+            self.refused = message   # until a valid one comes: answers say so
+        self.report(ERROR, code, message, {'rejected': self.rejected})
+        return []
+
+    def odometry(self, stamp: int, frame_id: str, state: State, node_ns: int, steady_ns: int,
+                 arrived: int = 0) -> list:
+        """Odometry of ``stamp`` ns: answer it, hold it for its reference, or refuse it."""
+        self.now = steady_ns
+        if frame_id != self.settings.world_frame:
+            return self.refuse('odometry', self._frame(frame_id))
+        if self.timer_mode:
+            return self._take_latest(stamp, state, node_ns, steady_ns)
+        try:
+            k = sample_index(stamp, self.dt_ns)
+        except PreviewError as error:
+            return self.refuse('odometry', f'{error} (sampling: odometry answers odometry on '
+                               'its grid only; for a source with its own rate and stamps, start '
+                               'the controller with -p sampling:=timer)')
+        before = self.timeline.last
+        kind = self.timeline.accept(k)
+        if kind == 'refused':
+            what = ('went backwards' if k < before else
+                    f'is {(k - before) * self.settings.dt:.3f} s ahead of the stream')
+            return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s {what} (last '
+                               f'{before * self.settings.dt:.6f} s); taken as a jump of the '
+                               'clock only if the next sample continues it')
+        if kind == 'resynchronised' or (before is None and self.last is not None
+                                        and stamp < self.last[0].stamp):
+            self._restart_timeline(before, k)   # a reset (or a clock set back) after a loss
+        elif kind == 'repeat' and self.last is not None and stamp == self.last[0].stamp:
+            if state != self.last[1]:
+                return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s repeats with '
+                                   'another state')
+            self._alive(node_ns, steady_ns)     # a re-sent sample: the same answer again
+            return [Command('repeat', *self._outputs(self.last[0]))]
+        self._alive(node_ns, steady_ns)
+        preview = self.track.window(stamp, self.dt_ns, self.law.preview_points)
+        if preview is None:
+            if self.waiting_since is None:
+                self.waiting_since = steady_ns
+            self.pending[k] = (state, arrived)
+            while len(self.pending) > MAX_PENDING:
+                del self.pending[min(self.pending)]
+            return []
+        return self._answer(stamp, state, preview, arrived, waited=False)
+
+    def reference(self, frame_id: str, points: dict, node_ns: int, steady_ns: int) -> list:
+        """Hold reference points ({t ns: ReferencePoint}); answer what waited for them."""
+        self.now = steady_ns
+        if frame_id != self.settings.world_frame:
+            return self.refuse('reference', self._frame(frame_id))
+        if len(points) < self.law.preview_points:
+            return self.refuse('reference', f'{len(points)} points; the '
+                               f'{self.settings.scheme} law needs {self.law.preview_points} '
+                               f'(t_k ... t_k+{self.law.preview_points - 1})')
+        if len(points) > self.track.capacity:
+            return self.refuse('reference', f'{len(points)} points; at most '
+                               f'{self.track.capacity} are held: send the reference in windows')
+        self._check_demand(points)
+        self.track.add(points)
+        if self.waiting_tick is not None:
+            return self._answer_tick(node_ns, steady_ns)
+        commands = []
+        for k in sorted(self.pending):
+            stamp = k * self.dt_ns
+            preview = self.track.window(stamp, self.dt_ns, self.law.preview_points)
+            if preview is None:
+                break
+            state, arrived = self.pending.pop(k)
+            commands += self._answer(stamp, state, preview, arrived)
+        return commands
+
+    def tick(self, node_ns: int, steady_ns: int) -> list:
+        """Timer sampling: F_k at the controller's own t_k from the latest odometry predicted."""
+        self.now = steady_ns
+        self.last_tick = steady_ns
+        tick = self.clock.tick(node_ns)
+        if tick is None:
+            return []
+        if self.clock.restarted:                     # answered below, on the new grid
+            self.monitor.restart()
+            self.monitor.last_k = None
+            self.engaged = False
+            if self.latest is not None and node_ns < self.latest[2]:
+                self.latest = None
+            self.report(WARN, 'time_jump', f'the node clock jumped to {node_ns * SECOND:.6f} s '
+                        '(a simulator reset or a clock jump): the recursion restarts here')
+        self.track.forget_before(tick[1])            # no tick needs what lies before t_k
+        self.waiting_tick = tick
+        return self._answer_tick(node_ns, steady_ns)
+
+    def watch(self, node_ns: int, steady_ns: int) -> list:
+        """
+        Look for a fault: the failsafe output while one lasts (two looks in a row).
+
+        Returns the failsafe command (none before the law's first answer), or nothing.
+        """
+        self.now = steady_ns
+        if self.last_valid is None:
+            return []
+        reason = self._fault(node_ns, steady_ns)
+        if reason is None:
+            self.suspect = False
+            return []
+        if not (self.suspect or self.in_failsafe):
+            self.suspect = True
+            return []
+        code, message = reason
+        if not self.in_failsafe:
+            self.in_failsafe = True
+            if code != 'no_reference':
+                self.timeline.restart()  # after a loss, the stream may resume anywhere
+        self.monitor.restart()           # the recursion restarts from the next valid sample
+        if not self.engaged:
+            self.report(ERROR, code, f'{message}; nothing published: the law has not flown '
+                        'the vehicle yet')
+            return []
+        force = (self.law.model.hover_force if self.settings.failsafe == 'hold'
+                 else np.zeros(3))
+        stamp, state = self._failsafe_stamp(node_ns)
+        command = Command('failsafe', stamp, force, self.law.model.acceleration(force))
+        self.last = (command, state)
+        self.report(ERROR, code, f'{message}; failsafe {self.settings.failsafe}')
+        return [command]
+
+    def publisher_lost(self) -> None:
+        """Report that the odometry publisher's liveliness was lost."""
+        if self.last_valid is not None:
+            self.report(ERROR, 'publisher_lost', 'odometry publisher lost (liveliness)')
+
+    def incompatible_odometry(self, topic: str, policy: str) -> None:
+        """Report an odometry publisher whose QoS the subscription cannot match."""
+        hint = (': a best-effort source (sensor-data QoS) needs -p odom_reliability:=best_effort'
+                if policy == 'RELIABILITY' and self.settings.odom_reliability == 'reliable'
+                else '')
+        self.report(ERROR, 'incompatible_qos', f'an odometry publisher on {topic} offers a QoS '
+                    f'incompatible with the controller ({policy}): none of its messages reach '
+                    f'it{hint}')
+
+    def took(self, command: Command, started: int, published: int) -> None:
+        """Take the times (system clock, ns) of a law command's computation and publication."""
+        self.latency.add(published - (command.arrived or started))
+        if not command.waited:
+            self.late.append(published - command.arrived > self.dt_ns)
+        self.processing.add(published - started)
+
+    # -- status -----------------------------------------------------------------------------
+    def report(self, level: int, code: str, message: str, values: dict | None = None) -> None:
+        """Take the status; an ERROR that changed, or a WARN above the last, goes to the log."""
+        if (level == ERROR and message != self.status.message) or (
+                level == WARN and level > self.status.level):
+            self.log.append((level, message))
+        self.status = Status(level, code, message, values or {})
+        self._publish_if_due(self.now)
+
+    def diagnostics(self, steady_ns: int) -> list:
+        """
+        Return the statuses to publish now, with their values (and empty the list).
+
+        A status is due at once above the level last published, any other change at most
+        every 0.1 s (a message naming t_k changes every sample), an unchanged status once a
+        second: each status is judged when it is taken, as the node publishes right after.
+        """
+        self._publish_if_due(steady_ns)
+        due, self.outbox = self.outbox, []
+        return due
+
+    def _publish_if_due(self, steady_ns: int) -> None:
+        status = self.status
+        if self.published is not None:
+            last, when = self.published
+            since = steady_ns - when
+            if not (status.level > last.level or since >= DIAGNOSTICS_PERIOD
+                    or (status != last and since >= DIAGNOSTICS_MIN_PERIOD)):
+                return
+        self.published = (status, steady_ns)
+        self.outbox.append(Status(status.level, status.code, status.message, {
+            **status.values, **self.latency.report('latency'),
+            **self.processing.report('processing')}))
+
+    # -- the law ----------------------------------------------------------------------------
+    def _answer(self, stamp: int, state: State, preview, arrived: int = 0,
+                waited: bool = True) -> list:
+        """F_k of the law at t_k = ``stamp`` for ``state``; the status of the answer."""
+        try:
+            out = self.law.force(state.position, state.velocity, preview)
+        except DftcError as error:
+            return self.refuse('odometry', f'no force for t_k = {stamp * SECOND:.6f} s: {error}')
+        k = round(stamp / self.dt_ns)
+        recovering = self.status.level == ERROR or self.in_failsafe
+        verdict = self.monitor.judge(k, float(out.lyapunov), bool(out.saturated),
+                                     stamp * SECOND, recovering)
+        command = Command('law', stamp, out.force, self.law.model.acceleration(out.force), out,
+                          verdict.rise, state.position, arrived, waited)
+        self.last, self.engaged = (command, state), True
+        self.track.forget_before(stamp)
+        self.waiting_since = self.waiting_since if self.pending else None
+        self.in_failsafe = False
+        self._judge(command, verdict)
+        return [command]
+
+    def _judge(self, command: Command, verdict) -> None:
+        out, stamp = command.output, command.stamp
+        error = float(norm(out.position_error))
+        late = sum(self.late)
+        level, code, message = verdict.level, verdict.code, verdict.message
+        if self.refused is not None:               # timer sampling on older odometry
+            level, code, message = ERROR, 'answering_old_odometry', (
+                'answering from the last valid odometry while newer ones are refused: '
+                f'{self.refused}')
+        elif error > self.settings.max_position_error:
+            level, code, message = ERROR, 'tracking_error', (
+                f'tracking error {error:.3g} m exceeds max_position_error '
+                f'{self.settings.max_position_error:g} m: the vehicle is being lost')
+        elif level == OK and self.demanding is not None and stamp <= self.demanding[0]:
+            level, code, message = WARN, 'demand', self.demanding[1]
+        elif level == OK and self.prediction_error > self.settings.prediction_tolerance:
+            level, code, message = WARN, 'prediction', (
+                f'odometry {self.prediction_error:.3g} m from where the model predicted it '
+                f'(prediction_tolerance {self.settings.prediction_tolerance:g} m): a '
+                'disturbance, a model error or odometry that jumped')
+        elif level == OK and late > LATE_SHARE * len(self.late) and len(self.late) >= 20:
+            level, code, message = WARN, 'late', (
+                f'answered late: {late} of the last {len(self.late)} samples took longer than '
+                f'Δt = {self.settings.dt:g} s from reception to force')
+        values = {'t': stamp * SECOND, 'V': float(out.lyapunov), 'position_error': error,
+                  'gaps': self.monitor.gaps, 'rejected': self.rejected, 'late': late}
+        if self.timer_mode:
+            values.update(reused_odometry=self.reused_ticks,
+                          prediction_error=self.prediction_error)
+        self.report(level, code, message, values)
+
+    def _outputs(self, command: Command) -> tuple:
+        return (command.stamp, command.force, command.acceleration, command.output,
+                command.rise, command.position)
+
+    # -- timer sampling ---------------------------------------------------------------------
+    def _take_latest(self, stamp: int, state: State, node_ns: int, steady_ns: int) -> list:
+        """Timer sampling: keep the newest valid odometry; refuse the future and the past."""
+        tolerance = round(self.settings.odom_timeout * 1e9)
+        timeout = self.settings.odom_timeout
+        if self.latest is not None and node_ns < self.latest[2]:
+            self.latest = None                       # the node clock went back since
+        if stamp > node_ns + tolerance:
+            return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s is '
+                               f'{(stamp - node_ns) * SECOND:.3f} s ahead of the node clock '
+                               f'(odom_timeout {timeout:g} s)')
+        if node_ns - stamp > tolerance:
+            return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s is '
+                               f'{(node_ns - stamp) * SECOND:.3f} s behind the node clock, '
+                               f'older than odom_timeout {timeout:g} s (is the source on the '
+                               'same clock: use_sim_time, /clock?)')
+        if self.latest is not None and stamp <= self.latest[0]:
+            if stamp == self.latest[0] and state == self.latest[1]:
+                self._alive(node_ns, steady_ns)      # the same sample again
+                return []
+            return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s is not after the '
+                               f'last one, {self.latest[0] * SECOND:.6f} s')
+        if self.latest is not None:                  # how far it lies from its prediction
+            b, _ = self._predict(self.latest[0], self.latest[1], stamp)
+            self.prediction_error = float(norm(state.position - b))
+            self.latest_moved = steady_ns            # the source's time moves on
+        self.latest = (stamp, state, node_ns)
+        self._alive(node_ns, steady_ns)
+        return []
+
+    def _answer_tick(self, node_ns: int, steady_ns: int) -> list:
+        """Timer sampling: answer the waiting tick, if its odometry and reference are here."""
+        k, t_k = self.waiting_tick
+        if self.latest is None:
+            return []                                # nothing to answer from
+        preview = self.track.window(t_k, self.dt_ns, self.law.preview_points)
+        if preview is None:
+            if self.waiting_since is None:
+                self.waiting_since = steady_ns
+            return []                                # answered when the reference comes
+        stamp, measured, _ = self.latest
+        if stamp > t_k + round(self.settings.odom_timeout * 1e9):
+            return []                                # odometry from a clock ahead: refused
+        self.waiting_tick = None
+        if self.in_failsafe and self._fault(node_ns, steady_ns) is not None:
+            self.waiting_tick = (k, t_k)
+            return []                                # the failsafe's turn
+        self.reused_ticks += stamp == self.used_stamp
+        self.used_stamp = stamp
+        position, velocity = self._predict(stamp, measured, t_k)
+        return self._answer(t_k, State(position, velocity), preview)
+
+    def _predict(self, stamp: int, state: State, t: int):
+        """(b, v) at t ns from ``state`` at ``stamp``, under the force in effect since (ZOH)."""
+        force = self.last[0].force if self.last is not None else np.zeros(3)
+        return self.law.model.predict(state.position, state.velocity, force,
+                                      (t - stamp) * SECOND)
+
+    # -- faults -----------------------------------------------------------------------------
+    def _fault(self, node_ns: int, steady_ns: int) -> tuple[str, str] | None:
+        """(code, reason) of why the loop cannot answer now, or None."""
+        node_time, steady_time = self.last_valid
+        timeout = self.settings.odom_timeout
+        node_age, steady_age = (node_ns - node_time) * SECOND, (steady_ns - steady_time) * SECOND
+        if (self.timer_mode and self.last_tick is not None
+                and (steady_ns - self.last_tick) * SECOND > timeout
+                and self.latest_moved is not None
+                and (steady_ns - self.latest_moved) * SECOND <= timeout):
+            # (odometry that repeats one stamp while the clock stands still is a paused
+            # simulation, as a lockstep plant waiting for ~/start: no fault)
+            return 'clock_stopped', (
+                'the sample clock does not tick: no timer tick for more than odom_timeout '
+                f'{timeout:g} s on the steady clock while odometry comes with newer stamps '
+                '(use_sim_time without /clock?)')
+        if node_age > timeout or steady_age > timeout:
+            clock = 'node' if node_age > timeout else 'steady'
+            stopped = ('; the node clock has not moved since (use_sim_time without /clock?)'
+                       if clock == 'steady' and node_ns == node_time else '')
+            return 'stale_odometry', (
+                f'stale odometry: none valid for {max(node_age, steady_age):.2f} s on the '
+                f'{clock} clock (odom_timeout {timeout:g} s){stopped}')
+        waiting = self.pending or self.waiting_tick is not None
+        if waiting and self.waiting_since is not None:
+            waited = (steady_ns - self.waiting_since) * SECOND
+            if waited > self.settings.reference_timeout:
+                t_wait = (min(self.pending) * self.dt_ns if self.pending
+                          else self.waiting_tick[1])
+                return 'no_reference', (
+                    f'no reference for t_k = {t_wait * SECOND:.6f} s for {waited:.2f} s '
+                    f'(reference_timeout {self.settings.reference_timeout:g} s): '
+                    f'{self._held(t_wait)}')
+        return None
+
+    def _held(self, t_wait: int) -> str:
+        span = self.track.span()
+        if not span:
+            return 'no reference received (is trajectory_publisher running?)'
+        first, last = span
+        held = f'the reference holds t = {first * SECOND:.3f} ... {last * SECOND:.3f} s'
+        if not first <= t_wait <= last + 10 ** 9:
+            held += ('; is trajectory_publisher on the same clock as the odometry '
+                     '(use_sim_time)?')
+        return held
+
+    def _failsafe_stamp(self, node_ns: int) -> tuple[int, State | None]:
+        """
+        Return the stamp of a failsafe output, and the sample it answers (or None).
+
+        The oldest sample waiting for an answer, which the law then never answers; with none,
+        a time after every stamp sent (one stamp, one force).
+        """
+        if self.pending:
+            k = min(self.pending)
+            state, _ = self.pending.pop(k)
+            return k * self.dt_ns, state
+        if self.waiting_tick is not None:
+            _, t_k = self.waiting_tick
+            self.waiting_tick = None
+            return t_k, None
+        after = self.last[0].stamp + 1 if self.last is not None else node_ns
+        if self.timer_mode and self.clock.k is not None:
+            # never at a tick time the ticker has not seen: a lockstep plant takes the
+            # command stamped t_k as the answer to its tick
+            node_ns = min(node_ns, self.clock.start + self.clock.k * self.dt_ns)
+        return max(node_ns, after), None
+
+    # -- helpers ----------------------------------------------------------------------------
+    def _alive(self, node_ns: int, steady_ns: int) -> None:
+        self.last_valid = (node_ns, steady_ns)
+        self.refused = None
+
+    def _frame(self, frame_id: str) -> str:
+        return (f'frame_id {frame_id!r} is not the world frame '
+                f'{self.settings.world_frame!r}')
+
+    def _restart_timeline(self, before: int | None, k: int) -> None:
+        """Restart the recursion: the stream's time jumped (a simulator reset, a clock jump)."""
+        old = before if before is not None else round(self.last[0].stamp / self.dt_ns)
+        self.monitor.restart()
+        self.monitor.last_k = None
+        self.pending.clear()
+        self.waiting_since = None
+        self.in_failsafe = self.suspect = False
+        if k < old:
+            self.engaged = False
+            self.last = None
+        self.report(WARN, 'time_jump', f'time jumped {"back" if k < old else "forward"} from '
+                    f'{old * self.settings.dt:.6f} s to {k * self.settings.dt:.6f} s (a '
+                    'simulator reset or a clock jump): the recursion restarts here',
+                    {'t': k * self.settings.dt})
+
+    def _check_demand(self, points: dict) -> None:
+        """WARN while the reference asks for more thrust than the limit lets the law give."""
+        limit = float(self.law.limits.max_thrust)
+        if not limit or not points:
+            return
+        times = sorted(points)
+        thrust = feedforward_thrust(self.law.model, [points[t].acceleration for t in times])
+        worst = int(thrust.argmax())
+        if thrust[worst] > limit:
+            self.demanding = (times[-1], f'the reference demands up to {thrust[worst]:.1f} N '
+                                         f'(m‖a_d − g‖ at t = {times[worst] * SECOND:.3f} s), '
+                                         f'above the thrust limit {limit:.1f} N: it cannot be '
+                                         'followed')
+

@@ -1,0 +1,318 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The controller loop in-process on fake clocks: what fts_controller answers, and when."""
+
+from dftc_ros.core.controller import ControllerLoop
+from dftc_ros.core.laws import law_from
+from dftc_ros.core.model import State
+from dftc_ros.core.monitor import ERROR, OK, WARN
+from dftc_ros.core.plant import plant_from
+from dftc_ros.core.settings import ControllerSettings, PlantSettings
+from dftc_ros.core.trajectory import Helix
+import numpy as np
+import pytest
+
+MS = 1_000_000  # ns
+
+
+class Bench:
+    """A controller loop, a helix and an LGVI plant in lockstep, on fake clocks (ns)."""
+
+    def __init__(self, **changes):
+        self.settings = ControllerSettings(**changes)
+        self.law = law_from(self.settings)
+        self.loop = ControllerLoop(self.settings, self.law)
+        self.dt_ns = self.loop.dt_ns
+        self.plant, self.state = plant_from(PlantSettings(dt=self.settings.dt))
+        self.helix = Helix()
+        self.steady = 0          # the steady clock, ns
+        self.node = 0            # the node clock (sim time), ns
+        self.out = []            # every command, in order
+
+    def window(self, k: int, n: int = 50) -> dict:
+        return {(k + i) * self.dt_ns: self.helix.sample((k + i) * self.settings.dt)
+                for i in range(n)}
+
+    def send_reference(self, k: int) -> list:
+        return self.keep(self.loop.reference('odom', self.window(k), self.node, self.steady))
+
+    def send_odometry(self, k: int, state: State | None = None) -> list:
+        self.node = k * self.dt_ns
+        return self.keep(self.loop.odometry(k * self.dt_ns, 'odom', state or self.state,
+                                            self.node, self.steady))
+
+    def watch(self, looks: int = 1, every: int = 10 * MS) -> list:
+        commands = []
+        for _ in range(looks):
+            self.steady += every
+            commands += self.keep(self.loop.watch(self.node, self.steady))
+        return commands
+
+    def wait(self, seconds: float, resend: int) -> list:
+        """Watchdog looks 10 ms apart while the plant re-sends sample ``resend`` every 0.25 s."""
+        commands = []
+        for look in range(1, round(seconds / 0.01) + 1):
+            if look % 25 == 0:
+                commands += self.send_odometry(resend)
+            commands += self.watch()
+        return commands
+
+    def keep(self, commands: list) -> list:
+        self.out += commands
+        return commands
+
+    def step(self, command) -> None:
+        b, v = self.plant.advance(self.state.position, self.state.velocity, command.force,
+                                  command.stamp * 1e-9)
+        self.state = State(b, v)
+
+    def fly(self, k0: int, k1: int, reference: bool = True) -> None:
+        """Lockstep samples k0 ... k1-1: reference window, odometry, the answer applied."""
+        for k in range(k0, k1):
+            self.steady += MS
+            if reference:
+                self.send_reference(k)
+            answers = self.send_odometry(k)
+            assert [c.stamp for c in answers] == [k * self.dt_ns], k
+            self.step(answers[-1])
+
+
+def test_an_answer_is_the_law_at_the_sample_with_its_preview():
+    bench = Bench()
+    bench.send_reference(0)
+    [command] = bench.send_odometry(0)
+    expected = bench.law.force(bench.state.position, bench.state.velocity,
+                               bench.helix.preview(0, bench.settings.dt, 3))
+    assert command.kind == 'law' and command.stamp == 0
+    np.testing.assert_array_equal(command.force, expected.force)
+    assert bench.loop.status.code == 'tracking'
+
+
+def test_odometry_waits_for_its_reference_and_is_answered_when_it_comes():
+    bench = Bench()
+    assert bench.send_odometry(0) == []
+    [command] = bench.send_reference(0)
+    assert command.kind == 'law' and command.stamp == 0
+
+
+def test_a_re_sent_sample_gets_the_same_answer_and_another_state_is_refused():
+    bench = Bench()
+    bench.send_reference(0)
+    [first] = bench.send_odometry(0)
+    [again] = bench.send_odometry(0)
+    assert again.kind == 'repeat' and again.stamp == 0
+    np.testing.assert_array_equal(again.force, first.force)
+    moved = State(bench.state.position + 1.0, bench.state.velocity)
+    assert bench.send_odometry(0, moved) == []
+    assert bench.loop.status.code == 'rejected_odometry'
+
+
+def test_no_setpoint_before_the_law_has_flown_the_vehicle():
+    # odometry flows, the reference never comes: ERROR, but nothing is published (the
+    # failsafe takes over a vehicle the law flew; it never claims one it did not)
+    bench = Bench()
+    bench.send_odometry(0)
+    assert bench.wait(1.0, resend=0) == []
+    assert (bench.loop.status.level, bench.loop.status.code) == (ERROR, 'no_reference')
+    assert 'nothing published' in bench.loop.status.message
+    [command] = bench.send_reference(0)      # the reference comes: the law answers sample 0
+    assert command.kind == 'law' and command.stamp == 0
+
+
+def lockstep(bench, k: int, seconds: float, reference: bool) -> int:
+    """
+    Fly a lockstep plant for ``seconds`` of steady time from sample k; return the next k.
+
+    As ``lgvi_plant`` does: odom_k, then wait for the command stamped t_k (watchdog looks
+    10 ms apart, odom_k re-sent every 0.25 s), step with it, k + 1. The trajectory publisher
+    sends its window at each sample while ``reference``.
+    """
+    end = bench.steady + round(seconds * 1e9)
+    while bench.steady < end:
+        if reference:
+            bench.send_reference(k)
+        answers = bench.send_odometry(k)
+        looks = 0
+        while not any(c.stamp == k * bench.dt_ns for c in answers) and bench.steady < end:
+            looks += 1
+            answers = bench.watch() + (bench.send_odometry(k) if looks % 25 == 0 else [])
+        if not answers:
+            break
+        bench.step([c for c in answers if c.stamp == k * bench.dt_ns][-1])
+        bench.steady += MS
+        k += 1
+    return k
+
+
+def test_one_stamp_one_force_when_the_reference_freezes_in_lockstep():
+    # issue 16 defect 1: the trajectory publisher frozen for 1.5 s, twice. Every output is
+    # stamped at a sample no other output carries; the failsafe answers the samples that
+    # waited (at Δt of steady time each), the law the rest.
+    bench = Bench()
+    k = lockstep(bench, 0, 0.2, reference=True)
+    for _ in range(2):
+        k = lockstep(bench, k, 1.5, reference=False)
+        assert bench.loop.status.code == 'no_reference'
+        failsafe = [c for c in bench.out if c.kind == 'failsafe']
+        assert failsafe and all(
+            np.array_equal(c.force, bench.law.model.hover_force) for c in failsafe)
+        k = lockstep(bench, k, 1.0, reference=True)
+        assert bench.loop.status.level == OK
+    stamps = [c.stamp for c in bench.out if c.kind != 'repeat']
+    assert len(stamps) == len(set(stamps)) == k
+    assert stamps == sorted(stamps)
+    kinds = [c.kind for c in bench.out if c.kind != 'repeat']
+    assert kinds.count('failsafe') > 100 and kinds.count('law') > 100
+
+
+def test_the_failsafe_for_stale_odometry_is_stamped_after_every_stamp_sent():
+    bench = Bench()
+    bench.fly(0, 50)
+    last = bench.out[-1].stamp
+    failsafe = bench.watch(looks=80, every=10 * MS)   # 0.8 s without odometry
+    assert failsafe and all(c.kind == 'failsafe' for c in failsafe)
+    assert all(c.stamp > last for c in failsafe)
+    assert bench.loop.status.code == 'stale_odometry'
+
+
+@pytest.mark.parametrize('wait', [0.1, 3.0])
+def test_a_reset_long_after_the_end_flies_again_from_k_0(wait):
+    # issue 16 defect 2: the run ends at 0.5 s, the stale-odometry failsafe takes over; a
+    # ~/reset `wait` s later starts the stream at k = 0 again: the law answers it (a new
+    # timeline), from the reference windows of the new timeline
+    bench = Bench()
+    bench.fly(0, 50)
+    bench.watch(looks=round(wait / 0.01) + 1)
+    bench.state = plant_from(PlantSettings(dt=bench.settings.dt))[1]
+    bench.node = 0
+    before = len(bench.out)
+    assert lockstep(bench, 0, 1.0, reference=True) > 50
+    again = [c for c in bench.out[before:] if c.kind != 'repeat']
+    assert again[0].stamp == 0 and {c.kind for c in again} == {'law'}
+    assert bench.loop.status.level == OK
+
+
+def test_a_reset_with_the_reference_first_keeps_its_points():
+    bench = Bench()
+    bench.fly(0, 50)
+    bench.watch(looks=300)
+    bench.node = 0
+    bench.send_reference(0)                  # the publisher's new timeline arrives first
+    [command] = bench.send_odometry(0, plant_from(PlantSettings())[1])
+    assert command.kind == 'law' and command.stamp == 0
+
+
+def test_a_jump_back_in_one_stream_is_a_resynchronisation_on_the_second_sample():
+    bench = Bench()
+    bench.fly(0, 50)
+    bench.send_reference(0)
+    assert bench.send_odometry(0) == []       # one sample far behind: refused
+    assert bench.loop.status.code == 'rejected_odometry'
+    [command] = bench.send_odometry(1)        # the next continues it: the stream moved
+    assert command.kind == 'law'
+    assert bench.loop.status.level == OK
+
+
+def test_the_failsafe_zero_hands_over_no_force():
+    bench = Bench(failsafe='zero')
+    bench.fly(0, 10)
+    [failsafe, *_] = bench.watch(looks=60)
+    np.testing.assert_array_equal(failsafe.force, np.zeros(3))
+
+
+def test_a_tracking_error_beyond_the_limit_is_an_error_with_its_code():
+    bench = Bench(max_position_error=0.1)
+    bench.send_reference(0)
+    far = State(np.array([5.0, 0.0, 0.0]), np.zeros(3))
+    bench.send_odometry(0, far)
+    assert (bench.loop.status.level, bench.loop.status.code) == (ERROR, 'tracking_error')
+
+
+def codes(statuses):
+    return [status.code for status in statuses]
+
+
+def test_diagnostics_at_once_above_the_last_level_else_rate_limited():
+    loop = Bench().loop
+    assert codes(loop.diagnostics(0)) == ['waiting']
+    loop.now = 50 * MS
+    loop.report(OK, 'tracking', 'tracking')
+    assert loop.diagnostics(50 * MS) == []                  # a change, within 0.1 s
+    assert codes(loop.diagnostics(100 * MS)) == ['tracking']
+    loop.now = 101 * MS
+    loop.report(WARN, 'gap', 'a gap')
+    loop.report(OK, 'tracking', 'tracking')                 # replaced at once
+    assert codes(loop.diagnostics(101 * MS)) == ['gap']     # above: it went out all the same
+    loop.now = 250 * MS
+    loop.report(WARN, 'time_jump', 'time jumped')            # the same level, 0.15 s later
+    assert codes(loop.diagnostics(250 * MS)) == ['time_jump']
+    assert loop.diagnostics(900 * MS) == []                 # unchanged: once a second
+    assert codes(loop.diagnostics(1250 * MS)) == ['time_jump']
+
+
+class TimerBench(Bench):
+    def __init__(self, **changes):
+        super().__init__(sampling='timer', **changes)
+
+    def tick(self, node_ns: int) -> list:
+        self.node = node_ns
+        self.steady += self.dt_ns
+        return self.keep(self.loop.tick(node_ns, self.steady))
+
+    def odometry_at(self, stamp: int, state: State) -> list:
+        return self.keep(self.loop.odometry(stamp, 'odom', state, self.node, self.steady))
+
+
+def test_timer_sampling_predicts_the_odometry_to_the_tick():
+    bench = TimerBench()
+    bench.send_reference(0)
+    bench.odometry_at(0, bench.state)
+    [first] = bench.tick(0)
+    bench.send_reference(1)
+    late = 3 * MS                                   # odometry 7 ms before the tick
+    b, v = bench.law.model.predict(bench.state.position, bench.state.velocity, first.force,
+                                   0.003)
+    bench.node = late
+    bench.odometry_at(late, State(b, v))
+    [second] = bench.tick(bench.dt_ns)
+    p, w = bench.law.model.predict(b, v, first.force, 0.007)
+    expected = bench.law.force(p, w, bench.helix.preview(1, bench.settings.dt, 3))
+    np.testing.assert_allclose(second.force, expected.force, rtol=1e-12)
+    assert bench.loop.status.level == OK
+
+
+def test_timer_sampling_refused_odometry_is_an_error_on_the_answer_by_its_code():
+    bench = TimerBench()
+    bench.send_reference(0)
+    bench.odometry_at(0, bench.state)
+    bench.tick(0)
+    bench.node = 10 * MS
+    bench.odometry_at(10 * MS - 2 * 10 ** 9, bench.state)   # 2 s behind the node clock
+    bench.send_reference(1)
+    [answer] = bench.tick(10 * MS)
+    assert answer.kind == 'law'
+    assert bench.loop.status.code == 'answering_old_odometry'
+
+
+def test_timer_sampling_failsafe_answers_the_waiting_tick_once():
+    bench = TimerBench()
+    bench.keep(bench.loop.reference('odom', bench.window(0, 3), 0, 0))
+    bench.odometry_at(0, bench.state)
+    bench.tick(0)
+    bench.odometry_at(5 * MS, bench.state)
+    assert bench.tick(10 * MS) == []           # no reference for t_1 yet
+    [failsafe] = bench.watch(looks=60)[:1]
+    assert failsafe.kind == 'failsafe' and failsafe.stamp == 10 * MS
+    assert bench.send_reference(1) == []       # t_1 was answered by the failsafe
