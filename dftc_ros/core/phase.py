@@ -50,11 +50,11 @@ FAIL = 8      # stop with ``failure`` as the error
 LATE = 16     # fell behind the steady clock: skipped ``skipped_ns`` ahead
 
 _STATUS = {
-    WAITING_FOR_START: 'waiting for ~/start: publishing the initial state at t = 0 s',
-    WAITING_FOR_CONTROLLER: 'waiting for a controller: publishing the initial state at t = 0 s '
-                            'without stepping until a command answers it',
-    RUNNING: RUNNING,
-    FINISHED: 'finished: holding the last state (~/reset runs again)',
+    WAITING_FOR_START: (OK, 'waiting for ~/start: publishing the initial state at t = 0 s'),
+    WAITING_FOR_CONTROLLER: (OK, 'waiting for a controller: publishing the initial state at '
+                                 't = 0 s without stepping until a command answers it'),
+    RUNNING: (OK, RUNNING),
+    FINISHED: (OK, 'finished: holding the last state (~/reset runs again)'),
 }
 
 
@@ -190,8 +190,8 @@ class PlantRun:
         if not self.listening:
             return 0
         s = self.settings
-        answers = not s.on_grid or sample_stamp(sample_index(stamp_ns, s.dt_ns),
-                                                s.dt_ns) == self.t_ns
+        answers = (not s.on_grid or stamp_ns == self.t_ns
+                   or sample_stamp(sample_index(stamp_ns, s.dt_ns), s.dt_ns) == self.t_ns)
         if s.lockstep:
             if self.phase != RUNNING or not answers:
                 return 0  # a duplicate, late or early answer: not the one the plant waits for
@@ -287,7 +287,7 @@ class PlantRun:
         if self.phase == RUNNING and self.stale:
             return WARN, (f'running; no {self.settings.command} for more than force_timeout: '
                           f'applying {self.settings.stale}')
-        return OK, _STATUS[self.phase]
+        return _STATUS[self.phase]
 
     def _out(self, action: int) -> int:
         return action if self.settings.clock else action & ~CLOCK
