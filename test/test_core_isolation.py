@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-dftc_ros.core imports only the standard library and numpy: never rclpy (STYLE.md, habit 1).
+dftc_ros.core imports only the standard library and numpy: never rclpy (README, "Layout and docs").
 
 Each module is imported in a fresh interpreter, so a module that pulls in rclpy cannot hide
 behind one imported earlier in the pytest process.

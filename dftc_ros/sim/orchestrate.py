@@ -52,9 +52,10 @@ import threading
 import time
 
 from dftc_ros.config import run_nodes, scenario_of, write_params
+from dftc_ros.core.errors import PreviewError
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import Run
-from dftc_ros.core.timing import dt_nanoseconds, sample_stamp
+from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
 from dftc_ros.sim import RunFailedError, UsageError
 from dftc_ros.sim.cases import config_dir
 from dftc_ros.sim.domain import claimed_domain
@@ -320,7 +321,10 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     def on_message(topic, data):
         if topic in last_k:  # each comes once per step, in order: a jump is a lost sample
             stamp = header_stamp_ns(data)
-            k = stamp // dt_ns
+            try:
+                k = sample_index(stamp, dt_ns)
+            except PreviewError:   # off the grid: the bag's reader refuses it, naming it
+                k = last_k[topic]
             if k > last_k[topic] + 1 and state['gap'] is None:
                 state['gap'] = (topic, last_k[topic] + 1, k - 1)
                 state['gap_seen'] = time.monotonic()

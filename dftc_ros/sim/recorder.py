@@ -49,7 +49,7 @@ from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import metrics_of, Run
 from dftc_ros.core.timing import dt_nanoseconds, NANOSECONDS, sample_index
 from dftc_ros.ros import wire
-from dftc_ros.ros.conversions import rotate
+from dftc_ros.ros.conversions import CERTIFICATE_FIELDS, rotate
 from dftc_ros.sim import RunFailedError
 import numpy as np
 from rosbags.interfaces import (
@@ -63,8 +63,8 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 TYPESTORE = wire.TYPESTORE
-#: The certificate's number of fields (ros.conversions.CERTIFICATE_FIELDS).
-CERTIFICATE_VALUES = 15
+#: The certificate's number of fields.
+CERTIFICATE_VALUES = len(CERTIFICATE_FIELDS)
 #: metadata.yaml's ros_distro: the distribution whose rclpy recorded the bag.
 ROS_DISTRO = 'jazzy'
 #: rclpy's infinite Duration as rosbag2 writes it into metadata.yaml.
