@@ -307,6 +307,8 @@ def test_reset_long_after_the_end_flies_the_run_again(plant_of, autostart):
         plant.at(t * 0.01)
         plant.command(plant.run.t_ns) if settings.lockstep else plant.tick()
     assert plant.run.phase == FINISHED
+    assert plant.start().message.endswith('~/reset to run again' if autostart else
+                                          '~/reset to run again, then ~/start')
     reply = plant.at(1000.0).reset()                       # long after force_timeout
     assert reply.success and reply.message.startswith('reset to t = 0 s from finished at t = ')
     assert plant.run.phase == (RUNNING if autostart else WAITING_FOR_START)
@@ -322,9 +324,9 @@ def test_reset_long_after_the_end_flies_the_run_again(plant_of, autostart):
         plant.command(plant.run.t_ns)
     else:
         plant.at(1000.61).tick()
+        assert plant.run.status == (OK, RUNNING)           # not stale: counted from the reset
         plant.at(1000.62).tick()
         plant.at(1000.64).tick()
-        assert plant.run.status == (OK, RUNNING) or plant.run.phase == FINISHED
     assert plant.run.phase == FINISHED and not plant.failures
 
 
@@ -336,3 +338,13 @@ def test_reset_while_running_and_waiting():
     assert plant.run.k == 0 and plant.sent[-1] == (0, True)
     plant = Plant(lgvi(autostart=False))
     assert plant.reset().message.endswith('now waiting for ~/start')
+
+
+def test_a_new_t_final_applies_to_the_run_in_progress():
+    plant = Plant(lgvi(t_final=0.0))
+    for k in range(3):
+        plant.command(k * DT)
+    plant.run.settings = lgvi(t_final=0.04)                # a parameter change, as the node
+    plant.command(3 * DT)
+    assert plant.run.phase == FINISHED and plant.run.k == 4
+    assert plant.sent[-1] == (4 * DT, True)                # the last sample, with /clock
