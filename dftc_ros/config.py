@@ -202,8 +202,12 @@ def _read_names(mapping, names: list, sections: dict) -> None:
             continue
         if not names:
             raise InvalidParameterError(f'{_line(key)}: no node name before {PARAMS_KEY}')
-        name = '/'.join(names)
+        name = names[0]
+        for inner in names[1:]:             # rcl's join: 'uav1', 'fts' and '/', 'fts'
+            name += inner if name.endswith('/') else '/' + inner
         _check_name(name)
+        if isinstance(body, yaml.SequenceNode) and not body.value:
+            body = yaml.MappingNode('', [])  # ros__parameters: [] is an empty section
         if not isinstance(body, yaml.MappingNode):
             got = body.value if isinstance(body, yaml.ScalarNode) else value_of(body)
             raise InvalidParameterError(f'{_line(body)}: {PARAMS_KEY} of {name!r} must map '

@@ -193,3 +193,60 @@ def test_bringup_checks_each_namespace_as_its_nodes_read_the_file(tmp_path, caps
     assert main(['--namespace', 'uav1', '--namespace', 'uav2', '--params-file', str(path),
                  '--nodes', 'fts_controller', '--domain', '0', '--restarts', '-1']) == 2
     assert "'beta' = -1 is outside" in capsys.readouterr().err
+
+
+#: Corners of rcl's rules, for a node 'fts' of ours or not: (file, node name, namespace).
+CORNERS = [
+    ('fts:\n  ros__parameters:\n    a: 1.0\n  other:\n    ros__parameters:\n'
+     '      b: 2.0', 'fts', '/'),
+    ('fts:\n  other:\n    ros__parameters:\n      b: 2.0\n'
+     '  ros__parameters:\n    a: 1.0', 'fts', '/'),
+    ('fts:\n  other:\n    ros__parameters:\n      b: 2.0\n'
+     '  ros__parameters:\n    a: 1.0', 'other', '/fts'),
+    ('fts:\n  ros__parameters: []\n', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: 1.0\n  x: 5', 'fts', '/'),
+    ('/**/uav1/*:\n  ros__parameters:\n    a: 1.0', 'fts', '/uav1'),
+    ('/uav1/**:\n  ros__parameters:\n    a: 1.0', 'fts', '/uav1'),
+    ('/*/fts:\n  ros__parameters:\n    a: 1.0', 'fts', '/'),
+    ('/**/fts:\n  ros__parameters:\n    a: 1.0', 'fts', '/a/b/c'),
+    ('fts:\n  ros__parameters:\n    a: 1.0\nfts2:\n  ros__parameters:\n'
+     '    a: 2.0\nfts:\n  ros__parameters:\n    a: 3.0\n    b: 1', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: 1.0\n/**:\n  ros__parameters:\n'
+     '    a: 2.0\nfts:\n  ros__parameters:\n    a: 3.0', 'fts', '/'),
+    ("fts:\n  ros__parameters:\n    a: [1, 2]\n    b: ['x', y]\n"
+     '    c: [true, no]\n    d: []', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a:\n      - 1.5\n      - 2.5', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: |\n      5\n    b: >-\n      6', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: !!float 5\n    b: !!str true\n'
+     '    c: !custom 7', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: 0x7fffffffffffffff\n'
+     '    b: 0x8000000000000000\n    c: -9223372036854775808\n    d: 1e-310', 'fts', '/'),
+    ('---\nfts:\n  ros__parameters:\n    a: 1.0\n---\nfts:\n'
+     '  ros__parameters:\n    b: 2.0', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    1: 2.0\n    true: 3', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: {b: {c: 1}}\n    a.b.d: 2', 'fts', '/'),
+    ('_fts:\n  ros__parameters:\n    a: 1.0', '_fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: 1.0\n  ros__parameters:\n    b: 2.0', 'fts', '/'),
+    ('/:\n  fts:\n    ros__parameters:\n      a: 1.0', 'fts', '/'),
+    ('uav1//fts:\n  ros__parameters:\n    a: 1.0', 'fts', '/uav1'),
+    ('fts:\n  ros__parameters:\n    a: 1.0\n  sub:\n    x: 1', 'fts', '/'),
+    ('fts: {ros__parameters: {a: 1.0}}', 'fts', '/'),
+    ('? [a]\n: 1', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: [1.0, ]\n', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: -\n', 'fts', '/'),
+    ('fts:\n  ros__parameters:\n    a: 1.0\n    ? b\n', 'fts', '/'),
+    ("fts:\n  ros__parameters:\n    ''  : 1.0\n", 'fts', '/'),
+    ('Fts9:\n  ros__parameters:\n    a: +.INF\n    b: -.Inf\n    c: .NaN\n'
+     "    d: -nan\n    e: 1e5\n    f: +1\n    g: ' '", 'Fts9', '/'),
+]
+
+
+@pytest.mark.parametrize('text, name, namespace', CORNERS)
+def test_config_reads_the_corners_of_rcl_s_rules_as_rcl_does(tmp_path, text, name, namespace):
+    path = tmp_path / 'params.yaml'
+    path.write_text(text)
+    ours = config_values(path, name, namespace)
+    rcl = rcl_values(path, name, namespace)
+    if rcl != 'refused':
+        rcl = {k: v for k, v in rcl.items() if k not in ROS_OWN or k in ours}
+    assert ours == rcl
