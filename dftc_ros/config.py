@@ -233,8 +233,7 @@ def _check_name(name: str) -> None:
 def _read_parameters(mapping, prefix: str, values: dict) -> None:
     for key, body in mapping.value:
         if not isinstance(key, yaml.ScalarNode) or key.value == '':
-            raise InvalidParameterError(f'{_line(key)}: a parameter name must be a non-empty '
-                                        'text')
+            raise InvalidParameterError(f'{_line(key)}: a parameter name must be a non-empty text')
         if isinstance(body, yaml.MappingNode):
             _read_parameters(body, f'{prefix}{key.value}.', values)
         else:

@@ -50,7 +50,7 @@ import signal
 import sys
 import time
 
-from dftc_ros.config import load_params, NODES, run_nodes
+from dftc_ros.config import load_params, NODES, parse_value, run_nodes
 from dftc_ros.core.errors import DftcError
 from dftc_ros.sim import UsageError
 from dftc_ros.sim.cases import resolve_params_file
@@ -99,14 +99,13 @@ def check_overrides(sets: list[str], ros_args: list[str]) -> None:
 
 
 def model_overrides(sets: list[str]) -> dict:
-    """Return the controller's ``mass`` and ``gravity`` among --set items, as YAML reads them."""
-    import yaml
+    """Return the controller's ``mass`` and ``gravity`` among --set items, as rcl reads them."""
     found = {}
     for item in sets:
         node, _, assignment = item.partition(':')
         name, _, value = assignment.partition(':=')
         if node == 'fts_controller' and name in ('mass', 'gravity'):
-            found[name] = yaml.safe_load(value)
+            found[name] = parse_value(value, f'--set {item!r}')
     return found
 
 
