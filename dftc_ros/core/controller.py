@@ -38,6 +38,7 @@ Rules (docs/reliability.md):
 
 from __future__ import annotations
 
+import bisect
 import collections
 from dataclasses import dataclass, field
 import math
@@ -59,6 +60,7 @@ WATCHDOG_DIVISIONS = 10  # the stale-odometry check runs every odom_timeout / 10
 DIAGNOSTICS_PERIOD = 1_000_000_000  # ns, steady: /diagnostics at least this often
 DIAGNOSTICS_MIN_PERIOD = 100_000_000  # ns, steady: a change at the same level, at most this often
 SECOND = 1e-9  # s per ns
+SENT_WINDOW = 4096  # commands kept for the prediction of late odometry
 
 
 @dataclass(frozen=True)
@@ -123,6 +125,7 @@ class ControllerLoop:
         self.latest_moved = None      # steady ns the newest odometry's stamp last moved on
         self.last_tick = None         # steady ns of the last tick
         self.used_stamp = None
+        self.sent = collections.deque(maxlen=SENT_WINDOW)  # (stamp, F) of the commands sent
         self.reused_ticks = 0
         self.prediction_error = 0.0
         self.last_valid = None        # (node ns, steady ns) of the last valid odometry
@@ -246,6 +249,7 @@ class ControllerLoop:
             self.monitor.restart()
             self.monitor.last_k = None
             self.engaged = False
+            self.sent.clear()
             if self.latest is not None and node_ns < self.latest[2]:
                 self.latest = None
             self.report(WARN, 'time_jump', f'the node clock jumped to {node_ns * SECOND:.6f} s '
@@ -285,6 +289,7 @@ class ControllerLoop:
         stamp, state = self._failsafe_stamp(node_ns)
         command = Command('failsafe', stamp, force, self.law.model.acceleration(force))
         self.last = (command, state)
+        self.sent.append((stamp, force))
         self.report(ERROR, code, f'{message}; failsafe {self.settings.failsafe}')
         return [command]
 
@@ -358,6 +363,7 @@ class ControllerLoop:
         command = Command('law', stamp, out.force, self.law.model.acceleration(out.force), out,
                           verdict.rise, state.position, arrived, waited)
         self.last, self.engaged = (command, state), True
+        self.sent.append((stamp, out.force))
         self.track.forget_before(stamp)
         self.waiting_since = self.waiting_since if self.pending else None
         self.in_failsafe = False
@@ -442,6 +448,8 @@ class ControllerLoop:
         stamp, measured, _ = self.latest
         if stamp > t_k + round(self.settings.odom_timeout * 1e9):
             return []                                # odometry from a clock ahead: refused
+        if t_k - stamp > round(self.settings.max_prediction * 1e9):
+            return []                                # too old to predict: the watchdog's
         self.waiting_tick = None
         if self.in_failsafe and self._fault(node_ns, steady_ns) is not None:
             self.waiting_tick = (k, t_k)
@@ -452,10 +460,25 @@ class ControllerLoop:
         return self._answer(t_k, State(position, velocity), preview)
 
     def _predict(self, stamp: int, state: State, t: int):
-        """(b, v) at t ns from ``state`` at ``stamp``, under the force in effect since (ZOH)."""
-        force = self.last[0].force if self.last is not None else np.zeros(3)
-        return self.law.model.predict(state.position, state.velocity, force,
-                                      (t - stamp) * SECOND)
+        """
+        (b, v) at t ns from ``state`` at ``stamp``, rolled over the commands sent since.
+
+        Each command acts from its stamp to the next one's (a zero-order hold; in timer
+        sampling a command's stamp is the tick that sent it), so odometry one tick old is
+        predicted exactly on the model and odometry D old over the D/Δt commands since.
+        """
+        b, v = state.position, state.velocity
+        sent = self.sent
+        i = max(0, bisect.bisect_right(sent, stamp, key=lambda c: c[0]) - 1)
+        start = stamp
+        while True:
+            force = sent[i][1] if sent and sent[i][0] <= start else np.zeros(3)
+            end = sent[i + 1][0] if i + 1 < len(sent) else t
+            end = min(max(end, start), t)
+            b, v = self.law.model.predict(b, v, force, (end - start) * SECOND)
+            if end >= t:
+                return b, v
+            start, i = end, i + 1
 
     # -- faults -----------------------------------------------------------------------------
     def _fault(self, node_ns: int, steady_ns: int) -> tuple[str, str] | None:
@@ -473,6 +496,13 @@ class ControllerLoop:
                 'the sample clock does not tick: no timer tick for more than odom_timeout '
                 f'{timeout:g} s on the steady clock while odometry comes with newer stamps '
                 '(use_sim_time without /clock?)')
+        if (self.timer_mode and self.waiting_tick is not None and self.latest is not None
+                and self.waiting_tick[1] - self.latest[0]
+                > round(self.settings.max_prediction * 1e9)):
+            age = (self.waiting_tick[1] - self.latest[0]) * SECOND
+            return 'prediction_limit', (
+                f'the newest odometry is {age:.3f} s older than the tick, beyond max_prediction '
+                f'{self.settings.max_prediction:g} s: too old to roll forward')
         if node_age > timeout or steady_age > timeout:
             clock = 'node' if node_age > timeout else 'steady'
             stopped = ('; the node clock has not moved since (use_sim_time without /clock?)'
@@ -545,6 +575,7 @@ class ControllerLoop:
         if k < old:
             self.engaged = False
             self.last = None
+            self.sent.clear()
         self.report(WARN, 'time_jump', f'time jumped {"back" if k < old else "forward"} from '
                     f'{old * self.settings.dt:.6f} s to {k * self.settings.dt:.6f} s (a '
                     'simulator reset or a clock jump): the recursion restarts here',

@@ -321,6 +321,10 @@ CONTROLLER = _table(
     ParamSpec('failsafe', STRING, 'hold', '', 'output while odometry is stale or the '
               'reference is missing: hold = the hover force -m g, zero = no force',
               choices=('hold', 'zero')),
+    ParamSpec('max_prediction', DOUBLE, 0.3, 's', 'timer sampling: odometry is rolled '
+              'forward to the tick over the commands sent since its stamp, for at most this '
+              'long; older odometry is a fault (the failsafe, with the reason)',
+              0.0, 60.0, open_min=True),
     ParamSpec('prediction_tolerance', DOUBLE, 0.1, 'm', 'timer sampling: odometry farther '
               'than this from where the model predicted it is reported as WARN', 0.0, _BIG,
               open_min=True),

@@ -1,0 +1,167 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Flights of the controller loop through a stream model: latency, jitter, losses, late ticks.
+
+:func:`fly_stream` flies ``core.controller.ControllerLoop`` (the node's decisions, failsafe
+and status included) against the LGVI plant in real time on one simulated clock: the plant
+steps at Δt holding the newest command (zero-order hold, as ``lgvi_plant`` in realtime), its
+odometry of t_k reaches the loop ``delay`` later (unless lost), the reference window of the
+trajectory publisher comes with each sample, the watchdog looks as the node's does, and in
+timer sampling the ticks come at t_k plus the controller's own lateness. Deterministic: one
+seed, one flight.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import heapq
+
+from dftc_ros.core.controller import ControllerLoop
+from dftc_ros.core.laws import law_from
+from dftc_ros.core.model import norm, State, STATE_LIMIT
+from dftc_ros.core.plant import plant_from
+from dftc_ros.core.settings import steps_for
+from dftc_ros.core.trajectory import trajectory_from
+import numpy as np
+
+WINDOW = 50  # points of each reference window, as trajectory_publisher's preview_points
+
+
+@dataclass(frozen=True)
+class Stream:
+    """
+    What happens to the odometry on its way to the controller (all times in s).
+
+    Attributes
+    ----------
+    latency : float
+        Constant age of each odometry sample on arrival.
+    jitter : float
+        A further delay drawn uniformly from [0, jitter] per sample (order kept).
+    lost : tuple of (float, float)
+        Windows [start, end) of t_k whose odometry never arrives.
+    late : tuple of (float, float, float)
+        Bursts (start, end, delay): odometry of t_k in [start, end) arrives ``delay`` late.
+    tick_delay : float
+        Timer sampling: each tick comes this late (a starved controller).
+    seed : int
+        Seed of the jitter.
+
+    """
+
+    latency: float = 0.0
+    jitter: float = 0.0
+    lost: tuple = ()
+    late: tuple = ()
+    tick_delay: float = 0.0
+    seed: int = 0
+
+    def delays(self, times: np.ndarray) -> np.ndarray:
+        """Delay of each sample t_k, s (inf: lost), in arrival order never overtaking."""
+        rng = np.random.default_rng(self.seed)
+        delay = self.latency + rng.uniform(0.0, self.jitter, times.size)
+        for start, end, extra in self.late:
+            delay = np.where((times >= start) & (times < end), np.maximum(delay, extra), delay)
+        for start, end in self.lost:
+            delay = np.where((times >= start) & (times < end), np.inf, delay)
+        arrival = np.maximum.accumulate(np.where(np.isinf(delay), -np.inf, times + delay))
+        return np.where(np.isinf(delay), np.inf, arrival - times)
+
+
+@dataclass(eq=False)
+class StreamFlight:
+    """Signals of a stream flight, one row per plant step (SI units, world frame)."""
+
+    t: np.ndarray
+    position: np.ndarray
+    desired: np.ndarray
+    force: np.ndarray
+    statuses: list = field(default_factory=list)   # (t, level, code) on each change
+    commands: list = field(default_factory=list)   # (t received, kind, stamp)
+    diverged: bool = False
+
+    @property
+    def position_error(self) -> np.ndarray:
+        return norm(self.position - self.desired)
+
+    def rms_error(self, after: float = 0.0) -> float:
+        """RMS of ‖b - b_d‖ over the steps at t ≥ ``after``, m."""
+        e = self.position_error[self.t >= after]
+        return float(np.sqrt(np.mean(e * e)))
+
+
+def fly_stream(controller, plant_settings, trajectory_settings, stream: Stream = Stream(),
+               t_final: float | None = None) -> StreamFlight:
+    """
+    Fly ``ControllerLoop`` on the LGVI plant through ``stream`` for ``t_final`` s.
+
+    Parameters
+    ----------
+    controller, plant_settings, trajectory_settings : settings
+        ``ControllerSettings``, ``PlantSettings``, ``TrajectorySettings`` (one Δt).
+    stream : Stream
+        The odometry's latency, jitter, losses and the ticks' lateness.
+    t_final : float, optional
+        s; the plant's ``t_final`` if not given.
+
+    """
+    loop = ControllerLoop(controller, law_from(controller))
+    plant, state = plant_from(plant_settings)
+    trajectory = trajectory_from(trajectory_settings)
+    dt, dt_ns = controller.dt, loop.dt_ns
+    n = steps_for(t_final or plant_settings.t_final, dt)
+    times = np.arange(n + 1) * dt
+    delays = stream.delays(times)
+    events = []                       # (time ns, order, kind, k)
+    for k in range(n + 1):
+        heapq.heappush(events, (k * dt_ns, 0, 'step', k))
+        if np.isfinite(delays[k]):
+            heapq.heappush(events, (k * dt_ns + round(delays[k] * 1e9), 2, 'odometry', k))
+        if loop.timer_mode:
+            heapq.heappush(events, (k * dt_ns + round(stream.tick_delay * 1e9), 3, 'tick', k))
+    heapq.heappush(events, (loop.watch_period(), 4, 'watch', 0))
+    odometry, force = {}, loop.law.model.hover_force * 0.0
+    rows, flight = [], StreamFlight(*(np.empty(0),) * 4)
+    while events:
+        now, _, kind, k = heapq.heappop(events)
+        commands = []
+        if kind == 'step':
+            if k > 0:
+                b, v = plant.advance(state.position, state.velocity, force, times[k - 1])
+                state = State(b, v) if np.abs(b).max() < STATE_LIMIT else state
+                flight.diverged |= bool(np.abs(b).max() >= STATE_LIMIT)
+            odometry[k] = state
+            rows.append((times[k], state.position, trajectory.sample(times[k]).position, force))
+            window = {(k + i) * dt_ns: trajectory.sample((k + i) * dt) for i in range(WINDOW)}
+            commands = loop.reference(controller.world_frame, window, now, now)
+        elif kind == 'odometry':
+            commands = loop.odometry(k * dt_ns, controller.world_frame, odometry.pop(k), now,
+                                     now)
+        elif kind == 'tick':
+            commands = loop.tick(now, now)
+        elif now <= n * dt_ns:
+            commands = loop.watch(now, now)
+            heapq.heappush(events, (now + loop.watch_period(), 4, 'watch', 0))
+        for command in commands:
+            force = command.force
+            flight.commands.append((now * 1e-9, command.kind, command.stamp))
+        status = loop.status
+        if not flight.statuses or flight.statuses[-1][1:] != (status.level, status.code):
+            flight.statuses.append((now * 1e-9, status.level, status.code))
+    flight.t = np.array([r[0] for r in rows])
+    flight.position, flight.desired, flight.force = (
+        np.array([r[i] for r in rows]) for i in (1, 2, 3))
+    return flight
