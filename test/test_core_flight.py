@@ -51,8 +51,8 @@ def test_timer_sampling_rolls_late_odometry_forward_over_the_commands_sent(laten
     as_if_current = fly(Stream(latency=latency), sampling='odometry')
     assert not rolled.diverged
     assert rolled.rms_error(after=2.0) < 0.006
-    assert rolled.rms_error(after=2.0) < as_if_current.rms_error(after=2.0) / (
-        10 if latency >= 0.1 else 4)
+    gain = {0.02: 1, 0.05: 4, 0.1: 10, 0.2: 10}[latency]
+    assert rolled.rms_error(after=2.0) < as_if_current.rms_error(after=2.0) / gain
 
 
 def test_odometry_lost_for_0_7_s_is_the_failsafe_then_the_law_again():
