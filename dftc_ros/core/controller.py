@@ -293,12 +293,13 @@ class ControllerLoop:
         self.report(ERROR, code, f'{message}; failsafe {self.settings.failsafe}')
         return [command]
 
-    def publisher_lost(self) -> None:
+    def publisher_lost(self) -> list:
         """Report that the odometry publisher's liveliness was lost."""
         if self.last_valid is not None:
             self.report(ERROR, 'publisher_lost', 'odometry publisher lost (liveliness)')
+        return []
 
-    def incompatible_odometry(self, topic: str, policy: str) -> None:
+    def incompatible_odometry(self, topic: str, policy: str) -> list:
         """Report an odometry publisher whose QoS the subscription cannot match."""
         hint = (': a best-effort source (sensor-data QoS) needs -p odom_reliability:=best_effort'
                 if policy == 'RELIABILITY' and self.settings.odom_reliability == 'reliable'
@@ -306,6 +307,7 @@ class ControllerLoop:
         self.report(ERROR, 'incompatible_qos', f'an odometry publisher on {topic} offers a QoS '
                     f'incompatible with the controller ({policy}): none of its messages reach '
                     f'it{hint}')
+        return []
 
     def took(self, command: Command, started: int, published: int) -> None:
         """Take the times (system clock, ns) of a law command's computation and publication."""

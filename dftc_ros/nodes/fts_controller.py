@@ -133,11 +133,9 @@ class FTSControllerNode(Node):
         """
         Take the odometry the middleware holds already, before a tick uses the latest.
 
-        A tick and an odometry sample that became ready together are run timers first by
-        rclpy's executor; taking what is queued first makes a tick under /clock use the
-        odometry that reached this node before the clock moved, whatever order the executor
-        would have run them in (DDS does not promise the order of two topics; the parity
-        tests would see a tick that found older odometry).
+        rclpy's executor runs a ready timer before a ready subscription: so a tick under
+        /clock uses the odometry that reached this node before the clock moved (DDS does not
+        promise the order of two topics; the parity tests would see a tick that did not).
         """
         sub = self.odom_sub
         for _ in range(qos.CONTROL.depth):          # what the queue can hold, at most
@@ -156,13 +154,11 @@ class FTSControllerNode(Node):
 
     def on_incompatible_odometry(self, event):
         policy = qos_policy_name_from_kind(event.last_policy_kind)
-        self.loop.incompatible_odometry(self.odom_sub.topic_name, policy)
-        self.act([])
+        self.act(self.loop.incompatible_odometry(self.odom_sub.topic_name, policy))
 
     def on_liveliness(self, event):
         if event.alive_count == 0:
-            self.loop.publisher_lost()
-            self.act([])
+            self.act(self.loop.publisher_lost())
 
     # -- outputs ----------------------------------------------------------------------------
     def act(self, commands):
