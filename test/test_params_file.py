@@ -25,7 +25,7 @@ the same files refused, the same values with the same types.
 
 from pathlib import Path
 
-from dftc_ros.config import applies, load_params, read_sections
+from dftc_ros.config import applies, load_params, parse_value, read_sections
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.settings import NODE_SETTINGS
 from dftc_ros.ros.parameters import declare_settings, startup_values
@@ -250,3 +250,31 @@ def test_config_reads_the_corners_of_rcl_s_rules_as_rcl_does(tmp_path, text, nam
     if rcl != 'refused':
         rcl = {k: v for k, v in rcl.items() if k not in ROS_OWN or k in ours}
     assert ours == rcl
+
+
+def rcl_dash_p(text):
+    """Return what rcl makes of ``-p a:=text``: typed(value), or 'refused'."""
+    context = Context()
+    try:
+        rclpy.init(args=['--ros-args', '-p', f'a:={text}'], context=context)
+    except RuntimeError:
+        return 'refused'
+    try:
+        node = Node('fts', context=context, enable_rosout=False,
+                    start_parameter_services=False,
+                    automatically_declare_parameters_from_overrides=True)
+        value = typed(node.get_parameter('a').value)
+        node.destroy_node()
+        return value
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize('text', ['1', '1e-2', '010', '0x1F', 'yes', 'Off', '"0.5"', 'x y',
+                                  '[1, 2]', '[0.0, 9.81]', '[0, 9.81]', '.inf', '1e400'])
+def test_a_dash_p_value_is_typed_as_rcl_types_it(text):
+    try:
+        ours = typed(parse_value(text, '-p'))
+    except DftcError:
+        ours = 'refused'
+    assert ours == rcl_dash_p(text)

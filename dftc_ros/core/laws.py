@@ -383,21 +383,13 @@ def law_from(settings, **per_vehicle) -> DiscreteFTSLaw | SampledContinuousFTSLa
     Return the law that a ``ControllerSettings`` selects: ``scheme`` picks it, here only.
 
     ``per_vehicle`` gives settings of ``PER_VEHICLE`` one value per vehicle (arrays of N, P
-    and P_r as (N, 3) diagonals or (N, 3, 3)) for a batch of N: vehicle i gets the law of
-    the settings with its values, by the same rules (its own thrust limit from its mass,
-    β and κ from its rates).
-
-    Raises
-    ------
-    InvalidParameterError
-        For a name of ``per_vehicle`` that is not in ``PER_VEHICLE``, or a value the laws
-        refuse (naming the vehicle).
-
+    and P_r as (N, 3) diagonals or (N, 3, 3)): vehicle i of the batch gets the law of the
+    settings with its values, by the same rules (its thrust limit from its own mass, β and κ
+    from its rates). An InvalidParameterError names any other key.
     """
-    unknown = sorted(set(per_vehicle) - set(PER_VEHICLE))
-    if unknown:
+    if set(per_vehicle) - set(PER_VEHICLE):
         raise InvalidParameterError(f'law_from takes one per vehicle only '
-                                    f'{", ".join(PER_VEHICLE)}; got {", ".join(unknown)}')
+                                    f'{", ".join(PER_VEHICLE)}; got {", ".join(per_vehicle)}')
     if per_vehicle:
         settings = SimpleNamespace(**settings.as_parameters() | per_vehicle)
     model = VehicleModel(settings.mass, settings.dt, settings.gravity)
