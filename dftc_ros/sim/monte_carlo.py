@@ -114,7 +114,7 @@ class Draw:
 
     @property
     def mass(self) -> np.ndarray:
-        """The mass of each vehicle, kg."""
+        """Return the mass of each vehicle, kg."""
         return self.values['mass']
 
     @property
