@@ -55,7 +55,8 @@ _FALSE = {'N', 'n', 'no', 'No', 'NO', 'false', 'False', 'FALSE', 'off', 'Off', '
 _SPECIAL = {f'{sign}.{word}': float(f'{sign or "+"}{word.lower()}')
             for sign in ('', '+', '-') for word in ('inf', 'Inf', 'INF')}
 _SPECIAL.update({f'.{word}': float('nan') for word in ('nan', 'NaN', 'NAN')})
-_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+_TOKEN = r'(\*\*?|[A-Za-z_][A-Za-z0-9_]*)'   # a name token of a section, or a wildcard
+_NAME = re.compile(rf'/?({_TOKEN}/)*{_TOKEN}')
 _LIBC = ctypes.CDLL(None, use_errno=True)
 _LIBC.strtol.restype, _LIBC.strtod.restype = ctypes.c_long, ctypes.c_double
 _LIBC.strtol.argtypes = (ctypes.c_char_p, ctypes.POINTER(ctypes.c_char_p), ctypes.c_int)
@@ -218,16 +219,10 @@ def _read_names(mapping, names: list, sections: dict) -> None:
 
 def _check_name(name: str) -> None:
     """Refuse a section name that rcl refuses: tokens are ROS names, ``*`` or ``**``."""
-    if name == '/**':
-        return
-    *namespace, node = name.split('/')
-    if namespace and namespace[0] == '':
-        namespace = namespace[1:]
-    for token in namespace + [node]:
-        if token not in WILDCARDS and not _TOKEN.fullmatch(token):
-            raise InvalidParameterError(
-                f'node name {name} is not a string of ROS name tokens (letters, digits and _, '
-                "not starting with a digit) or '*', '**'")
+    if not _NAME.fullmatch(name):
+        raise InvalidParameterError(
+            f'node name {name} is not a string of ROS name tokens (letters, digits and _, '
+            "not starting with a digit) or '*', '**'")
 
 
 def _read_parameters(mapping, prefix: str, values: dict) -> None:
