@@ -278,3 +278,13 @@ def test_a_dash_p_value_is_typed_as_rcl_types_it(text):
     except DftcError:
         ours = 'refused'
     assert ours == rcl_dash_p(text)
+
+
+def test_dftc_sim_reads_the_file_as_the_nodes_in_its_namespace_would(tmp_path, capsys):
+    from dftc_ros.sim.cli import main
+    path = tmp_path / 'params.yaml'
+    path.write_text('uav1:\n  fts_controller:\n    ros__parameters:\n      beta: -1.0\n')
+    args = ['--offline', '--params-file', str(path), '--t-final', '0.1', '--no-plots']
+    assert main([*args, '--namespace', '/uav1', '--out', str(tmp_path / 'a')]) == 2
+    assert "'beta' = -1 is outside" in capsys.readouterr().err
+    assert main([*args, '--out', str(tmp_path / 'b')]) == 0      # not a root node's section
