@@ -335,8 +335,19 @@ def write_params(params: dict, path, sim_time: dict | None = None) -> None:
     document = {f'/**/{node}': {'ros__parameters': {'use_sim_time': sim_time.get(node, True)}
                                 | {k: _plain(v) for k, v in settings.as_parameters().items()}}
                 for node, settings in params.items()}
-    Path(path).write_text(yaml.safe_dump(document, sort_keys=False))
+    Path(path).write_text(yaml.dump(document, Dumper=_Dumper, sort_keys=False))
 
 
 def _plain(value):
     return list(value) if isinstance(value, tuple) else value
+
+
+class _Dumper(yaml.SafeDumper):
+    """PyYAML's safe dump, text quoted where rcl would read a number or a bool (1e3, 010)."""
+
+    def represent_str(self, text):
+        plain = text and isinstance(scalar_value(yaml.ScalarNode('', text)), str)
+        return self.represent_scalar('tag:yaml.org,2002:str', text, style=None if plain else "'")
+
+
+_Dumper.add_representer(str, _Dumper.represent_str)

@@ -25,7 +25,7 @@ the same files refused, the same values with the same types.
 
 from pathlib import Path
 
-from dftc_ros.config import applies, load_params, parse_value, read_sections
+from dftc_ros.config import applies, load_params, parse_value, read_sections, write_params
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.settings import NODE_SETTINGS
 from dftc_ros.ros.parameters import declare_settings, startup_values
@@ -288,3 +288,16 @@ def test_dftc_sim_reads_the_file_as_the_nodes_in_its_namespace_would(tmp_path, c
     assert main([*args, '--namespace', '/uav1', '--out', str(tmp_path / 'a')]) == 2
     assert "'beta' = -1 is outside" in capsys.readouterr().err
     assert main([*args, '--out', str(tmp_path / 'b')]) == 0      # not a root node's section
+
+
+@pytest.mark.parametrize('frame', ['odom', '1e3', '010', 'on', 'nan'])
+def test_a_written_file_reads_back_the_same_settings_through_rcl(tmp_path, frame):
+    # dftc_sim writes the file its nodes read: text that rcl would type as a number or a
+    # bool is quoted
+    params = load_params(PAPER, warn=None)
+    params['fts_controller'] = params['fts_controller'].changed({'world_frame': frame},
+                                                                running=False)
+    path = tmp_path / 'params.yaml'
+    write_params(params, path)
+    assert load_params(path, warn=None) == params
+    assert rcl_values(path, 'fts_controller', '/')['world_frame'] == typed(frame)
