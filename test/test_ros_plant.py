@@ -93,9 +93,12 @@ def test_three_nodes_started_with_no_parameters_fly(launch, probe):
     odom_sub, odoms = probe.collect(Odometry, 'odom')
     force_sub, forces = probe.collect(WrenchStamped, 'force_setpoint')
     diag_sub, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
-    for name in NODES:
+    # the plant first, heard before a controller can answer its t = 0 (it re-sends it)
+    launch('lgvi_plant')
+    probe.matched(odom_sub)
+    for name in NODES[:2]:
         launch(name)
-    probe.matched(odom_sub, force_sub)
+    probe.matched(force_sub)
     last = 500 * DT_NS  # t_final 5 s
     wait_until(lambda: last in stamps(odoms), 60, 'the default run to reach t_final = 5 s')
     assert len(set(stamps(forces))) >= 500  # a force for every step 0 ... 499

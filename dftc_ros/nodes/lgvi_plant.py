@@ -48,7 +48,7 @@ from __future__ import annotations
 import sys
 
 from dftc_ros.core.errors import DftcError
-from dftc_ros.core.phase import CLOCK, FAIL, HEARTBEAT_PERIOD, PlantRun, PUBLISH, RunSettings, STEP
+from dftc_ros.core.phase import CLOCK, FAIL, PlantRun, PUBLISH, RunSettings, STEP
 from dftc_ros.core.plant import plant_from
 from dftc_ros.core.settings import PlantSettings
 from dftc_ros.ros import conversions, qos, wire
@@ -57,13 +57,9 @@ from dftc_ros.ros.runner import EXIT_OK, run_node, SelfEnding
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_srvs.srv import Trigger
-
-DIAGNOSTICS_PERIOD = 1.0  # s, wall time
 
 
 class LGVIPlantNode(SelfEnding, Node):
@@ -84,22 +80,14 @@ class LGVIPlantNode(SelfEnding, Node):
         self.force_sub = self.create_subscription(
             WrenchStamped, 'force_setpoint', self.on_force, qos.CONTROL, raw=True)  # wire
         self.watch_parameters(lambda new: plant_from(new)[0])
-        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(HEARTBEAT_PERIOD, self.on_timer, clock=self.wall)
+        self.serve()
         if self.settings.mode == 'realtime':
             self.create_timer(self.settings.dt, lambda: self.act(self.run.tick(self.now())),
                               clock=self.wall)
-        self.create_timer(DIAGNOSTICS_PERIOD, self.on_diagnostics, clock=self.wall)
-        self.start_srv = self.create_service(Trigger, '~/start', self.on_start)
-        self.reset_srv = self.create_service(Trigger, '~/reset', self.on_reset)
         self.get_logger().info(
             f'{self.settings.mode} plant: m = {self.settings.mass} kg, '
             f'dt = {self.settings.dt} s, t_final = {self.settings.t_final} s')
         self.act(self.run.begin(self.now()))
-
-    def now(self) -> int:
-        """Return the steady clock, ns: the run's wall time."""
-        return self.wall.now().nanoseconds
 
     def act(self, action: int):
         """Do what the run asked: publish sample k (and /clock), step, or stop."""
@@ -138,10 +126,6 @@ class LGVIPlantNode(SelfEnding, Node):
     def on_timer(self):
         """Publish sample 0 while waiting; lockstep: re-send odom_k, or time out."""
         self.act(self.run.on_timer(self.now(), self.force_sub.get_publisher_count))
-
-    def on_start(self, request, response):
-        """~/start: begin the run (for ``autostart: false``)."""
-        return self.answer(self.run.start(self.now()), response)
 
     def on_reset(self, request, response):
         """~/reset: back to the initial state at k = 0, as at start-up."""

@@ -15,30 +15,27 @@
 """
 rotorpy_plant: rotorpy's quadrotor; takes accel_setpoint (or force_setpoint), publishes odom.
 
-The vehicle is ``rotorpy.vehicles.multirotor.Multirotor`` (rotor speeds with a motor lag,
-attitude dynamics under rotorpy's attitude controller, drag), flown through its ``cmd_acc``
-(:class:`dftc_ros.sim.quadrotor.Quadrotor`): an acceleration setpoint a (accel_setpoint,
-Vector3Stamped, world frame) becomes cmd_acc = a - g; a force setpoint F (force_setpoint,
-WrenchStamped, ``command: force``) a = F/m + g first. It integrates at steps of at most
-``step`` and publishes nav_msgs/Odometry at ``odom_rate`` with its own stamps (the twist in
-the body frame, REP-105; the body rates as the angular twist).
+The vehicle is ``rotorpy.vehicles.multirotor.Multirotor`` (motor lag, attitude under rotorpy's
+attitude controller, drag), flown through its ``cmd_acc`` (:class:`~dftc_ros.sim.quadrotor.
+Quadrotor`): a world-frame acceleration setpoint a (accel_setpoint) becomes cmd_acc = a - g, a
+force setpoint F (force_setpoint, ``command: force``) a = F/m + g first. It integrates at steps
+of at most ``step``; odometry goes out at ``odom_rate`` with its own stamps (twist in the body
+frame, REP-105).
 
 Modes
 -----
 realtime (default)
-    Integrate to the wall clock at ``odom_rate``, holding the latest command; odometry is
-    stamped with the node clock, as a motion-capture system would stamp it (run it next to
-    ``fts_controller -p sampling:=timer``). A command older than ``force_timeout`` is replaced
-    by ``stale_command`` (hover: a = 0), with WARN on /diagnostics.
+    Integrate to the wall clock, holding the latest command; odometry stamped with the node
+    clock, as a motion-capture system stamps it (next to ``fts_controller -p
+    sampling:=timer``). A command older than ``force_timeout`` is replaced by
+    ``stale_command`` (hover: a = 0), with WARN on /diagnostics.
 lockstep
-    Deterministic, for tests and ``dftc_sim --plant rotorpy``: at every tick t_k = k·Δt
-    (k ≥ 1) it publishes the odometry of t_k, then /clock = t_k, and waits for the command
-    stamped t_k; [0, t_1) is flown at a = 0. It re-sends while it waits, and stops with an
-    error after ``force_timeout``.
+    For tests and ``dftc_sim --plant rotorpy``: at every t_k = k·Δt (k ≥ 1) the odometry of
+    t_k, then /clock = t_k, then a wait for the command stamped t_k ([0, t_1) at a = 0),
+    re-sent while it waits, an error after ``force_timeout``.
 
 The phases (``autostart``, ``wait_for_controller``, ``~/start``, ``~/reset``, finished) are
-:class:`dftc_ros.core.phase.PlantRun`'s, as for lgvi_plant. /diagnostics says the phase, the
-time and the rotor saturation.
+:class:`dftc_ros.core.phase.PlantRun`'s, as for lgvi_plant.
 """
 
 from __future__ import annotations
@@ -47,16 +44,7 @@ import math
 import sys
 
 from dftc_ros.core.errors import DftcError
-from dftc_ros.core.phase import (
-    CLOCK,
-    FAIL,
-    HEARTBEAT_PERIOD,
-    LATE,
-    PlantRun,
-    PUBLISH,
-    RunSettings,
-    STEP,
-)
+from dftc_ros.core.phase import CLOCK, FAIL, LATE, PlantRun, PUBLISH, RunSettings, STEP
 from dftc_ros.core.settings import RotorpyPlantSettings
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import declare_settings
@@ -66,13 +54,9 @@ from dftc_ros.sim.rotorpy_vehicle import PlantVehicle
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_srvs.srv import Trigger
-
-DIAGNOSTICS_PERIOD = 1.0  # s, wall time
 
 
 class RotorpyPlantNode(SelfEnding, Node):
@@ -83,7 +67,6 @@ class RotorpyPlantNode(SelfEnding, Node):
         self.settings = s = declare_settings(self, RotorpyPlantSettings, startup)
         self.run = PlantRun(RunSettings.of(s))
         self.finished, self.status = Future(), None
-        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.odom_msg = Odometry()
         self.odom_pub = self.create_publisher(Odometry, 'odom', qos.CONTROL)
         self.clock_pub = (self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
@@ -95,13 +78,10 @@ class RotorpyPlantNode(SelfEnding, Node):
             Vector3Stamped if accel else WrenchStamped, f'{s.command}_setpoint',
             self.on_command, qos.CONTROL, raw=not accel)
         self.watch_parameters()
-        self.create_timer(HEARTBEAT_PERIOD, self.on_timer, clock=self.wall)
+        self.serve()
         if s.mode == 'realtime':
             self.create_timer(1.0 / s.odom_rate, lambda: self.act(self.run.tick(self.now())),
                               clock=self.wall)
-        self.create_timer(DIAGNOSTICS_PERIOD, self.on_diagnostics, clock=self.wall)
-        self.start_srv = self.create_service(Trigger, '~/start', self.on_start)
-        self.reset_srv = self.create_service(Trigger, '~/reset', self.on_reset)
         self.begin()
         self.get_logger().info(
             f'{s.mode} rotorpy {s.vehicle}: m = {self.vehicle.quad.mass} kg, largest thrust '
@@ -115,10 +95,6 @@ class RotorpyPlantNode(SelfEnding, Node):
         self.vehicle = PlantVehicle(self.settings)
         # realtime: odometry on the node clock, the steady clock moved by their offset now
         self.offset = self.get_clock().now().nanoseconds - self.now()
-
-    def now(self) -> int:
-        """Return the steady clock, ns: the run's wall time."""
-        return self.wall.now().nanoseconds
 
     def publish(self, ns: int, clock: bool = False):
         """Publish the odometry of plant time ``ns`` (and /clock = ``ns`` if ``clock``)."""
@@ -172,10 +148,6 @@ class RotorpyPlantNode(SelfEnding, Node):
     def on_timer(self):
         """Publish the initial state while waiting; lockstep: re-send t_k, or time out."""
         self.act(self.run.on_timer(self.now(), self.command_sub.get_publisher_count))
-
-    def on_start(self, request, response):
-        """~/start: begin the run (for ``autostart: false``)."""
-        return self.answer(self.run.start(self.now()), response)
 
     def on_reset(self, request, response):
         """~/reset: the run again from the initial state at t = 0."""

@@ -23,7 +23,7 @@ import threading
 
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.monitor import ERROR, WARN
-from dftc_ros.core.phase import RunSettings
+from dftc_ros.core.phase import HEARTBEAT_PERIOD, RunSettings
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, startup_values
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -31,8 +31,10 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import install_signal_handlers, SignalHandlerOptions
 from rclpy.task import Future
+from std_srvs.srv import Trigger
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
+DIAGNOSTICS_PERIOD = 1.0  # s, wall: a plant's status again
 
 
 class SelfEnding:
@@ -93,6 +95,22 @@ class SelfEnding:
     def on_settings(self, built):
         """Apply new settings (already checked) to the run."""
         self.run.settings = RunSettings.of(self.settings)
+
+    def serve(self):
+        """Start the steady clock ``wall``, the run's timers and ``~/start``, ``~/reset``."""
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(HEARTBEAT_PERIOD, self.on_timer, clock=self.wall)
+        self.create_timer(DIAGNOSTICS_PERIOD, self.on_diagnostics, clock=self.wall)
+        self.start_srv = self.create_service(Trigger, '~/start', self.on_start)
+        self.reset_srv = self.create_service(Trigger, '~/reset', self.on_reset)
+
+    def now(self) -> int:
+        """Return the steady clock, ns: the run's wall time."""
+        return self.wall.now().nanoseconds
+
+    def on_start(self, request, response):
+        """~/start: begin the run (for ``autostart: false``)."""
+        return self.answer(self.run.start(self.now()), response)
 
     def answer(self, reply, response):
         """Answer a std_srvs/Trigger with a core reply, then do what the reply asks."""
