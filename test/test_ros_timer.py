@@ -150,8 +150,9 @@ def test_our_trajectory_publisher_on_wall_time_feeds_a_timer_controller(launch, 
     odom_pub = node.create_publisher(Odometry, f'{ns}/odom', qos.CONTROL)
     ref_sub, refs = probe.collect(MultiDOFJointTrajectory, f'{ns}/reference')
     force_sub, forces = probe.collect(WrenchStamped, f'{ns}/force_setpoint')
+    cert_sub, certificates = probe.collect(Float64MultiArray, f'{ns}/certificate')
     wait_until(lambda: odom_pub.get_subscription_count(), 20, 'the controller to match')
-    probe.matched(ref_sub, force_sub)
+    probe.matched(ref_sub, force_sub, cert_sub)
     wait_until(lambda: refs, 10, 'a reference window')
     start = cv.from_time(refs[-1].header.stamp)
     assert abs(start - time.time_ns()) < 5 * 10**9      # stamped on the node (wall) clock
@@ -164,6 +165,11 @@ def test_our_trajectory_publisher_on_wall_time_feeds_a_timer_controller(launch, 
     # assumes, so the force wanders about the hover force, but the reference is the one used
     for force in list(forces)[-10:]:
         assert cv.wrench_to_force(force).tolist() == pytest.approx((0.0, 0.0, 39.24), abs=8.0)
+    # ... and each is the law's answer, not a failsafe's hover (issue 16, defect 9): its
+    # certificate came with it, at its stamp
+    answered = {round(c.data[0] * 1e9) for c in list(certificates)}
+    assert all(abs(min(answered, key=lambda t: abs(t - cv.from_time(f.header.stamp)))
+                   - cv.from_time(f.header.stamp)) < 1000 for f in list(forces)[-10:])
     client = node.create_client(Trigger, f'{ns}/trajectory_publisher/start')
     assert client.wait_for_service(10.0)
     count = len(refs)

@@ -120,6 +120,8 @@ class ControllerLoop:
         self.waiting_tick = None      # timer sampling: (k, t_k) of a tick not answered yet
         self.waiting_since = None     # steady ns since which a sample waits for its reference
         self.last = None              # (Command, State answered) of the last output
+        self.last_steady = 0          # the steady clock when it went out, ns
+        self.answered = None          # the stamp of the last sample answered, ns
         self.engaged = False          # the law has answered since start / a jump back
         self.latest = None            # timer sampling: (stamp, State, node ns) newest odometry
         self.latest_moved = None      # steady ns the newest odometry's stamp last moved on
@@ -192,8 +194,8 @@ class ControllerLoop:
             return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s {what} (last '
                                f'{before * self.settings.dt:.6f} s); taken as a jump of the '
                                'clock only if the next sample continues it')
-        if kind == 'resynchronised' or (before is None and self.last is not None
-                                        and stamp < self.last[0].stamp):
+        if kind == 'resynchronised' or (before is None and self.answered is not None
+                                        and stamp < self.answered):
             self._restart_timeline(before, k)   # a reset (or a clock set back) after a loss
         elif kind == 'repeat' and self.last is not None and stamp == self.last[0].stamp:
             if state != self.last[1]:
@@ -232,8 +234,8 @@ class ControllerLoop:
         for k in sorted(self.pending):
             stamp = k * self.dt_ns
             preview = self.track.window(stamp, self.dt_ns, self.law.preview_points)
-            if preview is None:
-                break
+            if preview is None or k not in self.pending:
+                continue
             state, arrived = self.pending.pop(k)
             commands += self._answer(stamp, state, preview, arrived)
         return commands
@@ -286,9 +288,11 @@ class ControllerLoop:
             return []
         force = (self.law.model.hover_force if self.settings.failsafe == 'hold'
                  else np.zeros(3))
-        stamp, state = self._failsafe_stamp(node_ns)
+        stamp, state = self._failsafe_stamp(node_ns, steady_ns)
         command = Command('failsafe', stamp, force, self.law.model.acceleration(force))
-        self.last = (command, state)
+        self.last, self.last_steady = (command, state), steady_ns
+        if state is not None:                  # it answered a sample that waited
+            self.answered = stamp
         self.sent.append((stamp, force))
         self.report(ERROR, code, f'{message}; failsafe {self.settings.failsafe}')
         return [command]
@@ -364,9 +368,12 @@ class ControllerLoop:
                                      stamp * SECOND, recovering)
         command = Command('law', stamp, out.force, self.law.model.acceleration(out.force), out,
                           verdict.rise, state.position, arrived, waited)
-        self.last, self.engaged = (command, state), True
+        self.last, self.last_steady, self.engaged = (command, state), self.now, True
+        self.answered = stamp
         self.sent.append((stamp, out.force))
         self.track.forget_before(stamp)
+        for k in [k for k in self.pending if k * self.dt_ns <= stamp]:
+            del self.pending[k]       # older samples waiting: the vehicle is past them
         self.waiting_since = self.waiting_since if self.pending else None
         self.in_failsafe = False
         self._judge(command, verdict)
@@ -535,12 +542,14 @@ class ControllerLoop:
                      '(use_sim_time)?')
         return held
 
-    def _failsafe_stamp(self, node_ns: int) -> tuple[int, State | None]:
+    def _failsafe_stamp(self, node_ns: int, steady_ns: int) -> tuple[int, State | None]:
         """
         Return the stamp of a failsafe output, and the sample it answers (or None).
 
         The oldest sample waiting for an answer, which the law then never answers; with none,
-        a time after every stamp sent (one stamp, one force).
+        the stream's own time now (the last stamp sent plus the steady time since), moved off
+        the Δt grid so that a lockstep plant never takes it as an answer (one stamp, one
+        force). Before any output, the node clock.
         """
         if self.pending:
             k = min(self.pending)
@@ -550,12 +559,11 @@ class ControllerLoop:
             _, t_k = self.waiting_tick
             self.waiting_tick = None
             return t_k, None
-        after = self.last[0].stamp + 1 if self.last is not None else node_ns
-        if self.timer_mode and self.clock.k is not None:
-            # never at a tick time the ticker has not seen: a lockstep plant takes the
-            # command stamped t_k as the answer to its tick
-            node_ns = min(node_ns, self.clock.start + self.clock.k * self.dt_ns)
-        return max(node_ns, after), None
+        if self.last is None:
+            return node_ns, None
+        stamp = self.last[0].stamp + max(1, steady_ns - self.last_steady)
+        origin = self.clock.start if self.timer_mode and self.clock.start is not None else 0
+        return stamp + ((stamp - origin) % self.dt_ns == 0), None
 
     # -- helpers ----------------------------------------------------------------------------
     def _alive(self, node_ns: int, steady_ns: int) -> None:
@@ -568,7 +576,7 @@ class ControllerLoop:
 
     def _restart_timeline(self, before: int | None, k: int) -> None:
         """Restart the recursion: the stream's time jumped (a simulator reset, a clock jump)."""
-        old = before if before is not None else round(self.last[0].stamp / self.dt_ns)
+        old = before if before is not None else round(self.answered / self.dt_ns)
         self.monitor.restart()
         self.monitor.last_k = None
         self.pending.clear()
@@ -576,7 +584,7 @@ class ControllerLoop:
         self.in_failsafe = self.suspect = False
         if k < old:
             self.engaged = False
-            self.last = None
+            self.last = self.answered = None
             self.sent.clear()
         self.report(WARN, 'time_jump', f'time jumped {"back" if k < old else "forward"} from '
                     f'{old * self.settings.dt:.6f} s to {k * self.settings.dt:.6f} s (a '
@@ -596,4 +604,3 @@ class ControllerLoop:
                                          f'(m‖a_d − g‖ at t = {times[worst] * SECOND:.3f} s), '
                                          f'above the thrust limit {limit:.1f} N: it cannot be '
                                          'followed')
-

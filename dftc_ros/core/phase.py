@@ -268,7 +268,7 @@ class PlantRun:
     # -- outputs ----------------------------------------------------------------------------
     @property
     def t(self) -> float:
-        """The current sample's time, s."""
+        """Return the current sample's time, s."""
         return self.t_ns / NANOSECONDS
 
     def stamp(self, t_ns: int, now_ns: int) -> int:

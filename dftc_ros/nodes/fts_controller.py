@@ -33,12 +33,11 @@ import sys
 import time
 
 from dftc_ros.core.controller import ControllerLoop
-from dftc_ros.core.errors import DftcError
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import norm
 from dftc_ros.core.monitor import ERROR
 from dftc_ros.core.settings import ControllerSettings
-from dftc_ros.ros import conversions, qos, wire
+from dftc_ros.ros import conversions, inputs, qos
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
 from diagnostic_msgs.msg import DiagnosticArray
@@ -104,25 +103,13 @@ class FTSControllerNode(Node):
     # -- inputs -----------------------------------------------------------------------------
     def on_reference(self, data: bytes):
         """Hand the reference points to the loop; publish what waited for them."""
-        try:
-            msg = wire.decode(data, wire.TRAJECTORY)
-            points = conversions.trajectory_to_points(msg, self.settings.position_limit)
-        except DftcError as error:
-            return self.act(self.loop.refuse('reference', str(error)))
-        self.act(self.loop.reference(msg.header.frame_id, points, *self.clocks()))
+        self.act(inputs.reference(self.loop, data, *self.clocks()))
 
     def on_odometry(self, data: bytes, info: dict):
         """Hand odom_k to the loop; publish its answer, if any."""
         # the middleware's reception (system clock, ns); an RMW that does not report it gives 0
         arrived = info.get('received_timestamp') or time.time_ns()
-        try:
-            msg = wire.decode(data, wire.ODOMETRY)
-            state = conversions.odometry_to_state(msg, self.settings.position_limit,
-                                                  self.settings.speed_limit)
-        except DftcError as error:
-            return self.act(self.loop.refuse('odometry', str(error)))
-        self.act(self.loop.odometry(conversions.from_time(msg.header.stamp),
-                                    msg.header.frame_id, state, *self.clocks(), arrived))
+        self.act(inputs.odometry(self.loop, data, *self.clocks(), arrived))
 
     def on_tick(self):
         """Timer sampling: the loop's tick at the node clock."""

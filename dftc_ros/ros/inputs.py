@@ -1,0 +1,51 @@
+# Copyright 2026 The dftc_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The controller's inputs from their CDR bytes to ``ControllerLoop``: what its callbacks do.
+
+``fts_controller`` hands each odom and reference message to these as the bytes DDS gave it;
+the tests hand them bytes of their own making with the node's clock readings, so every input
+fault is tried on the node's own path with no process and no DDS (test_core_fault_matrix.py).
+"""
+
+from __future__ import annotations
+
+from dftc_ros.core.errors import DftcError
+from dftc_ros.ros import conversions, wire
+
+
+def odometry(loop, data: bytes, node_ns: int, steady_ns: int, arrived: int = 0) -> list:
+    """Decode and screen one nav_msgs/Odometry; return the loop's commands."""
+    settings = loop.settings
+    try:
+        msg = wire.decode(data, wire.ODOMETRY)
+        state = conversions.odometry_to_state(msg, settings.position_limit,
+                                              settings.speed_limit)
+    except DftcError as error:
+        loop.now = steady_ns
+        return loop.refuse('odometry', str(error))
+    return loop.odometry(conversions.from_time(msg.header.stamp), msg.header.frame_id, state,
+                         node_ns, steady_ns, arrived)
+
+
+def reference(loop, data: bytes, node_ns: int, steady_ns: int) -> list:
+    """Decode and screen one trajectory_msgs/MultiDOFJointTrajectory; the loop's commands."""
+    try:
+        msg = wire.decode(data, wire.TRAJECTORY)
+        points = conversions.trajectory_to_points(msg, loop.settings.position_limit)
+    except DftcError as error:
+        loop.now = steady_ns
+        return loop.refuse('reference', str(error))
+    return loop.reference(msg.header.frame_id, points, node_ns, steady_ns)
