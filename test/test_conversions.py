@@ -134,11 +134,14 @@ def test_certificate_message_is_labelled_with_the_law_output():
 
 
 def test_diagnostics_values_are_plain_reprs():
-    array = cv.diagnostics('n: FTS law', ERROR, 'bad', '/uav1', {'V': np.float64(0.5), 'gaps': 2},
-                           cv.to_time(0))
+    array = cv.diagnostics('n: FTS law', ERROR, 'bad', '/uav1', {'V': np.float64(0.5), 'gaps': 2,
+                                                                 'phase': 'running'},
+                           0)
     status = array.status[0]
     assert status.level == DiagnosticStatus.ERROR
-    assert {v.key: v.value for v in status.values} == {'V': '0.5', 'gaps': '2'}
+    # numbers as their repr, text as it is (no quotes: issue 19)
+    assert {v.key: v.value for v in status.values} == {'V': '0.5', 'gaps': '2',
+                                                       'phase': 'running'}
 
 
 def test_the_recorder_reads_a_certificates_t_in_place():

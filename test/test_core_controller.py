@@ -316,3 +316,26 @@ def test_timer_sampling_failsafe_answers_the_waiting_tick_once():
     [failsafe] = bench.watch(looks=60)[:1]
     assert failsafe.kind == 'failsafe' and failsafe.stamp == 10 * MS
     assert bench.send_reference(1) == []       # t_1 was answered by the failsafe
+
+
+def test_the_silent_failsafe_publishes_nothing_and_says_why():
+    # issue 19: a hold keeps an autopilot's offboard mode alive and so disables its own
+    # offboard-loss failsafe; silent hands the vehicle back to it
+    bench = Bench(failsafe='silent')
+    bench.fly(0, 10)
+    count = len(bench.out)
+    bench.watch(looks=100)
+    assert len(bench.out) == count
+    status = bench.loop.status
+    assert (status.level, status.code) == (ERROR, 'stale_odometry')
+    assert "silent: no setpoint, the autopilot's own failsafe acts" in status.message
+
+
+def test_a_long_fault_is_one_message_with_its_numbers_in_the_values():
+    # issue 19: the end of a run is not a new ERROR line every look (the age is a value)
+    bench = Bench()
+    bench.fly(0, 10)
+    bench.watch(looks=300)
+    assert [message for level, message in bench.loop.log if level == ERROR] == [
+        bench.loop.status.message]
+    assert bench.loop.status.values['odometry_age_s'] > 2.5

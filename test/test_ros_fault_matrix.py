@@ -215,12 +215,12 @@ def test_stale_odometry_enters_the_failsafe_and_recovers(bench, fault_matrix):
     stopped = time.monotonic()
     status = bench.wait_status(DiagnosticStatus.ERROR, 'stale odometry', seen, timeout=5.0)
     detected = time.monotonic() - stopped
-    age = float(status.message.split('none valid for ')[1].split(' s')[0])
+    age = float({v.key: v.value for v in status.values}['odometry_age_s'])
     wait_until(lambda: len(bench.forces) > count + 3, 5.0, 'failsafe forces')
     failsafe = [cv.wrench_to_force(f) for f in list(bench.forces)[count:]]
     hover = (0.0, 0.0, -4.0 * 9.81)  # hold = -m g, paper gravity +9.81 e3
     assert all(f == pytest.approx(hover) for f in failsafe)
-    assert age >= 0.5  # not before odom_timeout (the message rounds to 10 ms)
+    assert age >= 0.5  # not before odom_timeout
     seen = len(bench.statuses())
     bench.step()
     bench.wait_status(DiagnosticStatus.OK, 'recovered', seen)

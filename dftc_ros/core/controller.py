@@ -282,9 +282,11 @@ class ControllerLoop:
             if code != 'no_reference':
                 self.timeline.restart()  # after a loss, the stream may resume anywhere
         self.monitor.restart()           # the recursion restarts from the next valid sample
-        if not self.engaged:
-            self.report(ERROR, code, f'{message}; nothing published: the law has not flown '
-                        'the vehicle yet')
+        if not self.engaged or self.settings.failsafe == 'silent':
+            why = ("silent: no setpoint, the autopilot's own failsafe acts"
+                   if self.engaged else 'nothing published: the law has not flown the vehicle '
+                   'yet')
+            self.report(ERROR, code, f'{message}; {why}', self._fault_values(node_ns, steady_ns))
             return []
         force = (self.law.model.hover_force if self.settings.failsafe == 'hold'
                  else np.zeros(3))
@@ -294,7 +296,8 @@ class ControllerLoop:
         if state is not None:                  # it answered a sample that waited
             self.answered = stamp
         self.sent.append((stamp, force))
-        self.report(ERROR, code, f'{message}; failsafe {self.settings.failsafe}')
+        self.report(ERROR, code, f'{message}; failsafe {self.settings.failsafe}',
+                    self._fault_values(node_ns, steady_ns))
         return [command]
 
     def publisher_lost(self) -> list:
@@ -517,8 +520,8 @@ class ControllerLoop:
             stopped = ('; the node clock has not moved since (use_sim_time without /clock?)'
                        if clock == 'steady' and node_ns == node_time else '')
             return 'stale_odometry', (
-                f'stale odometry: none valid for {max(node_age, steady_age):.2f} s on the '
-                f'{clock} clock (odom_timeout {timeout:g} s){stopped}')
+                f'stale odometry: none valid on the {clock} clock for more than odom_timeout '
+                f'{timeout:g} s{stopped}')
         waiting = self.pending or self.waiting_tick is not None
         if waiting and self.waiting_since is not None:
             waited = (steady_ns - self.waiting_since) * SECOND
@@ -530,6 +533,12 @@ class ControllerLoop:
                     f'(reference_timeout {self.settings.reference_timeout:g} s): '
                     f'{self._held(t_wait)}')
         return None
+
+    def _fault_values(self, node_ns: int, steady_ns: int) -> dict:
+        """Return the numbers of a fault as /diagnostics values (its message stays the same)."""
+        node_time, steady_time = self.last_valid
+        return {'odometry_age_s': max(node_ns - node_time, steady_ns - steady_time) * SECOND,
+                'last_answered_t': (self.answered or 0) * SECOND, 'rejected': self.rejected}
 
     def _held(self, t_wait: int) -> str:
         span = self.track.span()

@@ -319,8 +319,10 @@ CONTROLLER = _table(
               'wait for its reference points before the controller enters its failsafe',
               0.0, 60.0, open_min=True),
     ParamSpec('failsafe', STRING, 'hold', '', 'output while odometry is stale or the '
-              'reference is missing: hold = the hover force -m g, zero = no force',
-              choices=('hold', 'zero')),
+              'reference is missing: hold = the hover force -m g, zero = no force, silent = no '
+              "setpoint at all (an autopilot's own offboard-loss failsafe then acts: PX4 "
+              "COM_OF_LOSS_T, ArduPilot's guided timeout)",
+              choices=('hold', 'zero', 'silent')),
     ParamSpec('max_prediction', DOUBLE, 0.3, 's', 'timer sampling: odometry is rolled '
               'forward to the tick over the commands sent since its stamp, for at most this '
               'long; older odometry is a fault (the failsafe, with the reason)',

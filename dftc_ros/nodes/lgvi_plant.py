@@ -140,8 +140,7 @@ class LGVIPlantNode(SelfEnding, Node):
         self.diagnostics_pub.publish(conversions.diagnostics(
             f'{self.get_fully_qualified_name()}: LGVI plant', level, message,
             self.get_namespace(), {'t': self.run.t, 'k': self.run.k, 'phase': self.run.phase,
-                                   'mode': self.settings.mode},
-            self.get_clock().now().to_msg()))
+                                   'mode': self.settings.mode}))
 
     def on_settings(self, plant):
         """Apply checked settings: the plant they built, the run (a new t_final too)."""

@@ -164,8 +164,7 @@ class RotorpyPlantNode(SelfEnding, Node):
             message, self.get_namespace(),
             {'t': self.run.t, 'phase': self.run.phase, 'mode': self.settings.mode,
              'tilt_deg': math.degrees(self.vehicle.quad.state.tilt),
-             'time_saturated': self.vehicle.saturated},
-            self.get_clock().now().to_msg()))
+             'time_saturated': self.vehicle.saturated}))
 
 
 def main(args=None):

@@ -26,6 +26,7 @@ messages get Python floats (``tolist``/``float``), so nothing is rounded on the 
 from __future__ import annotations
 
 import struct
+import time
 
 from builtin_interfaces.msg import Duration, Time
 from dftc_ros.core.errors import InvalidStateError, PreviewError
@@ -299,18 +300,21 @@ def certificate_message(out: LawOutput, ns: int, rise: float) -> Float64MultiArr
 
 
 def diagnostics(name: str, level: int, message: str, hardware_id: str, values: dict,
-                stamp) -> DiagnosticArray:
+                stamp_ns: int | None = None) -> DiagnosticArray:
     """
     diagnostic_msgs/DiagnosticArray of one status; ``level`` is OK, WARN or ERROR.
 
-    Each value goes out as its ``repr`` (``KeyValue`` holds strings).
+    Each number goes out as its ``repr``, text as it is (``KeyValue`` holds strings). Every
+    node stamps its statuses with the system (wall) clock unless told otherwise, so that
+    /diagnostics is on one clock whatever each node's clock is (sim time under use_sim_time).
     """
     status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
                               hardware_id=hardware_id)
-    status.values = [KeyValue(key=key, value=repr(_plain_number(value)))
+    status.values = [KeyValue(key=key, value=value if isinstance(value, str)
+                              else repr(_plain_number(value)))
                      for key, value in values.items()]
     array = DiagnosticArray(status=[status])
-    array.header.stamp = stamp
+    array.header.stamp = to_time(time.time_ns() if stamp_ns is None else stamp_ns)
     return array
 
 
