@@ -24,6 +24,7 @@ The rows that need a process (a clock that does not move, a parameter set over R
 stay in test_ros_fault_matrix.py.
 """
 
+import functools
 import math
 import os
 
@@ -36,9 +37,10 @@ from dftc_ros.core.monitor import ERROR, OK, WARN
 from dftc_ros.core.plant import plant_from
 from dftc_ros.core.simulate import simulate
 from dftc_ros.core.timing import dt_nanoseconds
-from dftc_ros.core.trajectory import trajectory_from
+from dftc_ros.core.trajectory import ReferencePoint, trajectory_from
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import inputs
+import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 
@@ -51,6 +53,15 @@ FRAME = 'odom_ned'
 EPOCH = 1_797_000_000 * 10**9   # the node clock: wall time (use_sim_time false)
 
 
+@functools.cache
+def reference_run():
+    """Return the offline run the bench's odometry comes from (30 s of the paper's helix)."""
+    params = load_params(PAPER)
+    plant, initial = plant_from(params['lgvi_plant'])
+    return simulate(law_from(params['fts_controller']), plant,
+                    trajectory_from(params['trajectory_publisher']), initial, 30.0)
+
+
 class Bench:
     """The controller's loop between a fake plant and a fake trajectory publisher."""
 
@@ -59,12 +70,10 @@ class Bench:
         settings = params['fts_controller'].changed(
             {'max_thrust': MAX_THRUST, 'odom_timeout': 0.5, **changes})
         self.loop = ControllerLoop(settings, law_from(settings))
-        plant, initial = plant_from(params['lgvi_plant'])
         self.trajectory = trajectory_from(params['trajectory_publisher'])
-        self.run = simulate(law_from(params['fts_controller']), plant, self.trajectory,
-                            initial, 30.0)
+        self.run = reference_run()
         self.steady = 10**9
-        self.commands, self.statuses = [], []
+        self.commands, self.statuses, self.sequence = [], [], {}
         self.k = 0
         for _ in range(5):
             self.step()
@@ -77,15 +86,23 @@ class Bench:
         self.statuses += self.loop.diagnostics(self.steady)
         return commands
 
-    def send_odometry(self, msg):
+    def send_odometry(self, msg, source='ours'):
+        """Odometry as its publisher ``source`` sends it (its own sequence numbers)."""
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
         self.steady += MS
-        return self.take(inputs.odometry(self.loop, data, *self.clocks()))
+        return self.take(inputs.odometry(self.loop, data, *self.clocks(), 0,
+                                         self.numbered(('odom', source))))
 
-    def send_reference(self, msg):
+    def send_reference(self, msg, source='ours'):
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
         self.steady += MS
-        return self.take(inputs.reference(self.loop, data, *self.clocks()))
+        return self.take(inputs.reference(self.loop, data, *self.clocks(),
+                                          self.numbered(('reference', source))))
+
+    def numbered(self, publisher) -> int:
+        """Return the next publication sequence number of ``publisher`` (1, 2, 3, ...)."""
+        self.sequence[publisher] = self.sequence.get(publisher, 0) + 1
+        return self.sequence[publisher]
 
     def look(self, seconds: float):
         """Let the watchdog look for ``seconds`` of steady time, as the node's timer does."""
@@ -461,3 +478,37 @@ def test_accel_setpoint_is_the_force_as_an_acceleration(bench):
     [command] = bench.forces_at(k * DT_NS)
     expected = command.force / 4.0 + (0.0, 0.0, 9.81)     # a = F/m + g (paper: +g e3)
     assert command.acceleration.tolist() == pytest.approx(expected.tolist(), rel=1e-15)
+
+
+@pytest.mark.parametrize('topic', ['odom', 'reference'])
+def test_a_second_source_is_ignored_and_named_until_it_leaves(bench, fault_matrix, topic):
+    # issue 19: beside the real source, another publisher (a misconfigured bridge, a spoofer:
+    # a vehicle standing at (5, 5, 5), or a reference there) for 0.5 s; the loop keeps to the
+    # source it flies on, says ERROR naming the publishers, and the forces are those of the run
+    bench.loop.publishers[topic if topic == 'reference' else 'odometry'] = '/bridge, /plant'
+    seen, sent = len(bench.statuses), bench.steady
+    for _ in range(50):
+        k = bench.k
+        if topic == 'odom':
+            spoof = cv.state_to_odometry(State((5.0, 5.0, 5.0), (0.0, 0.0, 0.0)), k * DT_NS,
+                                         FRAME, 'base_link_frd')
+            bench.send_odometry(spoof, source='spoofer')
+        else:
+            points = tuple(ReferencePoint(np.full(3, 5.0)) for _ in range(5))
+            bench.send_reference(cv.preview_to_trajectory(points, k * DT_NS, DT_NS, FRAME),
+                                 source='spoofer')
+        bench.step()
+    status = bench.wait_status(ERROR, 'a second source publishes on it', seen)
+    assert 'publishers: /bridge, /plant' in status.message
+    for c in bench.commands:
+        if c.kind == 'law':
+            k = round(c.stamp / DT_NS)
+            np.testing.assert_allclose(c.force, bench.run.force[k], rtol=1e-12, atol=1e-12)
+    seen = len(bench.statuses)
+    for _ in range(3):                     # it left: OK again
+        bench.step()
+    bench.wait_status(OK, 'tracking', seen)
+    fault_matrix.add('stream', f'a second publisher on {topic} (a spoofer at (5, 5, 5), '
+                     'interleaved)', since(bench, sent), 'its messages refused: ERROR "a second '
+                     'source publishes on it ... publishers: ..."; the vehicle flies on its own '
+                     'source, forces unchanged')

@@ -61,6 +61,7 @@ DIAGNOSTICS_PERIOD = 1_000_000_000  # ns, steady: /diagnostics at least this oft
 DIAGNOSTICS_MIN_PERIOD = 100_000_000  # ns, steady: a change at the same level, at most this often
 SECOND = 1e-9  # s per ns
 SENT_WINDOW = 4096  # commands kept for the prediction of late odometry
+MAX_SEQUENCE_GAP = 1000  # publication sequence numbers a source may skip (lost messages)
 
 
 @dataclass(frozen=True)
@@ -135,6 +136,8 @@ class ControllerLoop:
         self.suspect = self.in_failsafe = False
         self.demanding = None         # (last t ns, message) of a reference beyond the limits
         self.rejected = 0
+        self.sequence = {}            # input -> publication sequence number of its source
+        self.publishers = {}          # input -> the publishers the node sees on it (names)
         self.late = collections.deque(maxlen=LATE_WINDOW)
         self.latency = Quantiles(LATENCY_WINDOW)     # ns, odom received -> force out
         self.processing = Quantiles(LATENCY_WINDOW)  # ns, the law's call -> force out
@@ -171,6 +174,26 @@ class ControllerLoop:
             self.refused = message   # until a valid one comes: answers say so
         self.report(ERROR, code, message, {'rejected': self.rejected})
         return []
+
+    def foreign(self, what: str, sequence: int | None) -> list | None:
+        """
+        Refuse a message of a second source on ``what`` (odometry, reference), or None.
+
+        Each publisher numbers its messages 1, 2, 3, ... (DDS's publication sequence number);
+        the loop keeps to the source it flies on, whose numbers grow by at most
+        MAX_SEQUENCE_GAP, and refuses messages of any other (a misconfigured bridge, a
+        spoofer) with ERROR naming the publishers. A stream lost for odom_timeout may come
+        back from a new source (a restarted publisher).
+        """
+        last = self.sequence.get(what)
+        if sequence is None or last is None or 0 < sequence - last <= MAX_SEQUENCE_GAP:
+            if sequence is not None:
+                self.sequence[what] = sequence
+            return None
+        names = self.publishers.get(what) or 'see ros2 topic info -v'
+        return self.refuse(what, f'a second source publishes on it (message {sequence} of its '
+                           f'publisher while the one flown on is at {last}; publishers: '
+                           f'{names}): ignored until it leaves')
 
     def odometry(self, stamp: int, frame_id: str, state: State, node_ns: int, steady_ns: int,
                  arrived: int = 0) -> list:
@@ -281,6 +304,7 @@ class ControllerLoop:
             self.in_failsafe = True
             if code != 'no_reference':
                 self.timeline.restart()  # after a loss, the stream may resume anywhere
+                self.sequence.pop('odometry', None)   # from a new source, too
         self.monitor.restart()           # the recursion restarts from the next valid sample
         if not self.engaged or self.settings.failsafe == 'silent':
             why = ("silent: no setpoint, the autopilot's own failsafe acts"

@@ -101,15 +101,17 @@ class FTSControllerNode(Node):
         return self.get_clock().now().nanoseconds, self.wall.now().nanoseconds
 
     # -- inputs -----------------------------------------------------------------------------
-    def on_reference(self, data: bytes):
+    def on_reference(self, data: bytes, info: dict):
         """Hand the reference points to the loop; publish what waited for them."""
-        self.act(inputs.reference(self.loop, data, *self.clocks()))
+        self.act(inputs.reference(self.loop, data, *self.clocks(),
+                                  info.get('publication_sequence_number')))
 
     def on_odometry(self, data: bytes, info: dict):
         """Hand odom_k to the loop; publish its answer, if any."""
         # the middleware's reception (system clock, ns); an RMW that does not report it gives 0
         arrived = info.get('received_timestamp') or time.time_ns()
-        self.act(inputs.odometry(self.loop, data, *self.clocks(), arrived))
+        self.act(inputs.odometry(self.loop, data, *self.clocks(), arrived,
+                                 info.get('publication_sequence_number')))
 
     def on_tick(self):
         """Timer sampling: the loop's tick at the node clock."""
@@ -134,6 +136,11 @@ class FTSControllerNode(Node):
 
     def on_watchdog(self):
         """Let the loop look for faults; the status if due (also for an idle controller)."""
+        for what, sub in (('odometry', self.odom_sub), ('reference', self.reference_sub)):
+            if sub.get_publisher_count() > 1:   # names for the loop's second-source ERROR
+                self.loop.publishers[what] = ', '.join(sorted(
+                    f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                    for i in self.get_publishers_info_by_topic(sub.topic_name)))
         self.act(self.loop.watch(*self.clocks()))
         period = self.loop.watch_period()
         if self.watchdog.timer_period_ns != period:

@@ -26,26 +26,34 @@ from dftc_ros.core.errors import DftcError
 from dftc_ros.ros import conversions, wire
 
 
-def odometry(loop, data: bytes, node_ns: int, steady_ns: int, arrived: int = 0) -> list:
-    """Decode and screen one nav_msgs/Odometry; return the loop's commands."""
+def odometry(loop, data: bytes, node_ns: int, steady_ns: int, arrived: int = 0,
+             sequence: int | None = None) -> list:
+    """Decode and screen one nav_msgs/Odometry of publication ``sequence``; its commands."""
     settings = loop.settings
+    loop.now = steady_ns
+    refused = loop.foreign('odometry', sequence)
+    if refused is not None:
+        return refused
     try:
         msg = wire.decode(data, wire.ODOMETRY)
         state = conversions.odometry_to_state(msg, settings.position_limit,
                                               settings.speed_limit)
     except DftcError as error:
-        loop.now = steady_ns
         return loop.refuse('odometry', str(error))
     return loop.odometry(conversions.from_time(msg.header.stamp), msg.header.frame_id, state,
                          node_ns, steady_ns, arrived)
 
 
-def reference(loop, data: bytes, node_ns: int, steady_ns: int) -> list:
+def reference(loop, data: bytes, node_ns: int, steady_ns: int,
+              sequence: int | None = None) -> list:
     """Decode and screen one trajectory_msgs/MultiDOFJointTrajectory; the loop's commands."""
+    loop.now = steady_ns
+    refused = loop.foreign('reference', sequence)
+    if refused is not None:
+        return refused
     try:
         msg = wire.decode(data, wire.TRAJECTORY)
         points = conversions.trajectory_to_points(msg, loop.settings.position_limit)
     except DftcError as error:
-        loop.now = steady_ns
         return loop.refuse('reference', str(error))
     return loop.reference(msg.header.frame_id, points, node_ns, steady_ns)
