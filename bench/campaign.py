@@ -22,10 +22,21 @@ LocalCluster of 1 worker (the speed-up), and a plain loop calling ``fly_flight``
 32 flights in this process (the overhead per flight of the journal, the scheduler and the
 transfers at 1 worker). Each cluster is started, and rotorpy imported on its workers, before
 the clock starts (its start-up is in the details); each campaign writes to a fresh folder.
-The three runs take turns, twice (once with ``--quick``); the figures are the medians.
+Beside the wall times, the CPU time of every process involved (this one, which holds the
+scheduler and the client, and the workers) is in the details: on a loaded machine the wall
+time of a flight varies several-fold, its CPU time does not, so ``cpu_overhead_percent``
+(1 worker against the plain loop) is the overhead with the other load taken out.
+The three runs take turns, three times, each round starting with the next one (once with
+``--quick``); the figures are the medians, every round's time is in the details.
 
-Limits: the machine has 2 cores shared with other engineers' tests, so the 2-worker run
-competes with whatever else runs; the load average is in docs/benchmarks.md's Machine section.
+Limits: the machine has 2 cores shared with other engineers' test runs (load averages of
+2-11 while this was measured), so the 2-worker run gets both cores only when nothing else
+runs, and the wall time of the same 32 flights varied 19-45 s on 2 workers and 32-57 s in
+the plain loop between rounds of one run: the wall-clock medians then measure the other load,
+not the campaign, and show neither target met nor missed (the best rounds: 19.1 s on 2
+workers against 31.6 s on 1, 1.65×). The CPU times vary far less: ``cpu_overhead_percent``
+was 4.0 % (14 % in an earlier run at load 3-8). Run it on an idle machine for the figures
+the targets are about.
 
 Run alone: ``python bench/campaign.py [--quick]`` prints the figures as JSON.
 """
@@ -33,6 +44,7 @@ Run alone: ``python bench/campaign.py [--quick]`` prints the figures as JSON.
 from __future__ import annotations
 
 import logging
+import os
 import tempfile
 import time
 
@@ -41,7 +53,7 @@ from dftc_ros.sim.campaign import fly_flight, plan, run_campaign
 
 NAME = 'campaign'
 TITLE = 'Campaign: 32 rotorpy flights on 2 Dask workers against 1, and against a plain loop'
-COMMAND = 'bash .ci/dev bench --only campaign'
+COMMAND = '.venv/bin/python bench/campaign.py'
 SPEC = {'plant': 'rotorpy', 'params_file': 'rotorpy_helix.yaml', 't_final': 0.5,
         'grid': {'fts_controller.p': [1.1, 1.2, 1.3, 1.4],
                  'fts_controller.kappa': [0.006, 0.009, 0.012, 0.015],
@@ -58,43 +70,56 @@ def _warm(worker_count: int):
     return cluster, client, time.perf_counter() - start
 
 
-def _campaign(client, campaign) -> float:
+def _cpu(client=None) -> float:
+    """CPU seconds of this process (the scheduler and the client too) and of the workers."""
+    workers = client.run(time.process_time).values() if client is not None else ()
+    return time.process_time() + sum(workers)
+
+
+def _campaign(client, campaign) -> tuple[float, float]:
     with tempfile.TemporaryDirectory() as out:
-        start = time.perf_counter()
+        cpu, start = _cpu(client), time.perf_counter()
         stats = run_campaign(campaign, out, client)
-        seconds = time.perf_counter() - start
+        seconds, cpu = time.perf_counter() - start, _cpu(client) - cpu
     assert stats['flown'] == len(campaign.flights) and stats['failed'] == 0
-    return seconds
+    return seconds, cpu
 
 
-def _plain(campaign) -> float:
-    start = time.perf_counter()
+def _plain(campaign) -> tuple[float, float]:
+    cpu, start = _cpu(), time.perf_counter()
     for flight in campaign.flights:
         fly_flight(campaign.plant, flight.params)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, _cpu() - cpu
 
 
 def run(quick: bool) -> list[Figure]:
     campaign = plan(SPEC)
     flights = len(campaign.flights)
-    rounds = 1 if quick else 2
+    rounds = 1 if quick else 3
     times = {'plain': [], 'one': [], 'two': []}
+    load = [round(x, 2) for x in os.getloadavg()]
     one, two = _warm(1), _warm(2)
     try:
-        for _ in range(rounds):
-            times['plain'].append(_plain(campaign))
-            times['one'].append(_campaign(one[1], campaign))
-            times['two'].append(_campaign(two[1], campaign))
+        turns = {'plain': lambda: _plain(campaign), 'one': lambda: _campaign(one[1], campaign),
+                 'two': lambda: _campaign(two[1], campaign)}
+        for i in range(rounds):  # each round starts with the next one: drifts fall on all
+            for name in list(turns)[i % 3:] + list(turns)[:i % 3]:
+                times[name].append(turns[name]())
     finally:
         for cluster, client, _ in (one, two):
             client.close()
             cluster.close()
-    plain, single, double = (median(times[k]) for k in ('plain', 'one', 'two'))
+    plain, single, double = (median([w for w, _ in times[k]]) for k in ('plain', 'one', 'two'))
+    cpu = {k: median([c for _, c in times[k]]) for k in times}
     details = {'flights': flights, 'rounds': rounds, 't_final_s': SPEC['t_final'],
-               'plain_s': [round(t, 2) for t in times['plain']],
-               'one_worker_s': [round(t, 2) for t in times['one']],
-               'two_workers_s': [round(t, 2) for t in times['two']],
-               'cluster_start_1_s': round(one[2], 2), 'cluster_start_2_s': round(two[2], 2)}
+               'cluster_start_1_s': round(one[2], 2), 'cluster_start_2_s': round(two[2], 2),
+               'load_1_5_15_start': load,
+               'load_1_5_15_end': [round(x, 2) for x in os.getloadavg()],
+               'cpu_overhead_percent': round(100.0 * (cpu['one'] - cpu['plain'])
+                                             / cpu['plain'], 2)}
+    for k, label in (('plain', 'plain'), ('one', 'one_worker'), ('two', 'two_workers')):
+        details[f'{label}_s'] = [round(w, 1) for w, _ in times[k]]
+        details[f'{label}_cpu_s'] = [round(c, 1) for _, c in times[k]]
     overhead = 100.0 * (single - plain) / plain
     return [
         Figure('campaign_2_workers', double, single, 's', 'lower',
