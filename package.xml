@@ -10,6 +10,8 @@
   </description>
   <maintainer email="dftc-maintainers@example.com">dftc_ros maintainers</maintainer>
   <license>Apache-2.0</license>
+  <!-- rotorpy (rotorpy_plant, the rotorpy plant of dftc_sim, the comparison) and dask
+       (dftc_campaign) have no rosdep key: optional, from pip (README, "Optional parts"). -->
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -25,12 +27,11 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-rotorpy-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-mcap-pip</test_depend>
-  <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <!-- Foxglove's ROS 2 decoder; its pip package brings Foxglove's reader, mcap -->
+  <test_depend>mcap-ros2-support</test_depend>
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
 

@@ -37,6 +37,9 @@ setup(
          + glob('config/*.json') + glob('config/*.rviz')),
     ],
     install_requires=['setuptools'],
+    # no rosdep key for these (package.xml): pip install 'dftc_ros[rotorpy]' or a
+    # pin of dftc_ros/sim/extras.py's EXTRAS, which says it when one is missing
+    extras_require={'rotorpy': ['rotorpy==3.0.0'], 'campaign': ['dask[distributed]==2026.11.0']},
     zip_safe=True,
     maintainer='dftc_ros maintainers',
     maintainer_email='dftc-maintainers@example.com',

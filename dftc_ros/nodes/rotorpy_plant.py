@@ -49,14 +49,21 @@ from dftc_ros.core.settings import RotorpyPlantSettings
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import declare_settings
 from dftc_ros.ros.runner import EXIT_OK, run_node, SelfEnding
-from dftc_ros.sim.quadrotor import GRAVITY
-from dftc_ros.sim.rotorpy_vehicle import PlantVehicle
+from dftc_ros.sim.extras import MissingExtraError
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
+
+try:  # rotorpy is optional: without it, main() says in one line how to get it
+    from dftc_ros.sim.quadrotor import GRAVITY
+    from dftc_ros.sim.rotorpy_vehicle import PlantVehicle
+except MissingExtraError as error:
+    MISSING = error
+else:
+    MISSING = None
 
 
 class RotorpyPlantNode(SelfEnding, Node):
@@ -169,6 +176,9 @@ class RotorpyPlantNode(SelfEnding, Node):
 
 def main(args=None):
     """Entry point of ``rotorpy_plant``."""
+    if MISSING:
+        print(f'rotorpy_plant: {MISSING}', file=sys.stderr)
+        sys.exit(2)
     code = run_node(RotorpyPlantNode, 'rotorpy_plant', args)
     sys.exit(code if code != EXIT_OK else 0)
 

@@ -46,6 +46,7 @@ from dftc_ros.core.laws import SCHEME_TITLES
 from dftc_ros.core.simulate import Run, run_scenario
 from dftc_ros.sim import plots, RunFailedError, UsageError
 from dftc_ros.sim.cases import PAPER_CASES, resolve_params_file, SCHEMES, SWEEP_STEPS
+from dftc_ros.sim.extras import MissingExtraError
 from dftc_ros.sim.outputs import clear_outputs, RUN_OUTPUTS, write_run, write_table1
 
 #: A ROS namespace: '/' or '/name[/name...]' of letters, digits and underscores.
@@ -214,7 +215,11 @@ def main(argv=None) -> int:
     """Entry point of ``dftc_sim``; returns the exit code."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ['--compare']:     # the quadrotor comparison: its own options
-        from dftc_ros.sim.compare import main as compare
+        try:
+            from dftc_ros.sim.compare import main as compare
+        except MissingExtraError as error:     # rotorpy
+            print(f'dftc_sim: error: {error}', file=sys.stderr)
+            return 2
         return compare(argv[1:])
     try:  # a crash in a C extension still leaves a Python stack on stderr
         faulthandler.enable()

@@ -48,17 +48,20 @@ import sys
 import types
 
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
-from dftc_ros.core.laws import discrete_gains_of, law_from, Limits
+from dftc_ros.core.laws import discrete_gains_of, law_from, Limits, max_thrust_of
 from dftc_ros.core.model import norm
 from dftc_ros.core.settings import ControllerSettings, steps_for
 from dftc_ros.core.simulate import Metrics, metrics_of, Run
 from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory
+from dftc_ros.sim.extras import extra
 import numpy as np
-from rotorpy.controllers.quadrotor_control import SE3Control
-from rotorpy.vehicles.crazyflie_params import quad_params as crazyflie
-from rotorpy.vehicles.hummingbird_params import quad_params as hummingbird
-from rotorpy.vehicles.multirotor import Multirotor
-from rotorpy.wind.default_winds import ConstantWind, NoWind
+
+with extra('rotorpy'):  # optional: without it, one line says how to get it
+    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.vehicles.crazyflie_params import quad_params as crazyflie
+    from rotorpy.vehicles.hummingbird_params import quad_params as hummingbird
+    from rotorpy.vehicles.multirotor import Multirotor
+    from rotorpy.wind.default_winds import ConstantWind, NoWind
 
 #: rotorpy's vehicles by name: its parameter dictionaries, as shipped.
 VEHICLES = {'hummingbird': hummingbird, 'crazyflie': crazyflie}
@@ -447,8 +450,9 @@ class FTSController(Controller):
 
     ``settings`` is a ``ControllerSettings`` (its raw β, κ or its ``beta_rate``,
     ``kappa_rate``) or a :class:`PerSecondGains`. The run's Δt and mass replace those of
-    the settings, rotorpy's gravity their gravity, and the vehicle's largest collective
-    thrust their ``max_thrust`` (if 0), so the law knows the thrust it can have.
+    the settings, rotorpy's gravity their gravity. With ``max_thrust`` 0 the law may ask
+    for ``thrust_to_weight`` times the vehicle's weight, and never more than its largest
+    collective thrust (the hummingbird's rotors give 10.2 × its weight).
     """
 
     def __init__(self, name: str, settings):
@@ -458,9 +462,10 @@ class FTSController(Controller):
         super().start(dt, trajectory, vehicle)
         settings = (self.gains.settings(dt) if isinstance(self.gains, PerSecondGains)
                     else self.gains)
-        settings = settings.changed(
-            {'dt': dt, 'mass': vehicle.mass, 'gravity': list(GRAVITY),
-             'max_thrust': settings.max_thrust or vehicle.max_thrust}, running=False)
+        settings = settings.changed({'dt': dt, 'mass': vehicle.mass, 'gravity': list(GRAVITY)},
+                                    running=False)
+        most = min(max_thrust_of(settings) or vehicle.max_thrust, vehicle.max_thrust)
+        settings = settings.changed({'max_thrust': settings.max_thrust or most}, running=False)
         self.settings, self.law = settings, law_from(settings)
 
     def command(self, k, state):
@@ -700,7 +705,11 @@ def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbi
             series[name].append(value)
         if k == n:
             break
-        held = quad.hold(command.acceleration, dt)
+        try:
+            held = quad.hold(command.acceleration, dt)
+        except ValueError as exc:         # rotorpy's own refusal (a zero-norm cmd_acc, ...)
+            diverged, reason = True, f't = {k * dt:.3f} s: rotorpy failed: {exc}'
+            break
         rotor_peak = max(rotor_peak, held.max_rotor_thrust)
         saturated += held.time_saturated
     series = {name: np.array(values) for name, values in series.items()}
