@@ -71,3 +71,8 @@ def test_metadata_holds_the_offered_qos_and_the_distro(bag):
     clock = topics['/clock']['topic_metadata']['offered_qos_profiles']
     assert clock, 'the /clock QoS is recorded too'
     assert topics['/odom']['message_count'] == 21
+
+
+def test_the_mcap_file_says_the_distro_of_metadata_yaml(bag):
+    from test_bag_distro import distros
+    assert distros(bag) == ('ros2', 'jazzy', 'jazzy')

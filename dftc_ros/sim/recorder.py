@@ -65,7 +65,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 TYPESTORE = wire.TYPESTORE
 #: The certificate's number of fields.
 CERTIFICATE_VALUES = len(CERTIFICATE_FIELDS)
-#: metadata.yaml's ros_distro: the distribution whose rclpy recorded the bag.
+#: The bag's ros_distro (metadata.yaml and the MCAP's rosbag2 record): whose rclpy recorded it.
 ROS_DISTRO = 'jazzy'
 #: rclpy's infinite Duration as rosbag2 writes it into metadata.yaml.
 INFINITE = QosTime(9223372036, 854775807)
@@ -155,12 +155,34 @@ def subscription_qos(topic: Topic, profile):
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+class BagWriter(Writer):
+    """
+    rosbags' rosbag2 Writer (version 9, MCAP) whose bag says ``ros_distro: jazzy``.
+
+    rosbags 0.11.9 writes ``ros_distro: rosbags`` into both copies of the bag's metadata,
+    metadata.yaml and the MCAP file's ``rosbag2`` metadata record (``Writer.close``), and has
+    no option for it: both are rewritten here, the record as it is handed to the storage.
+    """
+
+    def __init__(self, path):
+        super().__init__(path, version=9, storage_plugin=StoragePlugin.MCAP)
+
+    def close(self):
+        """Write the summary and both metadata, with ``ros_distro`` set to ``ROS_DISTRO``."""
+        ours = f'ros_distro: {ROS_DISTRO}'
+        close = self.storage.close
+        self.storage.close = lambda version, text: close(
+            version, text.replace('ros_distro: rosbags', ours))
+        super().close()
+        self.metapath.write_text(self.metapath.read_text().replace('ros_distro: rosbags', ours))
+
+
 class BagRecorder:
     """Subscriptions of ``node`` to ``topics`` written into an MCAP rosbag2 at ``path``."""
 
     def __init__(self, node, path, topics, qos, on_message=None):
         self.path = Path(path)
-        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer = BagWriter(self.path)
         self.writer.open()
         self.lock = threading.Lock()
         self.counts = {}
@@ -262,9 +284,6 @@ class BagRecorder:
                 self.closed = True
                 try:
                     self.writer.close()
-                    metadata = self.path / 'metadata.yaml'
-                    metadata.write_text(metadata.read_text().replace(
-                        'ros_distro: rosbags', f'ros_distro: {ROS_DISTRO}'))
                 except OSError as error:
                     self.error = error
 
@@ -518,7 +537,7 @@ def recover_bag(path) -> dict:
         shutil.rmtree(staging)
     staging.mkdir()
     counts, connections = {}, {}
-    with Writer(staging / path.name, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+    with BagWriter(staging / path.name) as writer:
         for mcap in files:
             for topic, msgtype, log_time, data in unfinished_messages(mcap):
                 if topic not in connections:
