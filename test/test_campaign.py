@@ -221,6 +221,23 @@ def test_the_command_on_its_own_local_cluster_is_quiet_off_a_terminal(tmp_path, 
     assert set(about['versions']) == {'dftc_ros', 'numpy', 'rotorpy', 'dask', 'distributed'}
 
 
+def test_without_dask_the_command_says_in_one_line_how_to_get_it(tmp_path):
+    (tmp_path / 'sitecustomize.py').write_text(
+        'import sys\n'
+        'class Hide:\n'
+        '    def find_spec(self, name, path=None, target=None):\n'
+        "        if name.split('.')[0] in ('dask', 'distributed'):\n"
+        "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
+        'sys.meta_path.insert(0, Hide())\n')
+    done = subprocess.run(
+        [shutil.which('dftc_campaign'), write_spec(tmp_path / 'spec.yaml', SPEC), '--out',
+         str(tmp_path / 'out')], env=dict(os.environ, PYTHONPATH=str(tmp_path)),
+        capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and done.stderr == (
+        'dftc_campaign: error: distributed is not installed: pip install '
+        'dask[distributed]==2026.11.0\n')
+
+
 # --- real processes: a dask scheduler and two workers on 127.0.0.1 ---------------------------
 
 LONG = {'plant': 'lgvi', 'params_file': 'paper_dt0p01.yaml', 't_final': 3.0,

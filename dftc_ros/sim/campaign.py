@@ -63,6 +63,7 @@ from dftc_ros.core.settings import NODE_SETTINGS
 from dftc_ros.core.simulate import run_scenario
 from dftc_ros.sim import RunFailedError, UsageError
 from dftc_ros.sim.cases import case_params, PAPER_CASES
+from dftc_ros.sim.extras import extra
 import numpy as np
 import yaml
 
@@ -374,9 +375,10 @@ def run_campaign(campaign: Campaign, out, client, progress=None) -> dict:
     Returns the statistics written to campaign.json: ``flights``, ``flown`` (this call),
     ``failed``, ``wall_seconds``.
     """
-    from distributed import as_completed
-    from distributed.client import CancelledError
-    from distributed.scheduler import KilledWorker
+    with extra('distributed'):
+        from distributed import as_completed
+        from distributed.client import CancelledError
+        from distributed.scheduler import KilledWorker
     start = time.monotonic()
     out = Path(out)
     done = check_out(campaign, out)
@@ -506,7 +508,8 @@ def connect(workers: int | None = None, scheduler: str | None = None):
     The LocalCluster has ``workers`` worker processes (default: one per usable core), one
     thread each; it is shut down on exit.
     """
-    from distributed import Client, LocalCluster
+    with extra('distributed'):
+        from distributed import Client, LocalCluster
     if scheduler:
         try:
             client = Client(scheduler, timeout='10s')
