@@ -55,8 +55,10 @@ def prefix(tmp_path_factory):
     pip('wheel', '--no-deps', '--no-build-isolation', '--wheel-dir', str(root / 'dist'),
         str(source), cwd=root)
     wheel, = (root / 'dist').glob('dftc_ros-*.whl')
-    pip('install', '--no-deps', '--no-index', '--prefix', str(root / 'prefix'), str(wheel),
-        cwd=root)
+    # --ignore-installed: with --prefix alone pip uninstalls the dftc_ros of this environment
+    # (the editable install of bash .ci/dev) before it installs into the prefix
+    pip('install', '--no-deps', '--no-index', '--ignore-installed', '--prefix',
+        str(root / 'prefix'), str(wheel), cwd=root)
     return root / 'prefix', wheel
 
 
@@ -96,3 +98,10 @@ def test_an_installed_executable_runs_the_installed_copy(prefix, tmp_path):
                           env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / 'out' / 'summary.json').exists()
+
+
+def test_the_environment_s_own_install_is_left_as_it_was(prefix, tmp_path):
+    found = subprocess.run([sys.executable, '-c', 'from importlib import metadata; '
+                            "print(metadata.distribution('dftc_ros').locate_file(''))"],
+                           cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert found.returncode == 0, found.stderr
