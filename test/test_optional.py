@@ -124,6 +124,17 @@ def test_a_rotorpy_program_says_in_one_line_how_to_get_it(env, tmp_path, command
     assert not any(tmp_path.iterdir()), 'it wrote something before it failed'
 
 
+def test_a_campaign_on_rotorpy_says_it_too(env, tmp_path):
+    spec = tmp_path / 'spec.yaml'
+    spec.write_text('plant: rotorpy\nparams_file: rotorpy_helix.yaml\nt_final: 0.5\n'
+                    'grid: {fts_controller.dt: [0.01]}\ncases: {one: {}}\n')
+    done = run(env, executable('dftc_campaign'), str(spec), '--out', str(tmp_path / 'out'),
+               '--workers', '1')
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.splitlines() == [f'dftc_campaign: error: {NO_ROTORPY}'], done.stderr
+    assert not (tmp_path / 'out').exists()
+
+
 def test_the_extras_are_setup_py_s_and_the_ci_pins():
     pins = (Path(__file__).resolve().parents[1] / '.ci' / 'requirements.txt').read_text()
     extras = [r.split(';')[0].replace(' ', '') for r in metadata.requires('dftc_ros')
