@@ -56,7 +56,7 @@ def rosdistro():
 
 def installs(rule, codename: str) -> bool:
     """Whether one OS's rosdep rule installs something on ``codename``."""
-    if isinstance(rule, dict) and not {'pip', 'packages', 'source'} & rule.keys():
+    if isinstance(rule, dict) and not {'apt', 'pip', 'packages', 'source'} & rule.keys():
         rule = rule.get(codename, rule.get('*'))   # per-codename, null: not on that one
     return bool(rule)
 
