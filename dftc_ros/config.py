@@ -232,7 +232,12 @@ def _read_parameters(mapping, prefix: str, values: dict) -> None:
         if isinstance(body, yaml.MappingNode):
             _read_parameters(body, f'{prefix}{key.value}.', values)
         else:
-            values[prefix + key.value] = value_of(body)
+            try:
+                values[prefix + key.value] = value_of(body)
+            except InvalidParameterError as error:       # name the parameter
+                line, _, problem = str(error).partition(': ')
+                problem = 'has no value' if problem == 'no value' else problem
+                raise InvalidParameterError(f'{line}: {prefix}{key.value} {problem}') from None
 
 
 def applies(section: str, fqn: str) -> bool:

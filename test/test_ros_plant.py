@@ -101,7 +101,11 @@ def test_three_nodes_started_with_no_parameters_fly(launch, probe):
     probe.matched(force_sub)
     last = 500 * DT_NS  # t_final 5 s
     wait_until(lambda: last in stamps(odoms), 60, 'the default run to reach t_final = 5 s')
-    assert len(set(stamps(forces))) >= 500  # a force for every step 0 ... 499
+    # the lockstep plant steps only on the force stamped t_k: its odometry of every step
+    # 0 ... 500 (heard from the start) shows a force for every step (the probe's own force
+    # subscription may match the controller after the loop has run seconds ahead)
+    assert set(stamps(odoms)) >= {k * DT_NS for k in range(501)}
+    assert forces and all(s in set(stamps(odoms)) for s in stamps(forces))
     errors = tracking_errors(odoms)
     assert errors[0][0] == 0.0 and errors[0][1] > 0.5  # starts 1.17 m off the helix
     assert errors[-1][0] == 5.0 and errors[-1][1] < 1e-6  # and ends on it
@@ -337,8 +341,8 @@ def test_a_wildcard_typo_is_accepted_with_a_warning(launch, tmp_path):
 
 
 @pytest.mark.parametrize('text, named', [
-    ('lgvi_plant: 5\n', 'lgvi_plant: expected "ros__parameters:"'),
-    ('lgvi_plant:\n  ros__parameters: 5\n', 'ros__parameters must hold'),
+    ('lgvi_plant: 5\n', "section 'lgvi_plant' has no ros__parameters"),
+    ('lgvi_plant:\n  ros__parameters: 5\n', "ros__parameters of 'lgvi_plant' must map names"),
     ('/**:\n  ros__parameters:\n    mass:\n', 'mass has no value'),
     ('uav1:\n  lgvi_plant:\n    ros__parameters:\n      mas: 1.0\n',
      "unknown parameter 'mas'; did you mean 'mass'?"),

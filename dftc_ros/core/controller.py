@@ -278,7 +278,8 @@ class ControllerLoop:
             if self.latest is not None and node_ns < self.latest[2]:
                 self.latest = None
             self.report(WARN, 'time_jump', f'the node clock jumped to {node_ns * SECOND:.6f} s '
-                        '(a simulator reset or a clock jump): the recursion restarts here')
+                        '(a simulator reset or a clock jump): the recursion restarts here',
+                        event=True)
         self.track.forget_before(tick[1])            # no tick needs what lies before t_k
         self.waiting_tick = tick
         return self._answer_tick(node_ns, steady_ns)
@@ -348,13 +349,19 @@ class ControllerLoop:
         self.processing.add(published - started)
 
     # -- status -----------------------------------------------------------------------------
-    def report(self, level: int, code: str, message: str, values: dict | None = None) -> None:
-        """Take the status; an ERROR that changed, or a WARN above the last, goes to the log."""
-        if (level == ERROR and message != self.status.message) or (
+    def report(self, level: int, code: str, message: str, values: dict | None = None,
+               event: bool = False) -> None:
+        """
+        Take the status; an ERROR that changed, or a WARN above the last, goes to the log.
+
+        An ``event`` (a time jump: a state that the next answer replaces at once) is logged
+        and published whatever the rate limit, so that it is never lost.
+        """
+        if event or (level == ERROR and message != self.status.message) or (
                 level == WARN and level > self.status.level):
             self.log.append((level, message))
         self.status = Status(level, code, message, values or {})
-        self._publish_if_due(self.now)
+        self._publish_if_due(self.now, event)
 
     def diagnostics(self, steady_ns: int) -> list:
         """
@@ -368,9 +375,9 @@ class ControllerLoop:
         due, self.outbox = self.outbox, []
         return due
 
-    def _publish_if_due(self, steady_ns: int) -> None:
+    def _publish_if_due(self, steady_ns: int, now: bool = False) -> None:
         status = self.status
-        if self.published is not None:
+        if self.published is not None and not now:
             last, when = self.published
             since = steady_ns - when
             if not (status.level > last.level or since >= DIAGNOSTICS_PERIOD
@@ -622,7 +629,7 @@ class ControllerLoop:
         self.report(WARN, 'time_jump', f'time jumped {"back" if k < old else "forward"} from '
                     f'{old * self.settings.dt:.6f} s to {k * self.settings.dt:.6f} s (a '
                     'simulator reset or a clock jump): the recursion restarts here',
-                    {'t': k * self.settings.dt})
+                    {'t': k * self.settings.dt}, event=True)
 
     def _check_demand(self, points: dict) -> None:
         """WARN while the reference asks for more thrust than the limit lets the law give."""
