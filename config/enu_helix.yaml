@@ -20,8 +20,8 @@
     dt: 0.01
     gravity: [0.0, 0.0, -9.81]
     P: [4.0]
-    beta: 0.01
-    kappa: 0.009
+    beta_rate: 1.0           # per second: beta = 0.01, kappa = 0.009 at dt = 0.01 s
+    kappa_rate: 4.18
     p: 1.2
 /**/trajectory_publisher:
   ros__parameters:

@@ -26,10 +26,14 @@
     P: [4.0]
     beta: 0.01
     kappa: 0.009
+    beta_rate: 0.0             # the paper's raw β, κ per step (Table I)
+    kappa_rate: 0.0
     p: 1.2
     P_r: [5.0]
     kappa_t: 0.8
     max_thrust: 0.0          # 0: thrust_to_weight (default 2, 78.5 N) limits ‖F‖
+    max_tilt: 0.0            # the paper's law: no tilt limit, no least thrust (the
+    min_thrust: 0.0          # defaults 45 deg, 0.1 leave Table I as it is, byte for byte)
     world_frame: odom_ned
 /**/trajectory_publisher:
   ros__parameters:

@@ -5,9 +5,11 @@
 # the 50.1 N its rotors give (4 k_eta omega_max^2: rotorpy's hummingbird_params).
 # The plant runs in lockstep (simulated time on /clock, deterministic); the controller samples
 # on its own timer under that clock (sampling: timer), from odometry at 500 Hz that it
-# predicts to each tick. Gains: the paper's beta = 0.01, kappa = 0.009 at this dt. At another
-# dt the gains that keep their meaning in seconds are beta_rate = 1.0 and kappa_rate = 4.18
-# (beta = 1.0*dt, kappa = 4.18*dt^(3 - 2/p); docs/model.md).
+# predicts to each tick. Gains per second: beta = beta_rate*dt, kappa = kappa_rate*dt^(3 - 2/p)
+# (docs/model.md), the paper's 0.01 and 0.009 at dt = 0.01 s, so changing dt alone keeps
+# tracking (-p dt:=0.002 ... 0.01: 7.0-7.9 mm RMS). Limits (the defaults, written out): at
+# most 2 x the weight (9.81 N, not the 50.1 N the rotors could give), 45 deg of tilt, at least
+# 0.1 x the weight against gravity.
 /**/rotorpy_plant:
   ros__parameters:
     use_sim_time: false
@@ -29,10 +31,12 @@
     dt: 0.01
     gravity: [0.0, 0.0, -9.81]
     P: [4.0]
-    beta: 0.01
-    kappa: 0.009
+    beta_rate: 1.0
+    kappa_rate: 4.18
     p: 1.2
-    max_thrust: 50.13        # the hummingbird's 4 rotors at 1500 rad/s
+    thrust_to_weight: 2.0
+    max_tilt: 45.0
+    min_thrust: 0.1
 /**/trajectory_publisher:
   ros__parameters:
     use_sim_time: true

@@ -215,7 +215,7 @@ def test_a_reset_with_the_reference_first_keeps_its_points():
 
 
 def test_a_jump_back_in_one_stream_is_a_resynchronisation_on_the_second_sample():
-    bench = Bench()
+    bench = Bench(max_tilt=0.0)   # the 1.2 m jump asks for more than the default 45° of tilt
     bench.fly(0, 50)
     bench.send_reference(0)
     assert bench.send_odometry(0) == []       # one sample far behind: refused

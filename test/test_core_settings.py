@@ -116,7 +116,11 @@ def test_gains_per_second_give_beta_and_kappa_that_scale_with_dt():
         assert law.gains.kappa == pytest.approx(4.18 * dt ** (3 - 2 / 1.2))
     at_paper = law_from(ControllerSettings(dt=0.01, beta_rate=1.0, kappa_rate=4.1775))
     assert (at_paper.gains.beta, at_paper.gains.kappa) == pytest.approx((0.01, 0.009), rel=1e-4)
-    raw = law_from(ControllerSettings(dt=0.05))            # rates 0: the paper's raw gains
+    # the defaults are per second (issue 18): changing dt alone keeps the gains in seconds
+    default = law_from(ControllerSettings(dt=0.05))
+    assert (default.gains.beta, default.gains.kappa) == pytest.approx(
+        (0.05, 4.18 * 0.05 ** (3 - 2 / 1.2)))
+    raw = law_from(ControllerSettings(dt=0.05, beta_rate=0.0, kappa_rate=0.0))  # the paper's
     assert (raw.gains.beta, raw.gains.kappa) == (0.01, 0.009)
     with pytest.raises(InvalidParameterError, match=r"parameter 'beta_rate' = -1"):
         ControllerSettings(beta_rate=-1.0)

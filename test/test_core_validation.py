@@ -378,11 +378,19 @@ def test_max_thrust_clips_and_flags(scheme):
     free = make(0.0).force(state.position, state.velocity, preview)
     assert not free.saturated
     wanted = np.array(free.force)
-    limit = 0.5 * np.linalg.norm(wanted)
+    # the vertical first (issue 18): a limit between the part against gravity and ‖F‖
+    # keeps that part, the horizontal is shrunk along itself
+    up = -np.asarray(PAPER) / np.linalg.norm(PAPER)
+    assert 0.0 < wanted @ up < np.linalg.norm(wanted)
+    limit = 0.5 * (wanted @ up + np.linalg.norm(wanted))
     clipped = make(limit).force(state.position, state.velocity, preview)
     assert clipped.saturated
     np.testing.assert_allclose(np.linalg.norm(clipped.force), limit, rtol=1e-14)
-    np.testing.assert_allclose(clipped.force, wanted * 0.5, rtol=1e-14)   # same direction
+    np.testing.assert_allclose(clipped.force @ up, wanted @ up, rtol=1e-14)
+    horizontal = clipped.force - (clipped.force @ up) * up
+    wanted_horizontal = wanted - (wanted @ up) * up
+    np.testing.assert_allclose(horizontal / np.linalg.norm(horizontal),
+                               wanted_horizontal / np.linalg.norm(wanted_horizontal), rtol=1e-12)
     loose = make(2.0 * np.linalg.norm(wanted)).force(state.position, state.velocity, preview)
     assert not loose.saturated
     np.testing.assert_array_equal(loose.force, free.force)

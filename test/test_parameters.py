@@ -123,13 +123,13 @@ def test_invalid_change_is_refused_with_a_reason(name, value, reason):
 
 
 def test_combination_refused_by_the_law_is_refused():
-    settings = ControllerSettings(gravity=(0.0, 0.0, 0.0))
+    settings = ControllerSettings(gravity=(0.0, 0.0, 0.0), max_tilt=0.0)
     result, change = changed_settings(settings, [param('max_tilt', 10.0)], law_from)
     assert not result.successful and 'nonzero gravity' in result.reason
 
 
 def test_valid_change_gives_new_settings_and_its_law_once():
-    settings = ControllerSettings()
+    settings = ControllerSettings(beta_rate=0.0)   # the raw β (the default is per second)
     built = []
     result, (new, law) = changed_settings(
         settings, [param('beta', 0.05), param('use_sim_time', True)],

@@ -21,6 +21,7 @@ import sys
 from conftest import CONFIG
 from dftc_ros.config import load_params
 from dftc_ros.core.errors import InvalidParameterError
+from dftc_ros.core.laws import discrete_gains_of
 from dftc_ros.sim import compare
 from dftc_ros.sim.quadrotor import (
     CASES,
@@ -93,8 +94,9 @@ def test_the_per_second_gains_are_the_papers_at_its_dt_and_the_bundled_rotorpy_c
     assert settings.beta == pytest.approx(0.01, rel=1e-12)
     assert settings.kappa == pytest.approx(0.009, rel=1e-12)
     bundled = load_params(f'{CONFIG}/rotorpy_helix.yaml')['fts_controller']
-    assert (bundled.beta, bundled.kappa, bundled.p) == pytest.approx(
-        (settings.beta, settings.kappa, settings.p), rel=1e-12)
+    assert (*discrete_gains_of(bundled), bundled.p) == pytest.approx(    # per second
+        (settings.beta, settings.kappa, settings.p), rel=1e-3)
+    assert (bundled.beta_rate, bundled.kappa_rate) == (1.0, 4.18)
     # 25 times the period: β 25 times, κ 25^(3-2/p) times, so κ/σ keeps its rate per second
     slow = FTS_GAINS.settings(0.25)
     assert slow.kappa / settings.kappa == pytest.approx(25.0 ** (3.0 - 2.0 / 1.2))

@@ -38,13 +38,15 @@ from typing import NamedTuple
 
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError, PreviewError
 from dftc_ros.core.model import dot, gain_matrix, matvec, norm, VehicleModel
-from dftc_ros.core.params import CONTROLLER
+from dftc_ros.core.params import CONTROLLER, DOUBLE, ParamSpec
 from dftc_ros.core.trajectory import Preview
 import numpy as np
 
 # A denominator (b̃ᵀPb̃)^{1-1/p} is floored here; it only matters when b̃_k is exactly zero,
 # where eq. (16) is singular (docs/model.md, "Singular points").
 DENOMINATOR_FLOOR = 1e-100
+# Limits.min_thrust is in N; the table's min_thrust is a fraction of the weight (law_from).
+_NEWTONS = ParamSpec('min_thrust', DOUBLE, 0.0, 'N', 'least thrust against gravity', 0.0, 1e6)
 
 
 class LawOutput(NamedTuple):
@@ -54,7 +56,7 @@ class LawOutput(NamedTuple):
     Attributes
     ----------
     force : numpy.ndarray
-        F_k, N, world frame, after ``max_tilt`` and ``max_thrust``.
+        F_k, N, world frame, after the limits (``Limits``: thrust, then tilt).
     position_error : numpy.ndarray
         b̃_k = b_k - b^d_k, m (eq. 3).
     velocity_error : numpy.ndarray
@@ -127,53 +129,72 @@ def _positive_power(x: np.ndarray, r) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class Limits:
     """
-    Output limits: ``max_thrust`` (N) on ‖F‖ and ``max_tilt`` (deg) on its angle from up.
+    Output limits of a multirotor, the vertical first: thrust, N, and tilt, deg.
 
-    0 means no limit; each may be one value or one per vehicle.
+    The part of F against gravity at least ``min_thrust``, ‖F‖ at most ``max_thrust``, the
+    tilt from up at most ``max_tilt``. 0 means no limit; each may be one value or one per
+    vehicle (docs/model.md, "Output limits").
+
     """
 
     max_thrust: float | np.ndarray = 0.0
     max_tilt: float | np.ndarray = 0.0
+    min_thrust: float | np.ndarray = 0.0
 
     def __post_init__(self):
         for name in ('max_thrust', 'max_tilt'):
             object.__setattr__(self, name, CONTROLLER[name].check_each(getattr(self, name)))
+        object.__setattr__(self, 'min_thrust', _NEWTONS.check_each(self.min_thrust))
+        low, high = np.asarray(self.min_thrust), np.asarray(self.max_thrust)
+        if np.any((high > 0.0) & (low > high)):
+            raise InvalidParameterError(f'min_thrust = {np.max(low):g} N is above max_thrust '
+                                        f'= {np.min(high[high > 0.0]):g} N')
 
     def apply(self, force: np.ndarray, gravity: np.ndarray):
         """
-        F limited: tilt first, then thrust; returns (F, saturated).
+        F limited, the vertical component first; returns (F, saturated).
 
-        The tilt is the angle between F and u = -g/‖g‖ (up, against gravity). Beyond
-        ``max_tilt`` the component of F along u is kept and the rest shrunk to tan(max_tilt)
-        times it (altitude before the horizontal, as multirotor position controllers do); a
-        force with no component along u cannot be flown within the tilt cone and becomes 0.
-        Then ‖F‖ is scaled to ``max_thrust``, which keeps its tilt.
+        With u = -g/‖g‖ (up), F = f_u u + h (h ⟂ u):
+
+            f_u' = min(max(f_u, min_thrust), max_thrust)
+            ‖h'‖ = min(‖h‖, f_u' tan(max_tilt), √(max_thrust² − f_u'²))
+
+        h' along h. The part against gravity is kept as long as the thrust allows it, and
+        the horizontal gives way first (as PX4's position controller does); f_u' > 0 whenever
+        ``min_thrust`` > 0, so F is never 0 and never points below the horizon. A limit of 0
+        is no limit: with ``min_thrust`` 0, f_u' ≥ 0 under a tilt limit (F = 0 for a force
+        below the horizon, the old rule), else |f_u'| ≤ ``max_thrust`` only. With gravity 0
+        there is no up: only ``max_thrust`` acts, on ‖F‖. A non-finite F is returned as it
+        came (the law refuses it).
         """
-        saturated = np.zeros(force.shape[:-1], dtype=bool)
+        low, high = np.asarray(self.min_thrust), np.asarray(self.max_thrust)
         tilt = np.asarray(self.max_tilt)
+        if not (np.any(low > 0.0) or np.any(high > 0.0) or np.any(tilt > 0.0)):
+            return force, np.zeros(force.shape[:-1], dtype=bool)
+        g = np.sqrt(dot(gravity, gravity))
+        up_axis = -gravity / g if g > 0.0 else np.zeros(3)
+        up = dot(force, up_axis)                               # f_u, against gravity
+        horizontal = force - up[..., None] * up_axis           # h
+        h = norm(horizontal)
+        ceiling = np.where(high > 0.0, high, np.inf)
+        # f_u ≥ min_thrust; with none, ≥ 0 under a tilt limit (no cone holds a force below
+        # the horizon), else only |f_u| ≤ max_thrust
+        floor = np.maximum(np.where(low > 0.0, low, np.where(tilt > 0.0, 0.0, -np.inf)),
+                           -ceiling)
+        new_up = np.minimum(np.maximum(up, floor), ceiling) if g > 0.0 else up
+        room = np.where(high > 0.0, np.sqrt(np.maximum(ceiling * ceiling - new_up * new_up,
+                                                       0.0)), np.inf)
         if np.any(tilt > 0.0):
-            up_axis = -gravity / np.sqrt(dot(gravity, gravity))
-            up = dot(force, up_axis)                       # the component against gravity
-            horizontal = force - up[..., None] * up_axis
-            h = norm(horizontal)
-            cap = up * np.tan(np.radians(tilt))
-            on = tilt > 0.0
-            drop = on & (up <= 0.0) & np.any(force != 0.0, axis=-1)
-            shrink = on & (up > 0.0) & (h > cap)
-            with np.errstate(divide='ignore', invalid='ignore'):
-                shrunk = up[..., None] * up_axis + (cap / h)[..., None] * horizontal
-            force = np.where(drop[..., None], 0.0, np.where(shrink[..., None], shrunk, force))
-            saturated = drop | shrink
-        thrust_limit = np.asarray(self.max_thrust)
-        if np.any(thrust_limit > 0.0):
-            f = norm(force)
-            over = (thrust_limit > 0.0) & (f > thrust_limit)
-            if np.any(over):                # else nothing to scale (the usual case)
-                with np.errstate(divide='ignore', invalid='ignore'):
-                    scaled = force * (thrust_limit / f)[..., None]
-                force = np.where(over[..., None], scaled, force)
-                saturated = saturated | over
-        return force, saturated
+            room = np.minimum(room, np.where(tilt > 0.0, new_up * np.tan(np.radians(tilt)),
+                                             np.inf))
+        shrink = h > room
+        scale = np.where(shrink, room / np.where(shrink, h, 1.0), 1.0)
+        limited = new_up[..., None] * up_axis + scale[..., None] * horizontal
+        saturated = shrink | (new_up != up)
+        finite = np.isfinite(force).all(axis=-1)
+        unchanged = ~saturated | ~finite
+        return (np.where(unchanged[..., None], force, limited),
+                saturated & finite)
 
 
 class _Law:
@@ -188,9 +209,11 @@ class _Law:
         self._m = np.asarray(model.mass)[..., None]
         self._m_dt = self._m / model.dt
         self._mg = self._m * model.gravity
-        if np.any(np.asarray(self.limits.max_tilt) > 0.0) and not np.any(model.gravity):
-            raise InvalidParameterError('max_tilt needs a nonzero gravity: the tilt is '
-                                        'measured from the direction opposite to it')
+        for name in ('max_tilt', 'min_thrust'):
+            if np.any(np.asarray(getattr(self.limits, name)) > 0.0) and not np.any(
+                    model.gravity):
+                raise InvalidParameterError(f'{name} needs a nonzero gravity: it is measured '
+                                            'along the direction opposite to it')
 
     def force(self, position, velocity, preview: Preview) -> LawOutput:
         """
@@ -368,10 +391,14 @@ LAWS = {law.scheme: law for law in (DiscreteFTSLaw, SampledContinuousFTSLaw)}
 SCHEME_TITLES = {'discrete': 'Discrete-time FTS', 'continuous': 'Sampled continuous FTS'}
 
 
+def weight_of(settings) -> float:
+    """Return m‖g‖, N, of a ``ControllerSettings`` (one per vehicle if the mass is)."""
+    return settings.mass * float(np.sqrt(sum(g * g for g in settings.gravity)))
+
+
 def max_thrust_of(settings) -> float:
     """Return the thrust limit, N, that ``thrust_to_weight`` gives: that multiple of m‖g‖."""
-    return settings.thrust_to_weight * settings.mass * float(np.sqrt(sum(
-        g * g for g in settings.gravity)))
+    return settings.thrust_to_weight * weight_of(settings)
 
 
 #: The settings that :func:`law_from` takes one per vehicle, for a batch.
@@ -393,7 +420,8 @@ def law_from(settings, **per_vehicle) -> DiscreteFTSLaw | SampledContinuousFTSLa
     if per_vehicle:
         settings = SimpleNamespace(**settings.as_parameters() | per_vehicle)
     model = VehicleModel(settings.mass, settings.dt, settings.gravity)
-    limits = Limits(settings.max_thrust or max_thrust_of(settings), settings.max_tilt)
+    limits = Limits(settings.max_thrust or max_thrust_of(settings), settings.max_tilt,
+                    settings.min_thrust * weight_of(settings))
     if settings.scheme == 'continuous':
         return SampledContinuousFTSLaw(
             model, ContinuousGains(settings.P_r, settings.kappa_t, settings.p), limits)

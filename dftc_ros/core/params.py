@@ -281,29 +281,33 @@ CONTROLLER = _table(
     ParamSpec('P', DOUBLE_ARRAY, (4.0,), '1/m^2 (scaled)',
               'gain P of eq. (5): 1 value (P·I), 3 (diagonal) or 9 (row-major SPD matrix)',
               lengths=(1, 3, 9), element_min=-_BIG, element_max=_BIG),
-    ParamSpec('beta', DOUBLE, 0.01, '1', 'gain β of eqs. (16)-(17)', 0.0, _BIG, open_min=True),
-    ParamSpec('kappa', DOUBLE, 0.009, '1', 'gain κ of eqs. (27), (30)', 0.0, _BIG,
-              open_min=True),
-    ParamSpec('beta_rate', DOUBLE, 0.0, '1/s', 'β per second: if > 0, β = beta_rate·Δt, so the '
-              'position error converges at the same rate in seconds whatever Δt is (the '
-              'paper: 1.0 at Δt = 0.01 s); 0 uses beta', 0.0, _BIG),
-    ParamSpec('kappa_rate', DOUBLE, 0.0, '(m/s)^(2-2/p)/s', 'κ per second: if > 0, '
+    ParamSpec('beta', DOUBLE, 0.01, '1', 'gain β of eqs. (16)-(17), per step: used only '
+              'with beta_rate 0 (the paper cases)', 0.0, _BIG, open_min=True),
+    ParamSpec('kappa', DOUBLE, 0.009, '1', 'gain κ of eqs. (27), (30), per step: used only '
+              'with kappa_rate 0 (the paper cases)', 0.0, _BIG, open_min=True),
+    ParamSpec('beta_rate', DOUBLE, 1.0, '1/s', 'β per second: β = beta_rate·Δt, so the '
+              'position error converges at the same rate in seconds whatever Δt is (1.0: the '
+              "paper's β = 0.01 at Δt = 0.01 s); 0 uses beta", 0.0, _BIG),
+    ParamSpec('kappa_rate', DOUBLE, 4.18, '(m/s)^(2-2/p)/s', 'κ per second: '
               'κ = kappa_rate·Δt^(3-2/p), so the l-loop of eq. (30) keeps its rate in seconds '
-              'whatever Δt is (the paper: 4.18 at Δt = 0.01 s, p = 1.2); 0 uses kappa',
-              0.0, _BIG),
+              "whatever Δt is (4.18: the paper's κ = 0.009 at Δt = 0.01 s, p = 1.2); 0 uses "
+              'kappa', 0.0, _BIG),
     P_VALUE,
     ParamSpec('P_r', DOUBLE_ARRAY, (5.0,), '1', 'gain P_r of the sampled continuous law: 1, 3 '
               'or 9 values as for P', lengths=(1, 3, 9), element_min=-_BIG, element_max=_BIG),
     ParamSpec('kappa_t', DOUBLE, 0.8, '1', 'gain κ_t of the sampled continuous law', 0.0, _BIG,
               open_min=True),
-    ParamSpec('max_thrust', DOUBLE, 0.0, 'N', 'clip ‖F‖ to this value; 0: thrust_to_weight '
-              'sets the limit', 0.0, _BIG),
-    ParamSpec('thrust_to_weight', DOUBLE, 2.0, '1', 'with max_thrust 0, clip ‖F‖ to this '
+    ParamSpec('max_thrust', DOUBLE, 0.0, 'N', 'largest ‖F‖, the part against gravity kept '
+              'first; 0: thrust_to_weight sets the limit', 0.0, _BIG),
+    ParamSpec('thrust_to_weight', DOUBLE, 2.0, '1', 'with max_thrust 0, the largest ‖F‖ as a '
               'multiple of the hover thrust m‖g‖ (2: 78.5 N for the 4 kg of the paper, above '
               'the 46-55 N its runs need); 0 with max_thrust 0 means no limit', 0.0, 100.0),
-    ParamSpec('max_tilt', DOUBLE, 0.0, 'deg', 'limit of the angle between F and the direction '
+    ParamSpec('min_thrust', DOUBLE, 0.1, '1', 'least part of F against gravity, as a '
+              'fraction of the weight m‖g‖: F never 0, never below the horizon; 0: no minimum',
+              0.0, 1.0, open_max=True),
+    ParamSpec('max_tilt', DOUBLE, 45.0, 'deg', 'limit of the angle between F and the direction '
               'opposite to gravity; 0 means no limit. Beyond it the part of F against gravity '
-              'is kept and the rest shrunk; a force with no part against gravity becomes 0',
+              'is kept and the horizontal part shrunk (vertical first, as PX4)',
               0.0, 90.0, open_max=True),
     ParamSpec('world_frame', STRING, 'odom', '', 'frame the odometry pose must be given in'),
     ParamSpec('odom_reliability', STRING, 'reliable', '', 'QoS reliability of the odom '

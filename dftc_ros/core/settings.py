@@ -35,6 +35,7 @@ dftc_ros.core.errors.InvalidParameterError: parameter 'p' = 2.5 is outside (1, 2
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from dftc_ros.core.errors import InvalidParameterError
 from dftc_ros.core.model import gain_matrix
@@ -109,7 +110,14 @@ def _check_controller(settings) -> None:
     gain_matrix('P_r', settings.P_r)
     if settings.max_tilt and not any(settings.gravity):
         raise InvalidParameterError('max_tilt needs a nonzero gravity: the tilt is measured '
-                                    'from the direction opposite to it')
+                                    'from the direction opposite to it (set max_tilt: 0.0)')
+    weight = settings.mass * math.sqrt(sum(g * g for g in settings.gravity))
+    most = (settings.max_thrust / weight if settings.max_thrust and weight
+            else settings.thrust_to_weight)           # the largest thrust / m‖g‖; 0: none
+    if most and settings.min_thrust > most:
+        raise InvalidParameterError(
+            f"parameter 'min_thrust' = {settings.min_thrust:g} of the weight is above the "
+            f'largest thrust, {most:g} of it (max_thrust, thrust_to_weight)')
     if not settings.world_frame:
         raise InvalidParameterError("parameter 'world_frame' must not be empty")
 

@@ -44,6 +44,7 @@ import math
 import sys
 
 from dftc_ros.core.errors import DftcError
+from dftc_ros.core.monitor import ERROR
 from dftc_ros.core.phase import CLOCK, FAIL, LATE, PlantRun, PUBLISH, RunSettings, STEP
 from dftc_ros.core.settings import RotorpyPlantSettings
 from dftc_ros.ros import conversions, qos, wire
@@ -131,8 +132,11 @@ class RotorpyPlantNode(SelfEnding, Node):
                                  self.publish)
             except DftcError as error:
                 return self.fail(str(error))
+            if self.vehicle.refusal:
+                self.get_logger().error(self.vehicle.refusal, throttle_duration_sec=1.0)
             return self.act(self.run.stepped(self.now()), stepped=True)
-        self.show(self.run.status)
+        refused = self.vehicle.refusal           # ERROR while a refused command is replaced
+        self.show((ERROR, refused) if refused else self.run.status)
 
     # -- callbacks --------------------------------------------------------------------------
     def on_command(self, msg):

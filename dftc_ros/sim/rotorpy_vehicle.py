@@ -17,8 +17,12 @@
 from __future__ import annotations
 
 from dftc_ros.core.errors import InvalidStateError
-from dftc_ros.sim.quadrotor import Quadrotor, Wind
+from dftc_ros.sim.quadrotor import GRAVITY, Quadrotor, Wind
 import numpy as np
+
+#: m/s²: a thrust command cmd_acc = a - g shorter than this has no direction; rotorpy divides
+#: by its norm (a zero one stops it on "Found zero norm quaternions").
+LEAST_THRUST_COMMAND = 1e-6
 
 
 class PlantVehicle:
@@ -27,6 +31,9 @@ class PlantVehicle:
 
     Odometry is due at the first integration step at or after each multiple of
     1/``odom_rate``; ``last_odom_ns`` is the plant time of the odometry last published.
+    A command rotorpy cannot fly (not finite, or a = g: no thrust, no direction) is refused:
+    the last good one is flown instead (a = 0, hover, before any), and ``refusal`` says why
+    until a good command comes.
     """
 
     def __init__(self, settings):
@@ -38,6 +45,24 @@ class PlantVehicle:
         self.odom_period_ns = max(1, round(1e9 / settings.odom_rate))
         self.saturated = 0.0  # s with a rotor speed clipped, since t = 0
         self.last_odom_ns = None
+        self.good, self.refusal = np.zeros(3), None
+
+    def checked(self, acceleration, t: float) -> np.ndarray:
+        """Return the command to fly for ``acceleration`` (m/s²) at t (s): it, or the last good."""
+        a = np.asarray(acceleration, dtype=float)
+        if not np.isfinite(a).all():
+            why = 'is not finite'
+        elif np.sqrt(np.sum((a - GRAVITY) ** 2)) < LEAST_THRUST_COMMAND:
+            why = ('asks for no thrust (a = g, cmd_acc = 0: no direction for the attitude; '
+                   'a controller that outputs F = 0, e.g. failsafe: zero)')
+        else:
+            self.good, self.refusal = a, None
+            return a
+        if self.refusal is None or why not in self.refusal:  # one message while it lasts
+            self.refusal = (f'refusing commands since t = {t:.3f} s: a = {a.tolist()} m/s² '
+                            f'{why}; flying {"the last good one" if self.good.any() else "hover"}'
+                            f' a = {self.good.tolist()} m/s² instead')
+        return self.good
 
     def fly(self, acceleration, start_ns: int, end_ns: int, publish) -> None:
         """
@@ -57,6 +82,7 @@ class PlantVehicle:
             ns = start_ns + span * i // n
             if ns // self.odom_period_ns > self.last_odom_ns // self.odom_period_ns:
                 publish(ns)
+        acceleration = self.checked(acceleration, start_ns * 1e-9)
         try:
             held = self.quad.hold(acceleration, span * 1e-9, on_step)
         except (ValueError, FloatingPointError) as error:
