@@ -60,6 +60,7 @@ WATCHDOG_DIVISIONS = 10  # the stale-odometry check runs every odom_timeout / 10
 DIAGNOSTICS_PERIOD = 1_000_000_000  # ns, steady: /diagnostics at least this often
 DIAGNOSTICS_MIN_PERIOD = 100_000_000  # ns, steady: a change at the same level, at most this often
 SECOND = 1e-9  # s per ns
+LOG_PERIOD = 1_000_000_000  # ns, steady: at most one log line of a level this often
 SENT_WINDOW = 4096  # commands kept for the prediction of late odometry
 MAX_SEQUENCE_GAP = 1000  # publication sequence numbers a source may skip (lost messages)
 
@@ -146,6 +147,7 @@ class ControllerLoop:
         self.outbox = []              # statuses due on /diagnostics, not yet published
         self.now = 0                  # the steady clock at the latest input, ns
         self.log = []                 # (level, message) for the node's logger
+        self.logged = {}              # level -> steady ns of its last line
 
     # -- settings ---------------------------------------------------------------------------
     def configure(self, settings, law) -> None:
@@ -354,12 +356,17 @@ class ControllerLoop:
         """
         Take the status; an ERROR that changed, or a WARN above the last, goes to the log.
 
+        At most one line a second of each level (rclpy's own throttle looks up its caller's
+        source file first: 1.5 ms a call, more than a sample at 1 kHz).
+
         An ``event`` (a time jump: a state that the next answer replaces at once) is logged
         and published whatever the rate limit, so that it is never lost.
         """
-        if event or (level == ERROR and message != self.status.message) or (
-                level == WARN and level > self.status.level):
+        if (event or (level == ERROR and message != self.status.message) or (
+                level == WARN and level > self.status.level)) and (
+                self.now - self.logged.get(level, -LOG_PERIOD) >= LOG_PERIOD):
             self.log.append((level, message))
+            self.logged[level] = self.now
         self.status = Status(level, code, message, values or {})
         self._publish_if_due(self.now, event)
 

@@ -62,6 +62,7 @@ class FTSControllerNode(Node):
         self.change = None            # (settings, law) checked by on_set_parameters
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.wrench, self.accel = WrenchStamped(), Vector3Stamped()
+        self.readers = {}             # output -> has a subscriber (looked at by the watchdog)
         self.force_pub = self.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
         self.accel_pub = self.create_publisher(Vector3Stamped, 'accel_setpoint', qos.CONTROL)
         self.certificate_pub = self.create_publisher(Float64MultiArray, 'certificate',
@@ -106,12 +107,14 @@ class FTSControllerNode(Node):
         self.act(inputs.reference(self.loop, data, *self.clocks(),
                                   info.get('publication_sequence_number')))
 
-    def on_odometry(self, data: bytes, info: dict):
-        """Hand odom_k to the loop; publish its answer, if any."""
+    def on_odometry(self, data: bytes, info: dict, drain: bool = True):
+        """Hand odom_k to the loop and publish its answer; then the odometry queued since."""
         # the middleware's reception (system clock, ns); an RMW that does not report it gives 0
         arrived = info.get('received_timestamp') or time.time_ns()
         self.act(inputs.odometry(self.loop, data, *self.clocks(), arrived,
                                  info.get('publication_sequence_number')))
+        if drain and not self.loop.timer_mode:   # one executor wake for a burst: rclpy's
+            self.take_queued_odometry()          # costs ~0.5 ms a message here
 
     def on_tick(self):
         """Timer sampling: the loop's tick at the node clock."""
@@ -120,7 +123,7 @@ class FTSControllerNode(Node):
 
     def take_queued_odometry(self):
         """
-        Take the odometry the middleware holds already, before a tick uses the latest.
+        Take the odometry the middleware holds already (before a tick, or after a sample).
 
         rclpy's executor runs a ready timer before a ready subscription: so a tick under
         /clock uses the odometry that reached this node before the clock moved (DDS does not
@@ -132,10 +135,15 @@ class FTSControllerNode(Node):
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
             if taken is None:
                 return
-            self.on_odometry(*taken)
+            self.on_odometry(*taken, drain=False)
 
     def on_watchdog(self):
         """Let the loop look for faults; the status if due (also for an idle controller)."""
+        # the outputs nobody reads are not built (a look every watch period: a new reader
+        # waits at most that long; force_setpoint always goes out)
+        self.readers = {name: pub.get_subscription_count() > 0 for name, pub in (
+            ('accel', self.accel_pub), ('certificate', self.certificate_pub),
+            ('fields', self.fields_pub))}
         for what, sub in (('odometry', self.odom_sub), ('reference', self.reference_sub)):
             if sub.get_publisher_count() > 1:   # names for the loop's second-source ERROR
                 self.loop.publishers[what] = ', '.join(sorted(
@@ -163,26 +171,28 @@ class FTSControllerNode(Node):
             self.force_pub.publish(conversions.force_to_wrench(
                 command.force, command.stamp, frame, self.wrench))
             published = time.time_ns()
-            self.accel_pub.publish(conversions.acceleration_setpoint(
-                command.acceleration, command.stamp, frame, self.accel))
+            if self.readers.get('accel', True):
+                self.accel_pub.publish(conversions.acceleration_setpoint(
+                    command.acceleration, command.stamp, frame, self.accel))
             out = command.output
             if out is None:
                 continue
             certificate = conversions.certificate_message(out, command.stamp, command.rise)
-            self.certificate_pub.publish(certificate)
+            if self.readers.get('certificate', True):
+                self.certificate_pub.publish(certificate)
             if command.kind != 'law':
                 continue
             self.loop.took(command, started, published)
-            if self.settings.certificate_fields and self.fields_pub.get_subscription_count():
+            if self.settings.certificate_fields and self.readers.get('fields', True):
                 self.fields_pub.publish(conversions.certificate_fields_cdr(
                     (*certificate.data, float(norm(out.force))), command.stamp, frame,
                     self.loop.status.level))
             self.flown_latest = (command.stamp, command.position)
         for level, message in self.loop.log:   # (rclpy fixes a call site's severity)
             if level == ERROR:
-                self.get_logger().error(message, throttle_duration_sec=1.0)
+                self.get_logger().error(message)
             else:
-                self.get_logger().warn(message, throttle_duration_sec=1.0)
+                self.get_logger().warn(message)
         self.loop.log.clear()
         for status in self.loop.diagnostics(self.wall.now().nanoseconds):
             self.diagnostics_pub.publish(conversions.diagnostics(
