@@ -26,20 +26,27 @@ from dftc_ros.core.errors import DftcError
 from dftc_ros.ros import conversions, wire
 
 
+def _screened(loop, what: str, data: bytes, msgtype: str, steady_ns: int, sequence, read):
+    """(message, value read from it), or (None, the refusal) for a second source or bad bytes."""
+    loop.now = steady_ns
+    refused = loop.foreign(what, sequence)
+    if refused is not None:
+        return None, refused
+    try:
+        msg = wire.decode(data, msgtype)
+        return msg, read(msg)
+    except DftcError as error:
+        return None, loop.refuse(what, str(error))
+
+
 def odometry(loop, data: bytes, node_ns: int, steady_ns: int, arrived: int = 0,
              sequence: int | None = None) -> list:
     """Decode and screen one nav_msgs/Odometry of publication ``sequence``; its commands."""
-    settings = loop.settings
-    loop.now = steady_ns
-    refused = loop.foreign('odometry', sequence)
-    if refused is not None:
-        return refused
-    try:
-        msg = wire.decode(data, wire.ODOMETRY)
-        state = conversions.odometry_to_state(msg, settings.position_limit,
-                                              settings.speed_limit)
-    except DftcError as error:
-        return loop.refuse('odometry', str(error))
+    limits = loop.settings.position_limit, loop.settings.speed_limit
+    msg, state = _screened(loop, 'odometry', data, wire.ODOMETRY, steady_ns, sequence,
+                           lambda msg: conversions.odometry_to_state(msg, *limits))
+    if msg is None:
+        return state
     return loop.odometry(conversions.from_time(msg.header.stamp), msg.header.frame_id, state,
                          node_ns, steady_ns, arrived)
 
@@ -47,13 +54,9 @@ def odometry(loop, data: bytes, node_ns: int, steady_ns: int, arrived: int = 0,
 def reference(loop, data: bytes, node_ns: int, steady_ns: int,
               sequence: int | None = None) -> list:
     """Decode and screen one trajectory_msgs/MultiDOFJointTrajectory; the loop's commands."""
-    loop.now = steady_ns
-    refused = loop.foreign('reference', sequence)
-    if refused is not None:
-        return refused
-    try:
-        msg = wire.decode(data, wire.TRAJECTORY)
-        points = conversions.trajectory_to_points(msg, loop.settings.position_limit)
-    except DftcError as error:
-        return loop.refuse('reference', str(error))
+    limit = loop.settings.position_limit
+    msg, points = _screened(loop, 'reference', data, wire.TRAJECTORY, steady_ns, sequence,
+                            lambda msg: conversions.trajectory_to_points(msg, limit))
+    if msg is None:
+        return points
     return loop.reference(msg.header.frame_id, points, node_ns, steady_ns)
