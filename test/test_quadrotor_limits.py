@@ -19,7 +19,7 @@ import math
 
 from dftc_ros.core.settings import ControllerSettings, RotorpyPlantSettings
 from dftc_ros.sim.cases import case_params
-from dftc_ros.sim.quadrotor import CASES, fly, FTSController, GRAVITY, rotorpy_run
+from dftc_ros.sim.quadrotor import CASES, fly, FTSController, GRAVITY, rotorpy_run, ShapedStep
 from dftc_ros.sim.rotorpy_vehicle import PlantVehicle
 import numpy as np
 import pytest
@@ -50,6 +50,39 @@ def test_the_setpoint_step_asks_for_at_most_twice_the_weight_within_the_tilt(dt,
     assert max(tilts) < limit                    # the vehicle's own tilt lags the command
     assert flight.series['force'][:, 2].min() >= 0.1 * WEIGHT * (1 - 1e-12)
     assert flight.series['error'][-1] < 0.02     # 1.12 m away at the jump
+
+
+def test_the_shaped_step_asks_for_little_and_settles_within_1_cm_in_3_s():
+    # part 3: the same 1 m + 0.5 m step on a minimum-jerk path within 3 m/s², 10 m/s³
+    # (T = 1.89 s): no limit is reached, so the law's certificate holds all the way, and it
+    # settles within 1 cm of the new setpoint 2.07 s after the step (SE3Control: 3.6 s)
+    case = CASES['hover_step_shaped']
+    assert case.trajectory.duration == pytest.approx(1.886, abs=1e-3)
+    saturated = []
+    flight = fly(FTSController('fts', ControllerSettings()), case, 0.01,
+                 on_tick=lambda k, state, c: saturated.append(bool(c.last.saturated)))
+    assert not flight.diverged and not any(saturated)
+    assert flight.max_thrust < 1.2 * WEIGHT
+    assert commanded_tilt(flight.series['force']).max() < 30.0
+    away = np.linalg.norm(flight.series['position'] - (1.0, 0.0, 0.5), axis=1)
+    assert away[flight.series['t'] >= 1.0 + 3.0].max() < 0.01
+
+
+def test_the_shaped_step_is_rest_to_rest_within_its_limits():
+    step = ShapedStep((0.0, 0.0, 0.0), (3.0, 4.0, 0.0), 2.0, 2.0, 50.0)
+    T = step.duration                              # the acceleration binds: √(5.77·5/2)
+    assert T == pytest.approx(math.sqrt(5.7735 * 5.0 / 2.0))
+    times = np.linspace(0.0, 2.0 + T + 1.0, 4001)
+    points = [step.sample(t) for t in times]
+    acceleration = np.array([np.linalg.norm(p.acceleration) for p in points])
+    assert acceleration.max() <= 2.0 * (1 + 1e-4)
+    position = np.array([p.position for p in points])
+    np.testing.assert_allclose(position[0], 0.0)
+    np.testing.assert_allclose(position[-1], (3.0, 4.0, 0.0))
+    velocity = np.array([p.velocity for p in points])
+    np.testing.assert_allclose(np.gradient(position[:, 0], times), velocity[:, 0], atol=2e-3)
+    assert np.linalg.norm(step.sample(2.0).velocity) == 0.0
+    assert np.linalg.norm(step.sample(2.0 + T).velocity) < 1e-12     # at rest at both ends
 
 
 def test_a_start_off_the_tracks_velocity_stays_within_the_default_tilt():

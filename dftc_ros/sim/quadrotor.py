@@ -358,6 +358,41 @@ class StepHover(Trajectory):
                                        dtype=float))
 
 
+@dataclass(frozen=True)
+class ShapedStep(Trajectory):
+    """
+    The step of :class:`StepHover` shaped: a minimum-jerk path from ``before`` to ``after``.
+
+    From ``at`` (s) the setpoint moves along s(τ) = 10τ³ − 15τ⁴ + 6τ⁵, τ = (t − at)/T, rest
+    to rest, with b_d, v_d, a_d analytic. Its peak acceleration 5.77·D/T² and peak jerk
+    60·D/T³ (D = ‖after − before‖, m) are held to ``max_acceleration`` (m/s²) and
+    ``max_jerk`` (m/s³) by the shortest T that keeps both, as an autopilot's setpoint
+    smoothing limits what the position loop is asked to follow (issue 18, part 3).
+    """
+
+    before: tuple = (0.0, 0.0, 0.0)
+    after: tuple = (1.0, 0.0, 0.5)
+    at: float = 1.0
+    max_acceleration: float = 3.0
+    max_jerk: float = 10.0
+
+    @property
+    def duration(self) -> float:
+        """T, s: the shortest transition within both limits."""
+        distance = float(np.linalg.norm(np.subtract(self.after, self.before)))
+        return max(math.sqrt(5.7735 * distance / self.max_acceleration),
+                   (60.0 * distance / self.max_jerk) ** (1.0 / 3.0))
+
+    def sample(self, t: float) -> ReferencePoint:
+        start, move = np.array(self.before, dtype=float), np.subtract(self.after, self.before)
+        T = self.duration
+        tau = min(max((t - self.at) / T, 0.0), 1.0) if T > 0.0 else float(t >= self.at)
+        s = tau ** 3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+        ds = 30.0 * tau * tau * (1.0 - tau) ** 2 / T if T > 0.0 else 0.0
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T ** 2 if T > 0.0 else 0.0
+        return ReferencePoint(start + s * move, ds * move, dds * move)
+
+
 def flat_output(trajectory: Trajectory, t: float) -> dict:
     """
     Rotorpy's flat outputs of ``trajectory`` at t: x … x_ddddot (m, m/s … m/s⁴), yaw 0.
@@ -600,6 +635,9 @@ CASES = {
     'helix': Case('helix', PAPER_HELIX),
     'hover_step': Case('hover_step', StepHover((0.0, 0.0, 0.0), (1.0, 0.0, 0.5), 1.0),
                        initial_position=(0.0, 0.0, 0.0)),
+    'hover_step_shaped': Case('hover_step_shaped',
+                              ShapedStep((0.0, 0.0, 0.0), (1.0, 0.0, 0.5), 1.0),
+                              initial_position=(0.0, 0.0, 0.0)),
     'helix_wind': Case('helix_wind', PAPER_HELIX, wind=Wind('constant', (2.0, 0.0, 0.0))),
     'helix_dryden': Case('helix_dryden', PAPER_HELIX,
                          wind=Wind('dryden', (0.0, 0.0, 0.0), DRYDEN_SIGMA, 2.0, seed=1)),
@@ -753,7 +791,8 @@ CONTROLLERS = {
         '', PerSecondGains(1.0, 0.9, linear_kappa=True)),
     'discrete FTS, kappa_rate 0.45': lambda: FTSController(
         '', PerSecondGains(0.5, 0.45, linear_kappa=True)),
-    'discrete FTS, paper β κ': lambda: FTSController('', ControllerSettings()),
+    'discrete FTS, paper β κ': lambda: FTSController(
+        '', ControllerSettings(beta_rate=0.0, kappa_rate=0.0)),     # raw, per step
     'sampled continuous FTS': lambda: FTSController(
         '', ControllerSettings(scheme='continuous')),
     'SE3Control (rotorpy)': SE3Controller,
