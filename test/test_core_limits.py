@@ -192,3 +192,20 @@ def test_settings_refuse_limits_that_cannot_hold(changes, match):
     with pytest.raises(InvalidParameterError, match=match):
         ControllerSettings(**changes)
     assert ControllerSettings(gravity=(0.0, 0.0, 0.0), max_tilt=0.0).min_thrust == 0.1
+
+
+def test_a_reference_in_free_fall_still_gets_a_thrust_direction():
+    # the law's free force is 0 on a reference falling at g (a_d = g): with the defaults the
+    # vehicle is still given the least thrust upright, so a - g (rotorpy's cmd_acc, an
+    # autopilot's thrust) is never 0/0 (before: F = 0 exactly, a = g)
+    settings = ControllerSettings(dt=0.01)
+    law = law_from(settings)
+    # free fall from rest on the grid of eq. (4): b_1 = b_0, b_2 = b_0 + Δt² g
+    falling = tuple(ReferencePoint(np.array((0.0, 0.0, z))) for z in (0.0, 0.0, -9.81e-4))
+    free = law_from(settings.changed({'max_tilt': 0.0, 'min_thrust': 0.0})).force(
+        falling[0].position, (0.0, 0.0, 0.0), falling)
+    np.testing.assert_allclose(free.force, 0.0, atol=1e-9)
+    out = law.force(falling[0].position, (0.0, 0.0, 0.0), falling)
+    assert out.saturated and out.force[2] == pytest.approx(0.1 * 4.0 * 9.81)
+    a = law.model.acceleration(out.force)
+    assert np.isfinite(a).all() and np.linalg.norm(a - law.model.gravity) > 0.9
