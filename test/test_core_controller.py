@@ -339,3 +339,28 @@ def test_a_long_fault_is_one_message_with_its_numbers_in_the_values():
     assert [message for level, message in bench.loop.log if level == ERROR] == [
         bench.loop.status.message]
     assert bench.loop.status.values['odometry_age_s'] > 2.5
+
+
+@pytest.mark.parametrize('offset', [0.3, -0.3])
+def test_a_source_clock_off_by_0_3_s_is_refused_or_shown(offset):
+    # issue 17: a companion computer without time synchronisation. Ahead: refused, naming the
+    # offset and the fix (never rolled back in time with status OK). Behind: as large a
+    # latency, rolled forward (no stream can tell the two apart without a time sync), and
+    # the age is on /diagnostics.
+    bench = TimerBench()
+    bench.send_reference(0)
+    shift = round(offset * 1e9)
+    for k in range(20):
+        bench.steady += MS
+        bench.node = k * bench.dt_ns + 400 * MS
+        bench.send_reference(k + 40)
+        bench.odometry_at(bench.node + shift, bench.state)
+        bench.tick(bench.node)
+    status = bench.loop.status
+    if offset > 0:
+        assert (status.level, status.code) == (ERROR, 'rejected_odometry')
+        assert '0.300 s ahead of the node clock on arrival' in status.message
+        assert 'synchronise' in status.message
+        assert not [c for c in bench.out if c.kind == 'law']
+    else:
+        assert status.values['odometry_age_s'] == pytest.approx(0.3)

@@ -61,6 +61,7 @@ DIAGNOSTICS_PERIOD = 1_000_000_000  # ns, steady: /diagnostics at least this oft
 DIAGNOSTICS_MIN_PERIOD = 100_000_000  # ns, steady: a change at the same level, at most this often
 SECOND = 1e-9  # s per ns
 LOG_PERIOD = 1_000_000_000  # ns, steady: at most one log line of a level this often
+AHEAD_TOLERANCE = 100_000_000  # ns: odometry stamped further ahead of the node clock is refused
 SENT_WINDOW = 4096  # commands kept for the prediction of late odometry
 MAX_SEQUENCE_GAP = 1000  # publication sequence numbers a source may skip (lost messages)
 
@@ -132,6 +133,7 @@ class ControllerLoop:
         self.sent = collections.deque(maxlen=SENT_WINDOW)  # (stamp, F) of the commands sent
         self.reused_ticks = 0
         self.prediction_error = 0.0
+        self.age = 0.0                # s, node clock on arrival - stamp of the newest odometry
         self.last_valid = None        # (node ns, steady ns) of the last valid odometry
         self.refused = None           # the last odometry refused since the last valid one
         self.suspect = self.in_failsafe = False
@@ -448,7 +450,7 @@ class ControllerLoop:
                   'gaps': self.monitor.gaps, 'rejected': self.rejected, 'late': late}
         if self.timer_mode:
             values.update(reused_odometry=self.reused_ticks,
-                          prediction_error=self.prediction_error)
+                          prediction_error=self.prediction_error, odometry_age_s=self.age)
         self.report(level, code, message, values)
 
     def _outputs(self, command: Command) -> tuple:
@@ -462,10 +464,14 @@ class ControllerLoop:
         timeout = self.settings.odom_timeout
         if self.latest is not None and node_ns < self.latest[2]:
             self.latest = None                       # the node clock went back since
-        if stamp > node_ns + tolerance:
+        ahead = max(AHEAD_TOLERANCE, 2 * self.dt_ns)  # (a /clock may come just after)
+        if stamp > node_ns + ahead:
             return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s is '
                                f'{(stamp - node_ns) * SECOND:.3f} s ahead of the node clock '
-                               f'(odom_timeout {timeout:g} s)')
+                               'on arrival: the clocks of the source and of this node disagree '
+                               '(synchronise them, e.g. chrony or PTP, or stamp on arrival); '
+                               'odometry from the future cannot be predicted to a tick')
+        self.age = (node_ns - stamp) * SECOND     # latency, or a clock behind: a value
         if node_ns - stamp > tolerance:
             return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s is '
                                f'{(node_ns - stamp) * SECOND:.3f} s behind the node clock, '
