@@ -143,9 +143,12 @@ def test_realtime_plant_holds_the_initial_state_until_a_controller_answers(launc
 def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe):
     odom_sub, odoms = probe.collect(Odometry, 'odom')
     diag_sub, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
-    plant = [launch(name, *(['-p', 't_final:=0.5'] if name == 'lgvi_plant' else []))
-             for name in NODES][-1]
+    # the plant first, heard before a controller can start the run (a loaded machine can
+    # fly all 50 steps before the probe's subscription matches: it missed t_final)
+    plant = launch('lgvi_plant', '-p', 't_final:=0.5')
     probe.matched(odom_sub)
+    for name in NODES[:2]:
+        launch(name)
     end = 50 * DT_NS
     wait_until(lambda: end in stamps(odoms), 60, 'the first run to reach t_final = 0.5 s')
     first = [m for m in list(odoms) if cv.from_time(m.header.stamp) == end][-1]

@@ -15,15 +15,12 @@
 """
 fts_controller: odom + reference in, force_setpoint out, with its stability certificate.
 
-Each output is a geometry_msgs/WrenchStamped on ``force_setpoint`` (world frame) and the same
-command as an acceleration a = F/m + g on ``accel_setpoint``; with each answer of the law
-its certificate (std_msgs/Float64MultiArray labelled by ``conversions.CERTIFICATE_FIELDS``)
-and, with a subscriber, the same by name on ``certificate_fields`` (docs/views.md).
-``flown_path`` (nav_msgs/Path of the positions answered) goes out on a wall timer every
-``flown_path_period``. What to answer, when to fail safe and what to report is decided by
-``core.controller.ControllerLoop`` (its docstring and docs/reliability.md give the rules);
-this node decodes, hands it the clock readings, publishes what it returns and reports its
-status on /diagnostics.
+Each output is a geometry_msgs/WrenchStamped on ``force_setpoint`` (world frame) and, read by
+someone, the same as a = F/m + g on ``accel_setpoint``, the law's certificate
+(``conversions.CERTIFICATE_FIELDS``) and the same by name on ``certificate_fields``
+(docs/views.md); ``flown_path`` every ``flown_path_period``. What to answer, when to fail
+safe and what to report is ``core.controller.ControllerLoop``'s (docs/reliability.md): this
+node decodes, hands it the clock readings, publishes what it returns and its status.
 """
 
 from __future__ import annotations
