@@ -19,6 +19,7 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from conftest import CONFIG, wait_until
@@ -110,14 +111,21 @@ def test_killed_node_ends_dftc_sim_naming_it(tmp_path, victim, fault_matrix):
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_signal_to_dftc_sim_stops_everything_and_keeps_the_bag(tmp_path, sig, fault_matrix):
     sim = start_sim(tmp_path)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(sim.stderr), daemon=True)
+    reader.start()
     try:
         pids = wait_until(lambda: len(node_pids(sim)) == 3 and node_pids(sim), 30,
                           'the three node processes')
-        time.sleep(2.0)
+        # mid-run: once its progress line says the recorder has samples (a fixed wait let a
+        # loaded machine signal it before the first sample: an empty bag)
+        wait_until(lambda: any('/60 s' in line for line in lines), 60, 'the run under way')
         sent = time.monotonic()
         sim.send_signal(sig)
-        _, err = sim.communicate(timeout=30)
+        sim.wait(30)
         elapsed = time.monotonic() - sent
+        reader.join(10)
+        err = ''.join(lines)
     finally:
         if sim.poll() is None:
             sim.kill()
