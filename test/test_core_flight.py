@@ -83,3 +83,19 @@ def test_jitter_is_deterministic_by_seed():
     a = fly(Stream(latency=0.005, jitter=0.004, seed=3), sampling='timer', t_final=1.0)
     b = fly(Stream(latency=0.005, jitter=0.004, seed=3), sampling='timer', t_final=1.0)
     np.testing.assert_array_equal(a.position, b.position)
+
+
+@pytest.mark.parametrize('sampling', ['odometry', 'timer'])
+def test_a_healthy_flight_off_the_model_reads_ok(sampling):
+    # issue 19: a vehicle 2.5 % heavier than the controller's model, odometry with 2 ms of
+    # jitter: 𝒱 rises now and then by what the model error carries into l_k. That is no news
+    # while the error stays within prediction_tolerance (it was WARN half of the time)
+    flight = fly(Stream(jitter=0.002, seed=1), sampling=sampling, mass=4.1)
+    after = [level for t, level, _ in flight.answers if t >= 2.0]
+    assert sum(level == 0 for level in after) >= 0.99 * len(after)
+    # on the model itself a rise is never explained: it stays a WARN (test_core_controller)
+
+
+def test_a_model_error_beyond_prediction_tolerance_is_a_warning():
+    flight = fly(sampling='odometry', mass=6.0, prediction_tolerance=1e-4)
+    assert 'prediction' in {code for _, _, code in flight.answers}

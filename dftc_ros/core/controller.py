@@ -62,6 +62,7 @@ DIAGNOSTICS_MIN_PERIOD = 100_000_000  # ns, steady: a change at the same level, 
 SECOND = 1e-9  # s per ns
 LOG_PERIOD = 1_000_000_000  # ns, steady: at most one log line of a level this often
 AHEAD_TOLERANCE = 100_000_000  # ns: odometry stamped further ahead of the node clock is refused
+MODEL_NOISE = 1e-9  # m: a model error below this is rounding (the plant is the law's model)
 SENT_WINDOW = 4096  # commands kept for the prediction of late odometry
 MAX_SEQUENCE_GAP = 1000  # publication sequence numbers a source may skip (lost messages)
 
@@ -406,6 +407,8 @@ class ControllerLoop:
         except DftcError as error:
             return self.refuse('odometry', f'no force for t_k = {stamp * SECOND:.6f} s: {error}')
         k = round(stamp / self.dt_ns)
+        if not self.timer_mode:                  # the model's own step to this sample
+            self.prediction_error = self._model_error(stamp, state)
         recovering = self.status.level == ERROR or self.in_failsafe
         verdict = self.monitor.judge(k, float(out.lyapunov), bool(out.saturated),
                                      stamp * SECOND, recovering)
@@ -422,11 +425,32 @@ class ControllerLoop:
         self._judge(command, verdict)
         return [command]
 
+    def _model_error(self, stamp: int, state: State) -> float:
+        """
+        ‖b_k − b̂_k‖ + Δt‖v_k − v̂_k‖, m: sample k against eq. (4) from the answer of k−1.
+
+        b̂_k = b_{k−1} + Δt v_{k−1}, v̂_k = v_{k−1} + Δt (g + F_{k−1}/m); 0 without an answer
+        of k−1 (and on the LGVI model itself, to rounding).
+        """
+        if self.last is None or self.last[0].kind != 'law' or (
+                self.last[0].stamp != stamp - self.dt_ns):
+            return 0.0
+        command, before = self.last
+        dt = self.settings.dt
+        b = before.position + dt * before.velocity
+        v = before.velocity + dt * self.law.model.acceleration(command.force)
+        return float(norm(state.position - b) + dt * norm(state.velocity - v))
+
     def _judge(self, command: Command, verdict) -> None:
         out, stamp = command.output, command.stamp
         error = float(norm(out.position_error))
         late = sum(self.late)
         level, code, message = verdict.level, verdict.code, verdict.message
+        if code == 'lyapunov_rise' and (
+                MODEL_NOISE < self.prediction_error <= self.settings.prediction_tolerance):
+            # 𝒱 falls by eqs. (29)-(30) on the model; a vehicle off the model by no more than
+            # prediction_tolerance makes it rise by what that error carries into l_k: no news
+            level, code, message = OK, 'tracking', 'tracking'
         if self.refused is not None:               # timer sampling on older odometry
             level, code, message = ERROR, 'answering_old_odometry', (
                 'answering from the last valid odometry while newer ones are refused: '
@@ -447,7 +471,8 @@ class ControllerLoop:
                 f'answered late: {late} of the last {len(self.late)} samples took longer than '
                 f'Δt = {self.settings.dt:g} s from reception to force')
         values = {'t': stamp * SECOND, 'V': float(out.lyapunov), 'position_error': error,
-                  'gaps': self.monitor.gaps, 'rejected': self.rejected, 'late': late}
+                  'gaps': self.monitor.gaps, 'rejected': self.rejected, 'late': late,
+                  'V_rise': max(command.rise, 0.0), 'model_error': self.prediction_error}
         if self.timer_mode:
             values.update(reused_odometry=self.reused_ticks,
                           prediction_error=self.prediction_error, odometry_age_s=self.age)

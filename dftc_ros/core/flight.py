@@ -91,6 +91,7 @@ class StreamFlight:
     force: np.ndarray
     statuses: list = field(default_factory=list)   # (t, level, code) on each change
     commands: list = field(default_factory=list)   # (t received, kind, stamp)
+    answers: list = field(default_factory=list)    # (t_k, level, code) of each law answer
     diverged: bool = False
 
     @property
@@ -158,6 +159,8 @@ def fly_stream(controller, plant_settings, trajectory_settings, stream: Stream =
         for command in commands:
             force = command.force
             flight.commands.append((now * 1e-9, command.kind, command.stamp))
+            if command.kind == 'law':
+                flight.answers.append((command.stamp * 1e-9, loop.status.level, loop.status.code))
         status = loop.status
         if not flight.statuses or flight.statuses[-1][1:] != (status.level, status.code):
             flight.statuses.append((now * 1e-9, status.level, status.code))
