@@ -205,7 +205,9 @@ def test_override_params_reach_the_core(tmp_path):
 def test_five_vehicles_one_controller_killed_the_others_fly_on(launch, probe, fault_matrix):
     # lockstep, each vehicle on its own clock: "unaffected" can then be checked exactly
     vehicles = [f'uav{i}' for i in range(1, 6)]
-    nodes = {ns: start_loop(launch, ENU, ns=ns, plant=['-p', 'force_timeout:=3.0'])
+    # (force_timeout 8 s: fifteen processes starting on two cores can take seconds to match a
+    # trajectory publisher, and the controller publishes no setpoint before the law's first)
+    nodes = {ns: start_loop(launch, ENU, ns=ns, plant=['-p', 'force_timeout:=8.0'])
              for ns in vehicles}
     subs = {ns: probe.collect(Odometry, f'/{ns}/odom') for ns in vehicles}
     probe.matched(*(sub for sub, _ in subs.values()))
@@ -233,7 +235,7 @@ def test_five_vehicles_one_controller_killed_the_others_fly_on(launch, probe, fa
         assert cv.odometry_to_state(last).position == pytest.approx(
             helix.sample(k * 0.01).position, abs=1e-9), ns
     fault_matrix.add('process', 'kill -9 one controller of five namespaced lockstep vehicles',
-                     detected, "that vehicle's plant stops after force_timeout (3 s) with an "
+                     detected, "that vehicle's plant stops after force_timeout (8 s) with an "
                      'error; the other four fly on and converge to 1e-9 m, unaffected')
 
 

@@ -159,8 +159,9 @@ def test_rotorpy_in_realtime_next_to_a_controller_on_the_wall_clock(probe, launc
     # two-core machine where a starved realtime plant skips ahead)
     launch('rotorpy_plant', '-p', 'odom_rate:=100.0', '-p', 'initial_position:=[0.0,0.0,1.0]',
            '-p', 'step:=0.005')
-    launch('fts_controller', '-p', 'sampling:=timer', '-p', 'mass:=0.5',
-           '-p', 'max_thrust:=50.13')
+    # the default thrust limit, 2 x the weight: with rotorpy's 50.13 N (10 x) a controller
+    # starved of odometry on a loaded machine once climbed 1.4 m in 3 s (issue 19's load item)
+    launch('fts_controller', '-p', 'sampling:=timer', '-p', 'mass:=0.5')
     launch('trajectory_publisher', '-p', 'type:=hover', '-p', 'centre:=[0.0,0.0,1.0]')
     odom_sub, odom = probe.collect(Odometry, 'odom')
     accel_sub, accel = probe.collect(Vector3Stamped, 'accel_setpoint')
