@@ -34,7 +34,7 @@ import shutil
 import subprocess
 import sys
 
-from conftest import CONFIG
+from conftest import CONFIG, wait_until
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.simulate import run_scenario
 from dftc_ros.core.timing import dt_nanoseconds, sample_stamp
@@ -145,6 +145,11 @@ def two_hosts():
             ip('-n', netns, 'addr', 'add', f'{address}/30', 'dev', device)
             ip('-n', netns, 'link', 'set', device, 'up')
             ip('-n', netns, 'link', 'set', 'lo', 'up')
+        # the link carries traffic (both ends UP) before a participant starts: one started
+        # on a link not yet up heard nothing for 30 s in a fresh-clone run
+        wait_until(lambda: all(link_state(netns, device) == 'UP' for netns, device in
+                               ((plant, links[0]), (controller, links[1]))), 10,
+                   'the veth pair to come up')
         yield plant, controller, links[1]
     finally:
         for netns in created:  # deletes the veth pair with them
@@ -158,6 +163,13 @@ def host_environment(discovery_range: str, peer: str) -> dict:
     return dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0',
                 ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range, ROS_STATIC_PEERS=peer,
                 FASTDDS_BUILTIN_TRANSPORTS='UDPv4')  # no shared memory between two hosts
+
+
+def link_state(netns: str, device: str) -> str:
+    """Return the operational state of ``device`` in ``netns`` (UP once it carries traffic)."""
+    shown = subprocess.run(['ip', '-n', netns, '-j', 'link', 'show', 'dev', device],
+                           check=True, capture_output=True, text=True, timeout=10).stdout
+    return json.loads(shown)[0].get('operstate', '')
 
 
 def received_packets(netns: str, device: str) -> int:
