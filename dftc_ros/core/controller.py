@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import bisect
 import collections
+import dataclasses
 from dataclasses import dataclass, field
 import math
 
@@ -47,7 +48,7 @@ from dftc_ros.core.errors import DftcError, PreviewError
 from dftc_ros.core.laws import feedforward_thrust, LawOutput
 from dftc_ros.core.model import norm, State
 from dftc_ros.core.monitor import CertificateMonitor, ERROR, OK, Quantiles, WARN
-from dftc_ros.core.timing import sample_index, SampleClock, Timeline
+from dftc_ros.core.timing import dt_nanoseconds, sample_index, SampleClock, Timeline
 from dftc_ros.core.trajectory import ReferenceTrack
 import numpy as np
 
@@ -114,7 +115,7 @@ class ControllerLoop:
 
     def __init__(self, settings, law):
         self.settings, self.law = settings, law
-        self.dt_ns = round(settings.dt * 1e9)
+        self.dt_ns = dt_nanoseconds(settings.dt)
         self.timer_mode = settings.sampling == 'timer'
         self.track = ReferenceTrack()
         self.timeline = Timeline(self.max_jump())
@@ -230,7 +231,7 @@ class ControllerLoop:
                 return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s repeats with '
                                    'another state')
             self._alive(node_ns, steady_ns)     # a re-sent sample: the same answer again
-            return [Command('repeat', *self._outputs(self.last[0]))]
+            return [dataclasses.replace(self.last[0], kind='repeat')]
         self._alive(node_ns, steady_ns)
         preview = self.track.window(stamp, self.dt_ns, self.law.preview_points)
         if preview is None:
@@ -477,10 +478,6 @@ class ControllerLoop:
             values.update(reused_odometry=self.reused_ticks,
                           prediction_error=self.prediction_error, odometry_age_s=self.age)
         self.report(level, code, message, values)
-
-    def _outputs(self, command: Command) -> tuple:
-        return (command.stamp, command.force, command.acceleration, command.output,
-                command.rise, command.position)
 
     # -- timer sampling ---------------------------------------------------------------------
     def _take_latest(self, stamp: int, state: State, node_ns: int, steady_ns: int) -> list:

@@ -134,7 +134,7 @@ def fly_stream(controller, plant_settings, trajectory_settings, stream: Stream =
         if loop.timer_mode:
             heapq.heappush(events, (k * dt_ns + round(stream.tick_delay * 1e9), 3, 'tick', k))
     heapq.heappush(events, (loop.watch_period(), 4, 'watch', 0))
-    odometry, force = {}, loop.law.model.hover_force * 0.0
+    odometry, force = {}, np.zeros(3)
     rows, flight = [], StreamFlight(*(np.empty(0),) * 4)
     while events:
         now, _, kind, k = heapq.heappop(events)
