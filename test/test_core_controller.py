@@ -318,6 +318,24 @@ def test_timer_sampling_failsafe_answers_the_waiting_tick_once():
     assert bench.send_reference(1) == []       # t_1 was answered by the failsafe
 
 
+def test_timer_sampling_failsafe_in_a_paused_simulation_is_stamped_where_it_stands():
+    # a simulator that stops its /clock and its odometry (paused, or starved): the failsafe
+    # takes over on the steady clock, stamped at the simulated time, never ahead of it, and
+    # never at an answered tick (CI, stop 21: stamps ran 0.5 s ahead of a stopped /clock)
+    bench = TimerBench()
+    for k in range(10):
+        bench.send_reference(k)
+        bench.odometry_at(k * bench.dt_ns, bench.state)
+        bench.tick(k * bench.dt_ns)
+    answered = {c.stamp for c in bench.out}
+    failsafe = bench.watch(looks=200)                # 2 s of steady time, the clock stopped
+    assert failsafe and all(c.kind == 'failsafe' for c in failsafe)
+    stamps = [c.stamp for c in failsafe]
+    assert stamps == sorted(set(stamps)) and not answered & set(stamps)
+    assert all(9 * bench.dt_ns < s < 9 * bench.dt_ns + MS for s in stamps)
+    assert all(s % bench.dt_ns for s in stamps)      # off the Δt grid
+
+
 def test_the_silent_failsafe_publishes_nothing_and_says_why():
     # issue 19: a hold keeps an autopilot's offboard mode alive and so disables its own
     # offboard-loss failsafe; silent hands the vehicle back to it

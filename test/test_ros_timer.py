@@ -158,18 +158,24 @@ def test_our_trajectory_publisher_on_wall_time_feeds_a_timer_controller(launch, 
     assert abs(start - time.time_ns()) < 5 * 10**9      # stamped on the node (wall) clock
     state = State((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
     for _ in range(60):                                  # 30 Hz odometry, wall stamps
-        odom_pub.publish(cv.state_to_odometry(state, time.time_ns(), 'odom', 'base_link'))
+        last_odometry = time.time_ns()
+        odom_pub.publish(cv.state_to_odometry(state, last_odometry, 'odom', 'base_link'))
         time.sleep(1 / 30)
-    wait_until(lambda: len(forces) > 20, 10, 'forces from the wall-time reference')
+    wait_until(lambda: len([f for f in list(forces)
+                            if cv.from_time(f.header.stamp) <= last_odometry]) > 20, 10,
+               'forces from the wall-time reference')
+    # the ticks while odometry came (after it stops, the failsafe takes over in max_prediction:
+    # CI, stop 21, looked at the last forces after a starved test thread woke up too late)
+    flown = [f for f in list(forces) if cv.from_time(f.header.stamp) <= last_odometry][-10:]
     # about -m g in ENU: the held "vehicle" ignores the force that the prediction to each tick
     # assumes, so the force wanders about the hover force, but the reference is the one used
-    for force in list(forces)[-10:]:
+    for force in flown:
         assert cv.wrench_to_force(force).tolist() == pytest.approx((0.0, 0.0, 39.24), abs=8.0)
     # ... and each is the law's answer, not a failsafe's hover (issue 16, defect 9): its
     # certificate came with it, at its stamp
     answered = {round(c.data[0] * 1e9) for c in list(certificates)}
     assert all(abs(min(answered, key=lambda t: abs(t - cv.from_time(f.header.stamp)))
-                   - cv.from_time(f.header.stamp)) < 1000 for f in list(forces)[-10:])
+                   - cv.from_time(f.header.stamp)) < 1000 for f in flown)
     client = node.create_client(Trigger, f'{ns}/trajectory_publisher/start')
     assert client.wait_for_service(10.0)
     count = len(refs)

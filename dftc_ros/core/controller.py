@@ -622,9 +622,12 @@ class ControllerLoop:
         Return the stamp of a failsafe output, and the sample it answers (or None).
 
         The oldest sample waiting for an answer, which the law then never answers; with none,
-        the stream's own time now (the last stamp sent plus the steady time since), moved off
-        the Δt grid so that a lockstep plant never takes it as an answer (one stamp, one
-        force). Before any output, the node clock.
+        the stream's own time now, moved off the Δt grid so that a lockstep plant never takes
+        it as an answer (one stamp, one force). On timer sampling the stream's clock is the
+        node clock, so a simulation that stands still gets failsafes stamped where it stands,
+        never ahead of it; on odometry sampling the source may keep another clock, so its
+        time is the last stamp sent plus the steady time since. Before any output, the node
+        clock.
         """
         if self.pending:
             k = min(self.pending)
@@ -636,7 +639,10 @@ class ControllerLoop:
             return t_k, None
         if self.last is None:
             return node_ns, None
-        stamp = self.last[0].stamp + max(1, steady_ns - self.last_steady)
+        if self.timer_mode:
+            stamp = max(node_ns, self.last[0].stamp + 1)
+        else:
+            stamp = self.last[0].stamp + max(1, steady_ns - self.last_steady)
         origin = self.clock.start if self.timer_mode and self.clock.start is not None else 0
         return stamp + ((stamp - origin) % self.dt_ns == 0), None
 
