@@ -20,7 +20,7 @@ from dftc_ros.core.model import State
 from dftc_ros.core.monitor import ERROR, OK, WARN
 from dftc_ros.core.plant import plant_from
 from dftc_ros.core.settings import ControllerSettings, PlantSettings
-from dftc_ros.core.trajectory import Helix
+from dftc_ros.core.trajectory import Helix, Hover, ReferencePoint
 import numpy as np
 import pytest
 
@@ -334,6 +334,45 @@ def test_timer_sampling_failsafe_in_a_paused_simulation_is_stamped_where_it_stan
     assert stamps == sorted(set(stamps)) and not answered & set(stamps)
     assert all(9 * bench.dt_ns < s < 9 * bench.dt_ns + MS for s in stamps)
     assert all(s % bench.dt_ns for s in stamps)      # off the Δt grid
+
+
+@pytest.mark.parametrize('noise', [1e-15, 1e-12, 1e-10])
+def test_a_source_sitting_on_the_setpoint_reads_ok(noise):
+    # issue 19: odometry of a vehicle on its hover point, off by rounding-level noise; 𝒱 rises
+    # by what that noise carries through the β-term (not Lipschitz at b̃ = 0), 1e-20 ... 1e-16,
+    # which the old floor (1e-9 relative, 1e-20 absolute) called a WARN in 27 % of the samples
+    settings = ControllerSettings()
+    loop = ControllerLoop(settings, law_from(settings))
+    dt, hover, rng = loop.dt_ns, Hover((0.0, 0.0, 1.0)), np.random.default_rng(1)
+    loop.reference('odom', {k * dt: hover.sample(k * settings.dt) for k in range(600)}, 0, 0)
+    codes = []
+    for k in range(500):
+        state = State(np.array([0.0, 0.0, 1.0]) + noise * rng.standard_normal(3),
+                      noise * rng.standard_normal(3))
+        loop.odometry(k * dt, 'odom', state, k * dt, k * dt)
+        codes.append(loop.status.code)
+    assert codes == ['tracking'] * 500
+
+
+def test_a_rise_beyond_what_the_model_error_explains_is_a_warn():
+    # the floor keeps the certificate strict on the model: on the LGVI plant (model error at
+    # rounding) a reference moved by 1 mm from what the last preview said (a re-planned path)
+    # makes 𝒱 rise far above the floor of the model error: WARN, with the rise as a value; a
+    # vehicle nudged by 5e-10 m, within the floor, is no news
+    bench = Bench(beta=0.01, kappa=0.009, beta_rate=0.0, kappa_rate=0.0)
+    bench.fly(0, 200)
+    bench.state = State(bench.state.position, bench.state.velocity + 5e-8)   # Δt x 5e-8 m/s
+    bench.send_reference(200)
+    bench.step(bench.send_odometry(200)[0])
+    assert bench.loop.status.code == 'tracking'
+    moved = {t: ReferencePoint(point.position + 1e-3, point.velocity, point.acceleration)
+             for t, point in bench.window(201).items()}
+    bench.keep(bench.loop.reference('odom', moved, bench.node, bench.steady))
+    bench.send_odometry(201)
+    status = bench.loop.status
+    assert (status.level, status.code) == (WARN, 'lyapunov_rise')
+    assert status.values['model_error'] < 1e-9
+    assert status.values['V'] > bench.law.lyapunov_floor(1e-9)
 
 
 def test_the_silent_failsafe_publishes_nothing_and_says_why():

@@ -64,6 +64,7 @@ SECOND = 1e-9  # s per ns
 LOG_PERIOD = 1_000_000_000  # ns, steady: at most one log line of a level this often
 AHEAD_TOLERANCE = 100_000_000  # ns: odometry stamped further ahead of the node clock is refused
 MODEL_NOISE = 1e-9  # m: a model error below this is rounding (the plant is the law's model)
+ROUNDING = 1e-15  # m per m of position (4.5 ulp): the smallest error a sample carries
 SENT_WINDOW = 4096  # commands kept for the prediction of late odometry
 MAX_SEQUENCE_GAP = 1000  # publication sequence numbers a source may skip (lost messages)
 
@@ -447,10 +448,7 @@ class ControllerLoop:
         error = float(norm(out.position_error))
         late = sum(self.late)
         level, code, message = verdict.level, verdict.code, verdict.message
-        if code == 'lyapunov_rise' and (
-                MODEL_NOISE < self.prediction_error <= self.settings.prediction_tolerance):
-            # 𝒱 falls by eqs. (29)-(30) on the model; a vehicle off the model by no more than
-            # prediction_tolerance makes it rise by what that error carries into l_k: no news
+        if code == 'lyapunov_rise' and self._explained(command, self.prediction_error):
             level, code, message = OK, 'tracking', 'tracking'
         if self.refused is not None:               # timer sampling on older odometry
             level, code, message = ERROR, 'answering_old_odometry', (
@@ -478,6 +476,21 @@ class ControllerLoop:
             values.update(reused_odometry=self.reused_ticks,
                           prediction_error=self.prediction_error, odometry_age_s=self.age)
         self.report(level, code, message, values)
+
+    def _explained(self, command: Command, model_error: float) -> bool:
+        """
+        Whether a rise of 𝒱 is what the model error explains, not news (docs/model.md).
+
+        𝒱 falls by eqs. (29)-(30) on the model. A vehicle off the model by more than rounding
+        and by no more than prediction_tolerance makes it rise by what that error carries into
+        l_k; any error, rounding included, explains a 𝒱 no larger than the law's floor for
+        an error of that size (the β-term is not Lipschitz at b̃ = 0).
+        """
+        if model_error > self.settings.prediction_tolerance:
+            return False
+        error = max(model_error, ROUNDING * (1.0 + float(norm(command.position))))
+        return (model_error > MODEL_NOISE
+                or float(command.output.lyapunov) <= self.law.lyapunov_floor(error))
 
     # -- timer sampling ---------------------------------------------------------------------
     def _take_latest(self, stamp: int, state: State, node_ns: int, steady_ns: int) -> list:

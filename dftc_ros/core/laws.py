@@ -244,6 +244,18 @@ class _Law:
         """Apply the law on arrays, unchecked: non-finite forces are returned as they come."""
         raise NotImplementedError  # pragma: no cover - interface
 
+    def lyapunov_floor(self, error: float) -> float:
+        """
+        Return the largest 𝒱 an error of ``error`` m can make by itself (one vehicle).
+
+        A vehicle within ``error`` of the reference in position, and of ``error``/Δt in
+        velocity, has at most this 𝒱: below it, a rise of 𝒱 is what the error explains (the
+        controller's judgement, docs/model.md "When 𝒱 rises"). The β-term of eq. (16) (the
+        σ-term of the continuous law) is not Lipschitz at b̃ = 0: it grows as
+        error^(1 - 2(1 - 1/p)), so a model error of 1e-12 m can carry 𝒱 far above 1e-20.
+        """
+        raise NotImplementedError  # pragma: no cover - each law has its own
+
     def _limited(self, force, *certificate) -> LawOutput:
         with np.errstate(invalid='ignore'):   # a non-finite force is refused by force()
             force, saturated = self.limits.apply(force, self.model.gravity)
@@ -288,6 +300,13 @@ class DiscreteFTSLaw(_Law):
 
     preview_points = 3
     scheme = 'discrete'
+
+    def lyapunov_floor(self, error):
+        # 𝒱 = ½ lᵀl, eq. (25); l_k of eq. (16): |ṽ_kΔt| ≤ 2ε, |b̃_{k+1} + b̃_k| ≤ 2ε,
+        # b̃ᵀPb̃ ≥ λ_min(P) ε²
+        r = 1.0 - 1.0 / float(self.gains.p)
+        term = 2.0 * float(self.gains.beta) * error ** (1.0 - 2.0 * r)
+        return 0.5 * (2.0 * error + term / np.linalg.eigvalsh(self.gains.P)[0] ** r) ** 2
 
     def step(self, b, v, preview):
         dt = self.model.dt
@@ -354,6 +373,13 @@ class SampledContinuousFTSLaw(_Law):
 
     preview_points = 1
     scheme = 'continuous'
+
+    def lyapunov_floor(self, error):
+        # 𝒱 = ½ sᵀs: |ṽ| ≤ ε/Δt, |P_r b̃| ≤ λ_max ε, b̃ᵀP_r b̃ ≥ λ_min ε²
+        r = 1.0 - 1.0 / float(self.gains.p)
+        low, *_, high = np.linalg.eigvalsh(self.gains.P_r)
+        term = high * error ** (1.0 - 2.0 * r) / low ** r
+        return 0.5 * (error / self.model.dt + term) ** 2
 
     def step(self, b, v, preview):
         dt, g = self.model.dt, self.model.gravity
