@@ -375,6 +375,38 @@ def test_a_rise_beyond_what_the_model_error_explains_is_a_warn():
     assert status.values['V'] > bench.law.lyapunov_floor(1e-9)
 
 
+def test_the_end_of_a_run_is_an_idle_state_not_an_error():
+    # issue 19: the bundled plants leave odom at t_final; the loop, told there is no publisher,
+    # reads WARN idle (logged once), where a source that stays but stops is ERROR stale
+    # odometry; the failsafe output goes on as set in both
+    ended, stopped = Bench(), Bench()
+    for bench, sources in ((ended, 0), (stopped, 1)):
+        bench.fly(0, 100)
+        bench.loop.log.clear()
+        for _ in range(300):                       # 3 s of watchdog looks
+            bench.steady += 10 * MS
+            bench.keep(bench.loop.watch(bench.node, bench.steady, sources))
+    assert (ended.loop.status.level, ended.loop.status.code) == (WARN, 'idle')
+    assert ended.loop.status.message.startswith('idle since t = 0.990000 s: the odometry '
+                                                'source left')
+    assert [level for level, _ in ended.loop.log] == [WARN]
+    assert (stopped.loop.status.level, stopped.loop.status.code) == (ERROR, 'stale_odometry')
+    assert all(c.kind == 'failsafe' for c in ended.out[100:]) and len(ended.out) > 150
+
+
+
+def test_a_source_that_left_may_come_back_numbered_from_1():
+    # a plant reset at once after its end makes its odom publisher again, whose messages DDS
+    # numbers from 1: a new source, not a second one (which a source that stays is)
+    for sources, refused in ((0, False), (1, True)):
+        bench = Bench()
+        assert bench.loop.foreign('odometry', 500) is None
+        bench.fly(0, 10)
+        bench.steady += 10 * MS
+        bench.loop.watch(bench.node, bench.steady, sources)   # fresh odometry: no fault
+        assert (bench.loop.foreign('odometry', 1) is not None) == refused
+
+
 def test_the_silent_failsafe_publishes_nothing_and_says_why():
     # issue 19: a hold keeps an autopilot's offboard mode alive and so disables its own
     # offboard-loss failsafe; silent hands the vehicle back to it

@@ -34,7 +34,7 @@ from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
 from dftc_ros.ros.parameters import startup_values
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -153,6 +153,15 @@ def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe
     wait_until(lambda: end in stamps(odoms), 60, 'the first run to reach t_final = 0.5 s')
     first = [m for m in list(odoms) if cv.from_time(m.header.stamp) == end][-1]
     wait_until(lambda: 0.5 in finished_at(diagnostics), 5, 'the plant to say finished')
+    # the end of the run is a state (issue 19): the plant leaves odom, the controller reads
+    # WARN idle, not ERROR stale odometry once a second
+    wait_until(lambda: probe.node.count_publishers('/odom') == 0, 5, 'the plant to leave odom')
+    idle = wait_until(lambda: [s for a in list(diagnostics) for s in a.status
+                               if s.name.endswith('FTS law') and 'idle' in s.message], 10,
+                      'the controller to say idle')[0]
+    assert idle.level == DiagnosticStatus.WARN and 'the odometry source left' in idle.message
+    assert not [s for a in list(diagnostics) for s in a.status
+                if s.name.endswith('FTS law') and s.level == DiagnosticStatus.ERROR]
     answer = trigger(probe, '/lgvi_plant/start')
     assert not answer.success and '~/reset' in answer.message, answer.message
     # finished is a quiet state: a force after the end, even one off the Δt grid, is no news

@@ -144,6 +144,7 @@ class ControllerLoop:
         self.rejected = 0
         self.sequence = {}            # input -> publication sequence number of its source
         self.publishers = {}          # input -> the publishers the node sees on it (names)
+        self.source_left = False      # the node saw no odometry publisher at its last look
         self.late = collections.deque(maxlen=LATE_WINDOW)
         self.latency = Quantiles(LATENCY_WINDOW)     # ns, odom received -> force out
         self.processing = Quantiles(LATENCY_WINDOW)  # ns, the law's call -> force out
@@ -291,15 +292,25 @@ class ControllerLoop:
         self.waiting_tick = tick
         return self._answer_tick(node_ns, steady_ns)
 
-    def watch(self, node_ns: int, steady_ns: int) -> list:
+    def watch(self, node_ns: int, steady_ns: int, sources: int | None = None) -> list:
         """
         Look for a fault: the failsafe output while one lasts (two looks in a row).
+
+        ``sources`` is the number of odometry publishers the node sees (None: not known). A
+        source that left (none, after odometry came: the bundled plants at ``t_final``) ends
+        the run: once odometry is stale, the state is WARN ``idle``, not the ERROR of a source
+        that stays but stops; the failsafe output goes on as set. A source that comes back
+        is a new one (its messages numbered from 1).
 
         Returns the failsafe command (none before the law's first answer), or nothing.
         """
         self.now = steady_ns
         if self.last_valid is None:
             return []
+        if sources is not None:
+            self.source_left = sources == 0
+            if self.source_left:
+                self.sequence.pop('odometry', None)
         reason = self._fault(node_ns, steady_ns)
         if reason is None:
             self.suspect = False
@@ -308,6 +319,7 @@ class ControllerLoop:
             self.suspect = True
             return []
         code, message = reason
+        level = WARN if code == 'idle' else ERROR
         if not self.in_failsafe:
             self.in_failsafe = True
             if code != 'no_reference':
@@ -318,7 +330,7 @@ class ControllerLoop:
             why = ("silent: no setpoint, the autopilot's own failsafe acts"
                    if self.engaged else 'nothing published: the law has not flown the vehicle '
                    'yet')
-            self.report(ERROR, code, f'{message}; {why}', self._fault_values(node_ns, steady_ns))
+            self.report(level, code, f'{message}; {why}', self._fault_values(node_ns, steady_ns))
             return []
         force = (self.law.model.hover_force if self.settings.failsafe == 'hold'
                  else np.zeros(3))
@@ -328,7 +340,7 @@ class ControllerLoop:
         if state is not None:                  # it answered a sample that waited
             self.answered = stamp
         self.sent.append((stamp, force))
-        self.report(ERROR, code, f'{message}; failsafe {self.settings.failsafe}',
+        self.report(level, code, f'{message}; failsafe {self.settings.failsafe}',
                     self._fault_values(node_ns, steady_ns))
         return [command]
 
@@ -594,6 +606,9 @@ class ControllerLoop:
             return 'prediction_limit', (
                 f'the newest odometry is {age:.3f} s older than the tick, beyond max_prediction '
                 f'{self.settings.max_prediction:g} s: too old to roll forward')
+        if (node_age > timeout or steady_age > timeout) and self.source_left:
+            return 'idle', (f'idle since t = {(self.answered or 0) * SECOND:.6f} s: the odometry '
+                            'source left (no publisher on odom: the end of a run)')
         if node_age > timeout or steady_age > timeout:
             clock = 'node' if node_age > timeout else 'steady'
             stopped = ('; the node clock has not moved since (use_sim_time without /clock?)'

@@ -146,7 +146,7 @@ class FTSControllerNode(Node):
                 self.loop.publishers[what] = ', '.join(sorted(
                     f"{i.node_namespace.rstrip('/')}/{i.node_name}"
                     for i in self.get_publishers_info_by_topic(sub.topic_name)))
-        self.act(self.loop.watch(*self.clocks()))
+        self.act(self.loop.watch(*self.clocks(), self.odom_sub.get_publisher_count()))
         period = self.loop.watch_period()
         if self.watchdog.timer_period_ns != period:
             self.watchdog.timer_period_ns = period

@@ -23,10 +23,13 @@ import threading
 
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.monitor import ERROR, WARN
-from dftc_ros.core.phase import HEARTBEAT_PERIOD, RunSettings
+from dftc_ros.core.phase import FINISHED, HEARTBEAT_PERIOD, RunSettings
+from dftc_ros.ros import qos
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, startup_values
+from nav_msgs.msg import Odometry
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import install_signal_handlers, SignalHandlerOptions
@@ -35,13 +38,15 @@ from std_srvs.srv import Trigger
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
 DIAGNOSTICS_PERIOD = 1.0  # s, wall: a plant's status again
+LEAVE_AFTER = 0.2  # s, steady: a finished plant leaves odom this long after its last sample
 
 
 class SelfEnding:
     """
     Mixin of a node that can end its own process: the plants.
 
-    ``finished`` is the future :func:`run_node` waits on; the node keeps ``status``
+    ``finished`` is the future :func:`run_node` waits on; ``odom_pub`` its odometry publisher,
+    None after the end of a run (see :meth:`on_heartbeat`); the node keeps ``status``
     ((level, message) last reported), has ``report(level, message)`` and ``act(action)``
     (does what a :class:`dftc_ros.core.phase.PlantRun` call returned).
     """
@@ -99,10 +104,25 @@ class SelfEnding:
     def serve(self):
         """Start the steady clock ``wall``, the run's timers and ``~/start``, ``~/reset``."""
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(HEARTBEAT_PERIOD, self.on_timer, clock=self.wall)
+        self.create_timer(HEARTBEAT_PERIOD, self.on_heartbeat, clock=self.wall)
         self.create_timer(DIAGNOSTICS_PERIOD, self.on_diagnostics, clock=self.wall)
         self.start_srv = self.create_service(Trigger, '~/start', self.on_start)
         self.reset_srv = self.create_service(Trigger, '~/reset', self.on_reset)
+
+    def on_heartbeat(self):
+        """
+        Run the run's timer; a finished run leaves odom once its last sample is delivered.
+
+        Delivered: acknowledged by every reader, or sent LEAVE_AFTER ago (Fast DDS asks for
+        acknowledgements every 3 s; the controller's ``odom_timeout`` is 0.5 s by default).
+        """
+        self.on_timer()
+        if self.run.phase == FINISHED and self.odom_pub is not None and (
+                self.now() - self.run.sent_ns >= LEAVE_AFTER * 1e9
+                or self.odom_pub.wait_for_all_acked(Duration())):
+            # no publisher is the end of the run to fts_controller (idle, not stale odometry)
+            self.destroy_publisher(self.odom_pub)
+            self.odom_pub = None
 
     def now(self) -> int:
         """Return the steady clock, ns: the run's wall time."""
@@ -115,6 +135,8 @@ class SelfEnding:
     def answer(self, reply, response):
         """Answer a std_srvs/Trigger with a core reply, then do what the reply asks."""
         response.success, response.message = reply.success, reply.message
+        if self.odom_pub is None and self.run.phase != FINISHED:   # a reset after the end
+            self.odom_pub = self.create_publisher(Odometry, 'odom', qos.CONTROL)
         self.act(reply.action)
         return response
 
