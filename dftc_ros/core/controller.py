@@ -44,6 +44,7 @@ import dataclasses
 from dataclasses import dataclass, field
 import math
 
+from dftc_ros.core import envelope
 from dftc_ros.core.errors import DftcError, PreviewError
 from dftc_ros.core.laws import feedforward_thrust, LawOutput
 from dftc_ros.core.model import norm, State
@@ -154,12 +155,19 @@ class ControllerLoop:
         self.now = 0                  # the steady clock at the latest input, ns
         self.log = []                 # (level, message) for the node's logger
         self.logged = {}              # level -> steady ns of its last line
+        reason = envelope.outside(settings)   # a setting the law has not flown well, once
+        if reason is not None:
+            self.log.append((WARN, reason))
 
     # -- settings ---------------------------------------------------------------------------
     def configure(self, settings, law) -> None:
         """Take a checked change of the settings (``dt`` and ``sampling`` are read-only)."""
+        before = envelope.outside(self.settings)
         self.settings, self.law = settings, law
         self.timeline.max_gap = self.clock.max_jump = self.max_jump()
+        reason = envelope.outside(settings)
+        if reason is not None and reason != before:
+            self.log.append((WARN, reason))
 
     def max_jump(self) -> int:
         """Return the samples beyond which a stamp is a jump of the stream, not a gap in it."""
