@@ -79,3 +79,19 @@ def test_the_controller_warns_once_at_start_up_and_on_a_change_outside():
     assert loop.log == []
     started = ControllerLoop(steep, law_from(steep))
     assert started.log == [(WARN, envelope.outside(steep))]
+
+
+def test_a_raw_gain_beside_its_rate_is_said_to_be_unused():
+    # issue 18 (the configuration trap): beta set on the defaults (beta_rate 1) was ignored
+    # without a word; the loop says so once, at start-up and on the change that sets it
+    tuned = ControllerSettings(beta=0.02)
+    [(level, message)] = ControllerLoop(tuned, law_from(tuned)).log
+    assert level == WARN and message.startswith('beta = 0.02 is not used: beta_rate = 1 sets '
+                                                'beta = 0.01 at dt = 0.01 s; set beta_rate:=0.0')
+    raw = ControllerSettings(beta=0.02, beta_rate=0.0)
+    assert ControllerLoop(raw, law_from(raw)).log == []
+    assert law_from(raw).gains.beta == 0.02 and law_from(tuned).gains.beta == 0.01
+    loop = ControllerLoop(ControllerSettings(), law_from(ControllerSettings()))
+    live = ControllerSettings().changed({'kappa': 0.02})
+    loop.configure(live, law_from(live))
+    assert [m.split(':')[0] for _, m in loop.log] == ['kappa = 0.02 is not used']

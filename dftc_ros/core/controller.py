@@ -46,7 +46,7 @@ import math
 
 from dftc_ros.core import envelope
 from dftc_ros.core.errors import DftcError, PreviewError
-from dftc_ros.core.laws import feedforward_thrust, LawOutput
+from dftc_ros.core.laws import feedforward_thrust, ignored_gains, LawOutput
 from dftc_ros.core.model import norm, State
 from dftc_ros.core.monitor import CertificateMonitor, ERROR, OK, Quantiles, WARN
 from dftc_ros.core.timing import dt_nanoseconds, sample_index, SampleClock, Timeline
@@ -68,6 +68,12 @@ MODEL_NOISE = 1e-9  # m: a model error below this is rounding (the plant is the 
 ROUNDING = 1e-15  # m per m of position (4.5 ulp): the smallest error a sample carries
 SENT_WINDOW = 4096  # commands kept for the prediction of late odometry
 MAX_SEQUENCE_GAP = 1000  # publication sequence numbers a source may skip (lost messages)
+
+
+def setting_warnings(settings) -> list[str]:
+    """What to say once of a setting: outside the envelope flown, raw gains not used."""
+    outside = envelope.outside(settings)
+    return ([outside] if outside else []) + ignored_gains(settings)
 
 
 @dataclass(frozen=True)
@@ -155,19 +161,15 @@ class ControllerLoop:
         self.now = 0                  # the steady clock at the latest input, ns
         self.log = []                 # (level, message) for the node's logger
         self.logged = {}              # level -> steady ns of its last line
-        reason = envelope.outside(settings)   # a setting the law has not flown well, once
-        if reason is not None:
-            self.log.append((WARN, reason))
+        self.log += [(WARN, m) for m in setting_warnings(settings)]   # once, at start-up
 
     # -- settings ---------------------------------------------------------------------------
     def configure(self, settings, law) -> None:
         """Take a checked change of the settings (``dt`` and ``sampling`` are read-only)."""
-        before = envelope.outside(self.settings)
+        before = setting_warnings(self.settings)
         self.settings, self.law = settings, law
         self.timeline.max_gap = self.clock.max_jump = self.max_jump()
-        reason = envelope.outside(settings)
-        if reason is not None and reason != before:
-            self.log.append((WARN, reason))
+        self.log += [(WARN, m) for m in setting_warnings(settings) if m not in before]
 
     def max_jump(self) -> int:
         """Return the samples beyond which a stamp is a jump of the stream, not a gap in it."""

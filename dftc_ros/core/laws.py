@@ -455,6 +455,27 @@ def law_from(settings, **per_vehicle) -> DiscreteFTSLaw | SampledContinuousFTSLa
     return DiscreteFTSLaw(model, DiscreteGains(settings.P, beta, kappa, settings.p), limits)
 
 
+def ignored_gains(settings) -> list[str]:
+    """
+    Say which raw gains of a one-vehicle ``ControllerSettings`` the rates override, if any.
+
+    ``beta`` (``kappa``) acts only with ``beta_rate`` (``kappa_rate``) 0: a raw gain set beside
+    a rate would be ignored without a word (a user who tunes ``beta`` on the defaults).
+    """
+    if settings.scheme != 'discrete':
+        return []
+    beta, kappa = discrete_gains_of(settings)
+    said = []
+    for name, rate, used in (('beta', 'beta_rate', beta), ('kappa', 'kappa_rate', kappa)):
+        given, default = getattr(settings, name), CONTROLLER[name].default
+        if np.size(given) == 1 and float(given) != default and np.any(getattr(settings, rate)):
+            said.append(f'{name} = {float(given):g} is not used: {rate} = '
+                        f'{float(getattr(settings, rate)):g} sets {name} = {float(used):.4g} at '
+                        f'dt = {settings.dt:g} s; set {rate}:=0.0 to fly the raw {name}, or '
+                        f'tune {rate} (docs/model.md, "Gains per second")')
+    return said
+
+
 def discrete_gains_of(settings) -> tuple:
     """
     (β, κ) of a ``ControllerSettings``: from the rates where given, else the raw gains.
