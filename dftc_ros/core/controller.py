@@ -71,7 +71,7 @@ MAX_SEQUENCE_GAP = 1000  # publication sequence numbers a source may skip (lost 
 
 
 def setting_warnings(settings) -> list[str]:
-    """What to say once of a setting: outside the envelope flown, raw gains not used."""
+    """Return what to say once of a setting: outside the envelope flown, raw gains unused."""
     outside = envelope.outside(settings)
     return ([outside] if outside else []) + ignored_gains(settings)
 
