@@ -229,6 +229,53 @@ def test_trajectory_publisher_republishes_when_the_clock_goes_back(launch, probe
     wait_until(lambda: from_zero() > before, 5, 'the window from t = 0 again')
 
 
+@pytest.mark.parametrize('max_acceleration', [3.0, 0.0])
+def test_a_setpoint_moved_while_running_is_blended_in_not_jumped_to(launch, probe,
+                                                                     max_acceleration):
+    # issue 18, part 3: `ros2 param set /trajectory_publisher centre "[1.0, 0.0, 0.5]"` on a
+    # hover; the reference moves along the minimum-jerk blend (max_acceleration 0: a jump)
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    launch('trajectory_publisher', '-p', 'use_sim_time:=true', '-p', 'type:=hover',
+           '-p', f'max_acceleration:={max_acceleration}')
+    sub, windows = probe.collect(MultiDOFJointTrajectory, 'reference')
+    clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
+    wait_until(lambda: clock_pub.get_subscription_count() > 0, 20, 'the /clock subscriber')
+    probe.matched(sub)
+
+    def tick_until_heard(k):
+        clock_pub.publish(cv.clock(k * DT_NS))   # a first tick can be lost to discovery
+        return [m for m in list(windows) if cv.from_time(m.header.stamp) == k * DT_NS]
+    wait_until(lambda: tick_until_heard(0), 10, 'a window from t = 0', poll=0.3)
+    clock_pub.publish(cv.clock(100 * DT_NS))     # t = 1 s
+    wait_until(lambda: tick_until_heard(100), 10, 'the window from t = 1 s', poll=0.3)
+    client = AsyncParameterClient(probe.node, 'trajectory_publisher')
+    assert client.wait_for_services(10.0)
+    count = len(windows)
+    future = client.set_parameters([Parameter('centre', value=[1.0, 0.0, 0.5])])
+    wait_until(future.done, 10, 'the parameter set')
+    assert future.result().results[0].successful
+    wait_until(lambda: len(windows) > count, 10, 'the window of the new setpoint')
+    points = {}
+    for k in range(100, 400, 25):                # the windows over the next 3 s
+        clock_pub.publish(cv.clock(k * DT_NS))
+        wait_until(lambda: any(cv.from_time(m.header.stamp) <= k * DT_NS
+                               < cv.from_time(m.header.stamp) + 50 * DT_NS
+                               for m in list(windows)[count:]), 10, f'a window over t_{k}')
+    for message in list(windows)[count:]:
+        points.update(cv.trajectory_to_points(message))
+    times = sorted(points)
+    positions = np.array([points[t].position for t in times])
+    accelerations = np.array([np.linalg.norm(points[t].acceleration) for t in times])
+    steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+    assert positions[-1].tolist() == [1.0, 0.0, 0.5]
+    if max_acceleration:
+        assert positions[0].tolist() == [0.0, 0.0, 0.0]   # from where the reference was
+        assert steps.max() < 0.02 and accelerations.max() <= 3.0
+    else:                                                 # the jump of old: at once
+        assert positions[0].tolist() == [1.0, 0.0, 0.5]
+
+
 def test_trajectory_publisher_on_wall_time_follows_a_clock_once_one_is_published(launch,
                                                                                  probe):
     process = launch('trajectory_publisher')  # use_sim_time false: wall time from start-up

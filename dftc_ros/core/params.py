@@ -370,6 +370,12 @@ TRAJECTORY = _table(
     ParamSpec('preview_points', INTEGER, 50, '1',
               'points per reference message (t_k ... t_{k+n-1}); a new one goes out when half '
               'is used; the discrete law needs 3 ahead', 6, 1000),
+    ParamSpec('max_acceleration', DOUBLE, 3.0, 'm/s^2', 'a change of the trajectory while '
+              'running (a setpoint moved) blends the old into the new along a minimum-jerk '
+              'path whose extra acceleration stays below this; 0: switch at once (a jump)',
+              0.0, _BIG),
+    ParamSpec('max_jerk', DOUBLE, 10.0, 'm/s^3', "the blend's extra jerk stays below this",
+              0.0, _BIG, open_min=True),
     ParamSpec('world_frame', STRING, 'odom', '', 'header.frame_id of the reference'),
     ParamSpec('path_duration', DOUBLE, 30.0, 's', 'desired_path (nav_msgs/Path, transient '
               'local: sent once, kept for late subscribers) shows the trajectory from its t = 0 '

@@ -105,6 +105,54 @@ class Hover(Trajectory):
         return ReferencePoint(np.array(self.position))
 
 
+@dataclass(frozen=True)
+class Blend(Trajectory):
+    """
+    ``old`` until ``at`` (s), then a minimum-jerk blend into ``new``, then ``new``.
+
+        b_d(t) = b_old(t) + s(τ) (b_new(t) - b_old(t)),   s(τ) = 10τ³ - 15τ⁴ + 6τ⁵,
+        τ = (t - at)/T
+
+    with v_d, a_d its exact derivatives, so a setpoint moved (a hover's centre, a new
+    trajectory) is never a jump of the reference (issue 18, part 3). T is the shortest that
+    keeps the blend's extra acceleration below ``max_acceleration`` (m/s²) and its jerk below
+    ``max_jerk`` (m/s³) for the gap D = ‖b_new − b_old‖ and its rate ΔV at ``at``:
+    5.77·D/T² + 3.75·ΔV/T ≤ a_max and 60·D/T³ ≤ j_max (the peaks of s'' D, 2 s' ΔV and
+    s''' D). For two setpoints it is an autopilot's smoothed step, rest to rest.
+    """
+
+    old: Trajectory
+    new: Trajectory
+    at: float
+    max_acceleration: float = 3.0
+    max_jerk: float = 10.0
+
+    @property
+    def duration(self) -> float:
+        """T, s: the shortest blend within both limits."""
+        a, b = self.old.sample(self.at), self.new.sample(self.at)
+        gap = float(np.linalg.norm(b.position - a.position))
+        rate = 3.75 * float(np.linalg.norm(b.velocity - a.velocity))
+        # the smallest T with 5.77 D/T² + 3.75 ΔV/T ≤ a_max: a quadratic in T
+        accel = (rate + math.sqrt(rate * rate + 4.0 * self.max_acceleration * 5.7735 * gap)
+                 ) / (2.0 * self.max_acceleration)
+        return max(accel, (60.0 * gap / self.max_jerk) ** (1.0 / 3.0))
+
+    def sample(self, t: float) -> ReferencePoint:
+        T = self.duration
+        if t <= self.at or T <= 0.0 or t >= self.at + T:
+            return (self.old if t <= self.at else self.new).sample(t)
+        a, b = self.old.sample(t), self.new.sample(t)
+        tau = (t - self.at) / T
+        s = tau ** 3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+        ds = 30.0 * tau * tau * (1.0 - tau) ** 2 / T
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T ** 2
+        dp, dv = b.position - a.position, b.velocity - a.velocity
+        return ReferencePoint(a.position + s * dp, a.velocity + s * dv + ds * dp,
+                              a.acceleration + s * (b.acceleration - a.acceleration)
+                              + 2.0 * ds * dv + dds * dp)
+
+
 def trajectory_from(settings) -> Trajectory:
     """Return the trajectory that a ``TrajectorySettings`` describes (``type`` picks it)."""
     if settings.type == 'hover':

@@ -53,7 +53,7 @@ import sys
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.settings import TrajectorySettings
 from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
-from dftc_ros.core.trajectory import trajectory_from
+from dftc_ros.core.trajectory import Blend, trajectory_from
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
@@ -219,8 +219,18 @@ class TrajectoryPublisherNode(Node):
         """Switch to the trajectory :meth:`on_set_parameters` checked, from the current k."""
         if self.change is None:
             return
-        (self.settings, self.trajectory), self.change = self.change, None
-        self.get_logger().info(f'switched to a {self.settings.type} trajectory')
+        (self.settings, new), self.change = self.change, None
+        blend = None
+        if self.last_k is not None and self.settings.max_acceleration > 0.0:
+            # while running, the old trajectory blends into the new: a setpoint moved is no
+            # jump of the reference (the law would ask for it within one Δt)
+            now = (self.last_k - (self.anchor_k if self.follows_clock else 0)) * self.settings.dt
+            blend = Blend(self.trajectory, new, now, self.settings.max_acceleration,
+                          self.settings.max_jerk)
+        self.trajectory = new if blend is None or blend.duration == 0.0 else blend
+        self.get_logger().info(f'switched to a {self.settings.type} trajectory' + (
+            f', blended over {blend.duration:.2f} s from t = {blend.at:.3f} s'
+            if self.trajectory is blend else ''))
         if self.last_k is not None:
             self.publish_from(self.last_k)
         self.publish_path()

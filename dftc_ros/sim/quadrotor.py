@@ -41,7 +41,7 @@ and velocity at t_k: an **idealised odometry** (no noise, no delay, no estimator
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import importlib.util
 import math
 import sys
@@ -52,7 +52,7 @@ from dftc_ros.core.laws import discrete_gains_of, law_from, Limits, max_thrust_o
 from dftc_ros.core.model import norm
 from dftc_ros.core.settings import ControllerSettings, steps_for
 from dftc_ros.core.simulate import Metrics, metrics_of, Run
-from dftc_ros.core.trajectory import Helix, ReferencePoint, Trajectory
+from dftc_ros.core.trajectory import Blend, Helix, Hover, ReferencePoint, Trajectory
 from dftc_ros.sim.extras import extra
 import numpy as np
 
@@ -358,39 +358,16 @@ class StepHover(Trajectory):
                                        dtype=float))
 
 
-@dataclass(frozen=True)
-class ShapedStep(Trajectory):
+def ShapedStep(before=(0.0, 0.0, 0.0), after=(1.0, 0.0, 0.5), at=1.0,  # noqa: N802
+               max_acceleration=3.0, max_jerk=10.0) -> Blend:
     """
-    The step of :class:`StepHover` shaped: a minimum-jerk path from ``before`` to ``after``.
+    Return the step of :class:`StepHover` shaped: a ``core.trajectory.Blend`` of the two.
 
-    From ``at`` (s) the setpoint moves along s(τ) = 10τ³ − 15τ⁴ + 6τ⁵, τ = (t − at)/T, rest
-    to rest, with b_d, v_d, a_d analytic. Its peak acceleration 5.77·D/T² and peak jerk
-    60·D/T³ (D = ‖after − before‖, m) are held to ``max_acceleration`` (m/s²) and
-    ``max_jerk`` (m/s³) by the shortest T that keeps both, as an autopilot's setpoint
-    smoothing limits what the position loop is asked to follow (issue 18, part 3).
+    A minimum-jerk path from ``before`` to ``after`` from ``at`` (s), its acceleration and
+    jerk held to ``max_acceleration`` (m/s²) and ``max_jerk`` (m/s³), as
+    ``trajectory_publisher`` blends a setpoint moved while running (issue 18, part 3).
     """
-
-    before: tuple = (0.0, 0.0, 0.0)
-    after: tuple = (1.0, 0.0, 0.5)
-    at: float = 1.0
-    max_acceleration: float = 3.0
-    max_jerk: float = 10.0
-
-    @property
-    def duration(self) -> float:
-        """T, s: the shortest transition within both limits."""
-        distance = float(np.linalg.norm(np.subtract(self.after, self.before)))
-        return max(math.sqrt(5.7735 * distance / self.max_acceleration),
-                   (60.0 * distance / self.max_jerk) ** (1.0 / 3.0))
-
-    def sample(self, t: float) -> ReferencePoint:
-        start, move = np.array(self.before, dtype=float), np.subtract(self.after, self.before)
-        T = self.duration
-        tau = min(max((t - self.at) / T, 0.0), 1.0) if T > 0.0 else float(t >= self.at)
-        s = tau ** 3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
-        ds = 30.0 * tau * tau * (1.0 - tau) ** 2 / T if T > 0.0 else 0.0
-        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T ** 2 if T > 0.0 else 0.0
-        return ReferencePoint(start + s * move, ds * move, dds * move)
+    return Blend(Hover(before), Hover(after), at, max_acceleration, max_jerk)
 
 
 def flat_output(trajectory: Trajectory, t: float) -> dict:
@@ -521,13 +498,17 @@ class SE3Controller(Controller):
 
     name = 'SE3Control (rotorpy)'
 
+    def __init__(self, lead: int = 0):
+        self.lead = lead           # ticks: the reference read at t_k + lead·Δt (a preview)
+
     def start(self, dt, trajectory, vehicle):
         super().start(dt, trajectory, vehicle)
         self.se3 = SE3Control(vehicle.params)
 
     def command(self, k, state):
         t = k * self.dt
-        out = self.se3.update(t, state.as_rotorpy(), flat_output(self.trajectory, t))
+        out = self.se3.update(t, state.as_rotorpy(),
+                              flat_output(self.trajectory, t + self.lead * self.dt))
         return Command(np.asarray(out['cmd_acc'], dtype=float) + GRAVITY)
 
 
@@ -563,8 +544,9 @@ class CascadeController(Controller):
 
     name = 'PX4-style P/PID cascade'
 
-    def __init__(self, gains: CascadeGains | None = None):
+    def __init__(self, gains: CascadeGains | None = None, lead: int = 0):
         self.gains = gains or CascadeGains()
+        self.lead = lead           # ticks: the reference read at t_k + lead·Δt (a preview)
 
     def start(self, dt, trajectory, vehicle):
         super().start(dt, trajectory, vehicle)
@@ -573,7 +555,7 @@ class CascadeController(Controller):
 
     def command(self, k, state):
         g = self.gains
-        point = self.trajectory.sample(k * self.dt)
+        point = self.trajectory.sample((k + self.lead) * self.dt)
         velocity_setpoint = np.multiply(g.position, point.position - state.position) \
             + point.velocity
         velocity_error = velocity_setpoint - state.velocity
@@ -797,6 +779,13 @@ CONTROLLERS = {
         '', ControllerSettings(scheme='continuous')),
     'SE3Control (rotorpy)': SE3Controller,
     'PX4-style P/PID cascade': CascadeController,
+    # the fair rows (issue 18, part 6): the law under the cascade's limits (45°, no thrust
+    # limit but the rotors'), the others given a preview of the reference (one Δt ahead: the
+    # law aims b_{k+1} at b^d_{k+1}, eq. 4, and reads b^d_{k+2} for v^d_{k+1})
+    "discrete FTS, the cascade's limits": lambda: FTSController(
+        '', replace(FTS_GAINS, base=ControllerSettings(thrust_to_weight=100.0))),
+    'SE3Control, reference Δt ahead': lambda: SE3Controller(lead=1),
+    'PX4-style cascade, reference Δt ahead': lambda: CascadeController(lead=1),
 }
 
 
