@@ -394,7 +394,6 @@ def test_the_end_of_a_run_is_an_idle_state_not_an_error():
     assert all(c.kind == 'failsafe' for c in ended.out[100:]) and len(ended.out) > 150
 
 
-
 def test_a_source_that_left_may_come_back_numbered_from_1():
     # a plant reset at once after its end makes its odom publisher again, whose messages DDS
     # numbers from 1: a new source, not a second one (which a source that stays is)

@@ -43,7 +43,9 @@ DTS = (0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
 PLAN = {
     'helix': tuple(CONTROLLERS),
     'hover_step': ('discrete FTS, per-second gains', 'discrete FTS, paper β κ',
-                   'sampled continuous FTS', 'SE3Control (rotorpy)', 'PX4-style P/PID cascade'),
+                   'sampled continuous FTS', 'SE3Control (rotorpy)', 'PX4-style P/PID cascade',
+                   "discrete FTS, the cascade's limits", 'SE3Control, reference Δt ahead',
+                   'PX4-style cascade, reference Δt ahead'),
     'helix_wind': ('discrete FTS, per-second gains', 'sampled continuous FTS',
                    'SE3Control (rotorpy)', 'PX4-style P/PID cascade'),
     'helix_dryden': ('discrete FTS, per-second gains', 'sampled continuous FTS',
@@ -325,7 +327,11 @@ Wind: rotorpy's `ConstantWind` (2, 0, 0) m/s, and its `DrydenWind` {dryden}.
 - *discrete FTS, per-second gains*: the paper's law (`core.laws.DiscreteFTSLaw`, P = 4,
   p = 1.2) with β = beta_rate·Δt, κ = kappa_rate·Δt^(3−2/p), beta_rate = 1.0 /s,
   kappa_rate = {kappa_rate:.2f} (`quadrotor.PerSecondGains`): at Δt = 0.01 s these are the
-  paper's β = 0.01, κ = 0.009. Thrust limited to the vehicle's 50.1 N.
+  paper's β = 0.01, κ = 0.009. The package's default limits: ‖F‖ ≤ 2 × the weight
+  (9.81 N), 45° of tilt, at least 0.1 × the weight against gravity, the vertical first
+  (docs/model.md, "Output limits"); every FTS row flies them but the next.
+- *discrete FTS, the cascade's limits*: the same law held as the cascade is: 45° of tilt and
+  no thrust limit but the rotors' 50.1 N.
 - *discrete FTS, kappa_rate 0.9 / 0.45*: β and κ both ∝ Δt (the rule first tried, rejected by
   this study: `PerSecondGains(..., linear_kappa=True)`) at 1.0/0.9 (the paper's gains at
   0.01 s) and 0.5/0.45.
@@ -337,6 +343,18 @@ Wind: rotorpy's `ConstantWind` (2, 0, 0) m/s, and its `DrydenWind` {dryden}.
   P (0.95, 0.95, 1.0) /s, velocity P (1.8, 1.8, 4.0) /s, I (0.4, 0.4, 2.0) /s², D (0.2,
   0.2, 0) on the measured acceleration, integral clamped at 3 m/s², feed-forward of v_d and
   a_d, tilt ≤ 45°.
+- *SE3Control, reference Δt ahead* and *PX4-style cascade, reference Δt ahead*: the same two
+  given the reference one tick ahead (at t_k + Δt, where the discrete law aims b_{{k+1}}; it
+  reads b^d_{{k+1}} and b^d_{{k+2}}, eq. 4), so that none of them meets a jump of the
+  reference later than the law does.
+
+**What favours the discrete law here.** It reads the reference two ticks ahead (b^d_{{k+1}},
+b^d_{{k+2}}): on the hover step it starts acting up to 2Δt before the jump (0.1 s at
+Δt = 0.05 s), where SE3Control and the cascade see the jump when it happens; the *reference
+Δt ahead* rows take most of that away. Its gains (β, κ, p) were chosen on this helix
+(docs/p_sweep.md, this page's gain study), while SE3Control and the cascade fly their
+defaults. Its thrust limit (2 × the weight) is tighter than the cascade's (the rotors'); the
+*cascade's limits* row flies it with the cascade's.
 
 Columns: RMS and max ‖b̃‖ over t ≥ 5 s; max thrust = the largest commanded m‖a − g‖;
 saturated = time during which rotorpy clipped a rotor-speed command to [0, 1500] rad/s;
