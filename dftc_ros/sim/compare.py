@@ -373,27 +373,38 @@ not the LGVI model the certificate is proved on, so it is not ~1e-26 here).
   σ = (l_kᵀl_k)^(1−1/p) ∝ Δt^(2−2/p); with κ = kappa_rate·Δt the l-loop's rate
   per second still grows as Δt^−(2−2/p) when Δt shrinks (×2.9 from 50 ms to 2 ms at
   p = 1.2). So no one pair (beta_rate, kappa_rate) of that rule meets the targets:
-  1.0/0.9 (the paper's gains at 0.01 s) oscillates at 1.3 m RMS at 2 ms and gives 30 mm at
-  50 ms; 0.5/0.45 is good at 2 ms (7.5 mm) and gives 72 mm at 50 ms. κ = kappa_rate·Δt^(3−2/p)
-  keeps the l-loop's rate too, and the paper's own gains at 0.01 s, carried so to every Δt,
-  meet every target without tuning. That is the rule of the controller's `beta_rate`,
-  `kappa_rate` (`core.laws.discrete_gains_of`: `-p beta_rate:=1.0 -p kappa_rate:=4.18`).
+  1.0/0.9 (the paper's gains at 0.01 s) gives 14.5 mm at 2 ms (its rotors clipped for 2.9 s
+  of the 10; under the rotors' 50.1 N alone, before the default limits, it oscillated at
+  1.3 m) and 30 mm at 50 ms; 0.5/0.45 is good at 2 ms (7.5 mm) and gives 72 mm at 50 ms.
+  κ = kappa_rate·Δt^(3−2/p) keeps the l-loop's rate too, and the paper's own gains at
+  0.01 s, carried so to every Δt, meet every target without tuning. That is the rule of the
+  controller's `beta_rate`, `kappa_rate` (`core.laws.discrete_gains_of`: `-p beta_rate:=1.0
+  -p kappa_rate:=4.18`).
 - **The paper's raw β, κ** are good only near the Δt they were chosen for (7.9 mm at 0.01 s):
-  at 2-5 ms the loop is too fast for the attitude loop (an oscillation of 0.7-0.8 m on the
-  50 N limit; the hover step diverges at 2 ms), at 50-100 ms too slow (0.7-1.7 m).
+  at 2-5 ms the loop is too fast for the attitude loop (an oscillation of 0.24-1.26 m on the
+  thrust limit; 0.83 m on the hover step at 2 ms), at 50-100 ms too slow (0.7-1.7 m).
 - **Wind.** The FTS law has no integral action, but its gain grows as the error shrinks
   (β/s_k with s_k = (b̃ᵀPb̃)^(1−1/p)), so a steady 2 m/s wind costs it 1-3 mm at Δt ≤ 0.01 s
   and 10 mm at 0.05 s, where SE3Control (a PD law) loses 0.11 m, the cascade (whose
   integrator is slow at PX4's gains) 0.11 m, the sampled continuous law 0.30 m.
-- **Hover step.** Every FTS run saturates the thrust for a step or two at the jump (the
-  discrete law's feed-forward sees a 1.1 m jump within one Δt), then settles; on the
-  setpoint it keeps 5-8 mm RMS at Δt ≤ 0.05 s against the attitude lag (its gain is
-  unbounded at b̃ = 0), where SE3Control holds 0.1 mm. The FTS law beats SE3Control on
-  the helix, not on a setpoint.
+- **Hover step.** The discrete law's feed-forward sees the 1.1 m jump within one Δt and asks
+  for its limit, 2 × the weight (9.8 N) within 45°, for a step or two (50.1 N with the
+  cascade's limits), then settles; on the setpoint it keeps a residual of 5-11 mm RMS at
+  Δt ≤ 0.1 s, where SE3Control holds 0.1 mm and the cascade 25 mm. The residual is a limit
+  cycle of the law with rotorpy's attitude loop (docs/model.md, "The residual at hover"); the
+  FTS law beats SE3Control on the helix, not on a setpoint. A setpoint moved while flying is
+  blended by `trajectory_publisher` (`core.trajectory.Blend`), not stepped.
+- **The fair rows.** Under the cascade's limits the law flies the helix exactly as under its
+  own (it needs 6.9 N and less than 45° there): on the helix its limits do not favour it. Given
+  the reference one Δt ahead, SE3Control gains 2-13 mm at Δt ≤ 0.02 s (56.8 mm at 0.01 s
+  against the law's 7.9 mm) and the cascade 2-103 mm, the more the longer Δt (124 mm at
+  0.01 s, 68.3 mm at 0.1 s): the law still beats both at every Δt ≤ 0.05 s, and at 0.1 s the
+  cascade with the preview (68.3 mm) beats it (72.0 mm). On the hover step the preview
+  changes nothing for either (0.1 mm, 22-25 mm).
 - **ΔV_max** is far above the ~1e-26 of the LGVI plant: the certificate is proved for the
   point mass of eq. (4), and this plant has an attitude loop, motors and drag. It still
   grows with Δt, about as Δt³ for the discrete law (2e-9 m² at 2 ms, 6e-5 m² at 50 ms); the
-  sampled continuous law's, in its own units (m²/s²), from 4e-4 to 0.26.
+  sampled continuous law's, in its own units (m²/s²), from 4e-4 to 0.24.
 
 <!-- ros-case:begin -->
 {ros_case}
