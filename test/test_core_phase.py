@@ -21,7 +21,7 @@ command and its catch-up off the grid.
 """
 
 from dftc_ros.core.errors import PreviewError
-from dftc_ros.core.monitor import OK, WARN
+from dftc_ros.core.monitor import ERROR, OK, WARN
 from dftc_ros.core.params import PLANT, ROTORPY_PLANT
 from dftc_ros.core.phase import (
     CLOCK,
@@ -239,8 +239,10 @@ def test_lgvi_realtime_waits_for_the_answer_to_t0_rotorpy_for_any_command():
 def test_realtime_applies_the_stale_policy_after_force_timeout_and_warns(plant_of, policy,
                                                                          held):
     plant = Plant(plant_of(mode='realtime', force_timeout=0.3, wait_for_controller=False))
-    plant.at(0.1).command(0)
-    plant.at(0.39).tick()
+    for i in range(1, 40):                   # the node's step timer (a gap is a stall)
+        plant.at(i * 0.01).tick()
+        if i == 10:
+            plant.command(0)
     assert plant.steps[-1][2] == tuple(FORCE) and plant.run.status == (OK, RUNNING)
     plant.at(0.41).tick()
     assert plant.steps[-1][2] == (tuple(FORCE) if held else (0.0, 0.0, 0.0))
@@ -267,13 +269,35 @@ def test_rotorpy_realtime_integrates_whole_steps_to_the_clock_and_skips_a_stall(
     plant.at(10.0071).tick()
     assert plant.steps[-1][:2] == (0, 6_000_000)           # three whole steps of 2 ms
     assert plant.run.stamp(plant.run.t_ns, 0) == 10 * S + 6_000_000
+    assert plant.run.status == (OK, RUNNING) and plant.run.real_time_factor == 1.0
     assert plant.at(12.0).tick() == STEP | LATE            # a stall of 2 s: one step, ahead
     assert plant.steps[-1][:2] == (6_000_000, 8_000_000)
     assert plant.run.stamp(plant.run.t_ns, 0) == 12 * S    # stamps follow the skip
+    # issue 19: it says so, ERROR with its real-time factor, until it keeps up for 1 s
+    level, message = plant.run.status
+    assert level == ERROR and message.startswith('running behind real time')
+    assert plant.run.real_time_factor == pytest.approx(0.008 / 2.0)
     plant.at(12.08).tick()
     assert plant.run.t_ns == 88_000_000 and plant.run.phase == RUNNING
     plant.at(12.1).tick()
     assert plant.run.phase == FINISHED and plant.run.t_ns == 108_000_000
+
+
+def test_a_realtime_plant_behind_real_time_is_an_error_until_it_keeps_up_for_a_second():
+    plant = Plant(rotorpy(mode='realtime', wait_for_controller=False, step=0.002), at=10.0)
+    for i in range(1, 51):                                 # 0.5 s in real time
+        plant.at(10.0 + i * 0.01).tick()
+    assert plant.run.status == (OK, RUNNING)
+    plant.at(10.8).tick()                                  # a 0.3 s stall: skipped ahead
+    assert plant.run.status[0] == ERROR
+    for i in range(1, 100):                                # 0.99 s of keeping up: still ERROR
+        plant.at(10.8 + i * 0.01).tick()
+    assert plant.run.status[0] == ERROR
+    for i in range(100, 111):
+        plant.at(10.8 + i * 0.01).tick()
+    assert plant.run.status == (OK, RUNNING)
+    skipped = 0.3 - 0.002
+    assert plant.run.real_time_factor == pytest.approx(plant.run.t / (plant.run.t + skipped))
 
 
 # -- the end of a run, and again ------------------------------------------------------------
@@ -323,8 +347,8 @@ def test_reset_long_after_the_end_flies_the_run_again(plant_of, autostart):
         plant.command(plant.run.t_ns)
         plant.command(plant.run.t_ns)
     else:
-        plant.at(1000.61).tick()
-        assert plant.run.status == (OK, RUNNING)           # not stale: counted from the reset
+        plant.at(1000.61).tick()                           # (a 0.61 s stall: skips ahead)
+        assert plant.run.phase == RUNNING and not plant.run.stale   # counted from the reset
         plant.at(1000.62).tick()
         plant.at(1000.64).tick()
     assert plant.run.phase == FINISHED and not plant.failures

@@ -15,6 +15,7 @@
 """rotorpy's quadrotor through ROS: rotorpy_plant + fts_controller on its timer = offline."""
 
 import os
+import signal
 import time
 
 from conftest import CONFIG, wait_until
@@ -182,9 +183,37 @@ def test_rotorpy_in_realtime_next_to_a_controller_on_the_wall_clock(probe, launc
     values = np.array([(a.vector.x, a.vector.y, a.vector.z) for a in answers])
     assert np.isfinite(values).all()
     plant = [s for d in diagnostics for s in d.status if 'rotorpy' in s.name]
-    assert plant and plant[-1].message == 'running'
+    # running; or, on a machine too busy for real time, saying so (its ERROR, issue 19)
+    assert plant and (plant[-1].message == 'running'
+                      or plant[-1].message.startswith('running behind real time'))
     controller = [s for d in diagnostics for s in d.status if 'FTS law' in s.name]
     assert controller and controller[-1].level != DiagnosticStatus.ERROR, controller[-1].message
+
+
+@pytest.mark.ros
+def test_a_realtime_plant_frozen_for_a_while_says_it_fell_behind_real_time(probe, launch):
+    # issue 19: a realtime plant that cannot keep real time (here: stopped by SIGSTOP for
+    # 0.6 s, as a starved process is) skips ahead rather than integrate one long step, and
+    # says so: ERROR with its real-time factor, OK again once it has kept up for 1 s
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    plant = launch('rotorpy_plant', '-p', 'wait_for_controller:=false', '-p', 'step:=0.005',
+                   '-p', 'initial_position:=[0.0,0.0,1.0]')
+    _, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+
+    def statuses():
+        return [s for d in list(diagnostics) for s in d.status if 'rotorpy' in s.name]
+    wait_until(lambda: [s for s in statuses() if s.message == 'running'], 30, 'running')
+    os.kill(plant.proc.pid, signal.SIGSTOP)
+    time.sleep(0.6)                                   # the stall itself is the subject here
+    os.kill(plant.proc.pid, signal.SIGCONT)
+    behind = wait_until(lambda: [s for s in statuses()
+                                 if s.level == DiagnosticStatus.ERROR], 10, 'the ERROR')[0]
+    assert behind.message.startswith('running behind real time: the machine cannot integrate')
+    factor = float({v.key: v.value for v in behind.values}['real_time_factor'])
+    assert 0.0 < factor < 1.0
+    count = len(statuses())
+    wait_until(lambda: [s for s in statuses()[count:] if s.message == 'running'], 10,
+               'running in real time again')
 
 
 @pytest.mark.ros

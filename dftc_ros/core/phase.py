@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
-from dftc_ros.core.monitor import OK, WARN
+from dftc_ros.core.monitor import ERROR, OK, WARN
 from dftc_ros.core.settings import RotorpyPlantSettings, steps_for
 from dftc_ros.core.timing import dt_nanoseconds, NANOSECONDS, sample_index, sample_stamp
 import numpy as np
@@ -41,6 +41,7 @@ FINISHED = 'finished'
 HEARTBEAT_PERIOD = 0.05  # s, steady clock: the node's timer; the initial state while waiting
 RESEND_PERIOD = 0.25     # s, steady clock: lockstep re-sends the sample it waits at
 MAX_CATCH_UP = 0.1       # s: off the grid, realtime integrates at most this much per tick
+BEHIND_HOLD = 1.0        # s, steady: the ERROR of a skip holds this long after the last one
 
 #: What a call asks the node to do, combined with ``|``.
 PUBLISH = 1   # publish the current sample: odometry at ``t_ns``
@@ -135,6 +136,8 @@ class PlantRun:
     def begin(self, now_ns: int) -> int:
         """Start a run at t = 0 (at start-up and by ``reset``); return what to do."""
         self.k, self.t_ns, self.target_ns, self.skipped_ns = 0, 0, 0, 0
+        self.behind_ns = None      # steady ns of the last skip ahead (realtime off the grid)
+        self.skipped_total_ns = 0
         self.command, self.stale, self.origin_ns = _ZERO, False, None
         self.waiting_ns = self.sent_ns = self.command_ns = now_ns
         self.publishers = 0
@@ -258,7 +261,10 @@ class PlantRun:
         if behind > MAX_CATCH_UP * NANOSECONDS:
             self.skipped_ns = behind - s.step_ns
             self.origin_ns += self.skipped_ns
+            self.behind_ns, self.skipped_total_ns = now_ns, self.skipped_total_ns + self.skipped_ns
             behind, action = s.step_ns, STEP | LATE
+        elif self.behind_ns is not None and now_ns - self.behind_ns > BEHIND_HOLD * NANOSECONDS:
+            self.behind_ns = None  # kept up for BEHIND_HOLD: real time again
         steps = behind // s.step_ns
         if steps < 1:
             return 0
@@ -266,6 +272,13 @@ class PlantRun:
         return action
 
     # -- outputs ----------------------------------------------------------------------------
+    @property
+    def real_time_factor(self) -> float:
+        """Return the simulated time over the wall time since running (1: real time), or 1."""
+        if self.settings.on_grid or self.origin_ns is None or self.t_ns == 0:
+            return 1.0
+        return self.t_ns / (self.t_ns + self.skipped_total_ns)
+
     @property
     def t(self) -> float:
         """Return the current sample's time, s."""
@@ -282,8 +295,16 @@ class PlantRun:
         """
         Return what /diagnostics says: (level, message), the message as stable as the state.
 
-        The phase, OK; WARN while a stale command is applied.
+        The phase, OK; WARN while a stale command is applied; ERROR while a realtime run
+        cannot keep real time: it skips ahead rather than integrate a step longer than
+        ``step`` (the vehicle stands still in the time skipped), so its flight is not the
+        physics it shows; ``real_time_factor`` says by how much.
         """
+        if self.phase == RUNNING and self.behind_ns is not None:
+            return ERROR, ('running behind real time: the machine cannot integrate the vehicle '
+                           'as fast as the wall clock, so the plant skips ahead (the vehicle '
+                           'stands still in the time skipped); use mode lockstep, a longer '
+                           'step, or a less loaded machine')
         if self.phase == RUNNING and self.stale:
             return WARN, (f'running; no {self.settings.command} for more than force_timeout: '
                           f'applying {self.settings.stale}')

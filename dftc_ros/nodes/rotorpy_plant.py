@@ -175,7 +175,8 @@ class RotorpyPlantNode(SelfEnding, Node):
             message, self.get_namespace(),
             {'t': self.run.t, 'phase': self.run.phase, 'mode': self.settings.mode,
              'tilt_deg': math.degrees(self.vehicle.quad.state.tilt),
-             'time_saturated': self.vehicle.saturated}))
+             'time_saturated': self.vehicle.saturated,
+             'real_time_factor': self.run.real_time_factor}))
 
 
 def main(args=None):

@@ -71,7 +71,9 @@ class SelfEnding:
         """Log and report ``status`` (level, message) if it is new; never after a failure."""
         if tuple(status) != self.status and not self.finished.done():
             level, message = status
-            if level == WARN:  # rclpy: one severity per call site
+            if level == ERROR:  # rclpy: one severity per call site
+                self.get_logger().error(message)
+            elif level == WARN:
                 self.get_logger().warn(message)
             else:
                 self.get_logger().info(message)
