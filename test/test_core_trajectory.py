@@ -31,6 +31,7 @@ def test_a_blend_is_smooth_with_exact_derivatives_within_its_limits(blend):
                                    point.velocity, atol=1e-7)
         np.testing.assert_allclose((after.velocity - before.velocity) / (2 * h),
                                    point.acceleration, atol=1e-6)
+
     def extra(t):          # what the blend adds to the mix of the two accelerations
         tau = (t - blend.at) / T
         s = tau ** 3 * (10 - 15 * tau + 6 * tau * tau)

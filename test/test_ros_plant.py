@@ -230,8 +230,8 @@ def test_trajectory_publisher_republishes_when_the_clock_goes_back(launch, probe
 
 
 @pytest.mark.parametrize('max_acceleration', [3.0, 0.0])
-def test_a_setpoint_moved_while_running_is_blended_in_not_jumped_to(launch, probe,
-                                                                     max_acceleration):
+def test_a_setpoint_moved_while_running_is_blended_in_not_jumped_to(
+        launch, probe, max_acceleration):
     # issue 18, part 3: `ros2 param set /trajectory_publisher centre "[1.0, 0.0, 0.5]"` on a
     # hover; the reference moves along the minimum-jerk blend (max_acceleration 0: a jump)
     from rclpy.parameter import Parameter
