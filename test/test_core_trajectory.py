@@ -14,7 +14,7 @@
 
 """Blend: a trajectory changed while running is blended in, never a jump (issue 18, part 3)."""
 
-from dftc_ros.core.trajectory import Blend, Helix, Hover
+from dftc_ros.core.trajectory import Blend, Helix, Hover, Waypoints
 import numpy as np
 import pytest
 
@@ -53,3 +53,22 @@ def test_a_1_m_setpoint_step_is_spread_over_the_time_its_limits_need():
                for t in np.linspace(1.0, 1.0 + STEP.duration, 2001))
     assert 1.7 < peak <= 3.0
     assert Blend(Hover(), Hover(), 1.0).duration == 0.0      # nothing moved: no blend
+
+
+def test_waypoints_fly_straight_lines_at_speed_and_round_the_corners_within_the_limit():
+    # issue 18: a reference with corners, shaped as a setpoint moved is (max_acceleration 0:
+    # sharp corners, the velocity jumping at each)
+    square = [0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0.5]
+    rounded, sharp = Waypoints(square, 0.5), Waypoints(square, 0.5, max_acceleration=0.0)
+    times = np.arange(0.0, 9.0, 0.001)
+    assert max(float(np.linalg.norm(rounded.sample(t).acceleration)) for t in times) <= 3.01
+    for t, point in ((0.0, [0, 0, 0]), (1.0, [0.5, 0, 0]), (2.0, [1, 0, 0]), (4.0, [1, 1, 0]),
+                     (4.0 + np.hypot(1.0, 0.5) / 0.5, [0, 1, 0.5])):   # 0.5 m/s on each line
+        assert sharp.sample(t).position.tolist() == pytest.approx(point)
+    assert sharp.sample(1.999).velocity.tolist() == [0.5, 0.0, 0.0]
+    assert sharp.sample(2.0).velocity.tolist() == [0.0, 0.5, 0.0]   # the corner: a jump
+    for trajectory in (rounded, sharp):                # then it holds the last point
+        assert trajectory.sample(20.0).position.tolist() == [0.0, 1.0, 0.5]
+    gap = max(float(np.linalg.norm(rounded.sample(t).position - sharp.sample(t).position))
+              for t in times)
+    assert 0.0 < gap < 0.3                   # a rounded corner (0.21 m), not another path

@@ -352,8 +352,8 @@ CONTROLLER = _table(
 )
 
 TRAJECTORY = _table(
-    ParamSpec('type', STRING, 'helix', '', 'helix, circle or hover',
-              choices=('helix', 'circle', 'hover')),
+    ParamSpec('type', STRING, 'helix', '', 'helix, circle, hover or waypoints',
+              choices=('helix', 'circle', 'hover', 'waypoints')),
     DT,
     ParamSpec('radius_x', DOUBLE, 0.4, 'm', 'helix: x = centre_x + radius_x·sin(omega·t)',
               -_BIG, _BIG),
@@ -367,6 +367,13 @@ TRAJECTORY = _table(
     ParamSpec('centre', DOUBLE_ARRAY, (0.0, 0.0, 0.0), 'm',
               'offset of helix and circle; the hover setpoint', lengths=(3,),
               element_min=-_BIG, element_max=_BIG),
+    ParamSpec('waypoints', DOUBLE_ARRAY, (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0), 'm',
+              'waypoints: x, y, z of 2 to 20 points, flown in straight lines at speed from the '
+              'first, then held at the last; the corners blended as a setpoint moved is '
+              '(max_acceleration, max_jerk; 0: sharp corners)',
+              lengths=tuple(range(6, 61, 3)), element_min=-_BIG, element_max=_BIG),
+    ParamSpec('speed', DOUBLE, 0.5, 'm/s', 'waypoints: the speed along each straight line',
+              0.0, 1e3, open_min=True),
     ParamSpec('preview_points', INTEGER, 50, '1',
               'points per reference message (t_k ... t_{k+n-1}); a new one goes out when half '
               'is used; the discrete law needs 3 ahead', 6, 1000),

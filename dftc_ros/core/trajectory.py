@@ -117,8 +117,9 @@ class Blend(Trajectory):
     trajectory) is never a jump of the reference (issue 18, part 3). T is the shortest that
     keeps the blend's extra acceleration below ``max_acceleration`` (m/s²) and its jerk below
     ``max_jerk`` (m/s³) for the gap D = ‖b_new − b_old‖ and its rate ΔV at ``at``:
-    5.77·D/T² + 3.75·ΔV/T ≤ a_max and 60·D/T³ ≤ j_max (the peaks of s'' D, 2 s' ΔV and
-    s''' D). For two setpoints it is an autopilot's smoothed step, rest to rest.
+    5.77·D/T² + 4.62·ΔV/T ≤ a_max and 60·D/T³ ≤ j_max (the peaks of s'' D, of
+    2 s' ΔV + s'' ΔV (t − at) for a gap that grows at ΔV, and of s''' D). For two setpoints it
+    is an autopilot's smoothed step, rest to rest; for two lines, a rounded corner.
     """
 
     old: Trajectory
@@ -132,8 +133,8 @@ class Blend(Trajectory):
         """T, s: the shortest blend within both limits."""
         a, b = self.old.sample(self.at), self.new.sample(self.at)
         gap = float(np.linalg.norm(b.position - a.position))
-        rate = 3.75 * float(np.linalg.norm(b.velocity - a.velocity))
-        # the smallest T with 5.77 D/T² + 3.75 ΔV/T ≤ a_max: a quadratic in T
+        rate = 4.62 * float(np.linalg.norm(b.velocity - a.velocity))
+        # the smallest T with 5.77 D/T² + 4.62 ΔV/T ≤ a_max: a quadratic in T
         accel = (rate + math.sqrt(rate * rate + 4.0 * self.max_acceleration * 5.7735 * gap)
                  ) / (2.0 * self.max_acceleration)
         return max(accel, (60.0 * gap / self.max_jerk) ** (1.0 / 3.0))
@@ -153,10 +154,62 @@ class Blend(Trajectory):
                               + 2.0 * ds * dv + dds * dp)
 
 
+@dataclass(frozen=True)
+class Line(Trajectory):
+    """``start`` (m) at ``at`` (s), moving at the constant ``velocity`` (m/s), at any t."""
+
+    start: np.ndarray
+    velocity: np.ndarray
+    at: float = 0.0
+
+    def sample(self, t: float) -> ReferencePoint:
+        return ReferencePoint(self.start + (t - self.at) * self.velocity, self.velocity)
+
+
+def Waypoints(points, speed: float = 0.5, max_acceleration: float = 3.0,  # noqa: N802
+              max_jerk: float = 10.0) -> Trajectory:
+    """
+    Straight lines through ``points`` ((n, 3), m) at ``speed`` (m/s), then a hover at the last.
+
+    A reference with corners: each corner is a :class:`Blend` of the line before into the one
+    after from the time the corner is reached (it rounds the corner, within the limits as long
+    as each line lasts at least its corner's blend; blends that overlap add up); with
+    ``max_acceleration`` 0 the corners are sharp, the velocity jumps there.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    trajectory, t = Hover(tuple(points[0])), 0.0
+    for a, b in zip(points, points[1:]):
+        length = float(np.linalg.norm(b - a))
+        if length == 0.0:
+            continue
+        line = Line(a, (b - a) * (speed / length), t)
+        trajectory = (Blend(trajectory, line, t, max_acceleration, max_jerk)
+                      if max_acceleration > 0.0 else Switch(trajectory, line, t))
+        t += length / speed
+    end = Hover(tuple(points[-1]))
+    return (Blend(trajectory, end, t, max_acceleration, max_jerk) if max_acceleration > 0.0
+            else Switch(trajectory, end, t))
+
+
+@dataclass(frozen=True)
+class Switch(Trajectory):
+    """``old`` before ``at`` (s), ``new`` from it: a sharp change."""
+
+    old: Trajectory
+    new: Trajectory
+    at: float
+
+    def sample(self, t: float) -> ReferencePoint:
+        return (self.old if t < self.at else self.new).sample(t)
+
+
 def trajectory_from(settings) -> Trajectory:
     """Return the trajectory that a ``TrajectorySettings`` describes (``type`` picks it)."""
     if settings.type == 'hover':
         return Hover(settings.centre)
+    if settings.type == 'waypoints':
+        return Waypoints(settings.waypoints, settings.speed, settings.max_acceleration,
+                         settings.max_jerk)
     if settings.type == 'circle':
         return Circle(settings.radius, settings.omega, settings.centre)
     return Helix(settings.radius_x, settings.radius_y, settings.omega, settings.climb_rate,
