@@ -26,9 +26,12 @@ started as a user would: ``fts_controller --ros-args -p sampling:=timer`` and no
 ``--offset`` m away from the start, published by this script with wall-clock stamps.
 
 Measured: the share of the controller's ticks that produced a force, whether all were finite,
-and the hover error after ``--seconds``.
+the hover error after ``--seconds`` and its largest value after the first 5 s, and the
+controller's ERROR statuses on /diagnostics. ``--busy N`` runs N busy processes beside it at
+the same priority (the load test of issue 19: one a core).
 
     python bench/external_odometry.py --seconds 12            # prints the figures as JSON
+    python bench/external_odometry.py --seconds 60 --busy 2   # the load test
 """
 
 from __future__ import annotations
@@ -73,16 +76,19 @@ class Vehicle:
 
 
 def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, offset: float,
-        domain: int) -> dict:
+        domain: int, busy: int = 0) -> dict:
     from dftc_ros.core.trajectory import Hover
     from dftc_ros.ros import conversions as cv
     from dftc_ros.ros import qos
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from nav_msgs.msg import Odometry
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+    # the load: busy processes at the controller's (default) priority, started first
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(busy)]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     exe = Path(sys.prefix) / 'lib' / 'dftc_ros' / 'fts_controller'
@@ -105,6 +111,10 @@ def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, off
         with vehicle.lock:
             vehicle.command = np.array([msg.vector.x, msg.vector.y, msg.vector.z])
     node.create_subscription(Vector3Stamped, 'accel_setpoint', on_accel, qos.CONTROL)
+    errors = []                       # the controller's ERROR statuses on /diagnostics
+    node.create_subscription(DiagnosticArray, '/diagnostics', lambda msg: errors.extend(
+        s.message for s in msg.status if s.name.endswith('FTS law') and s.level == b'\x02'),
+        qos.DIAGNOSTICS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     done = threading.Event()
@@ -142,10 +152,13 @@ def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, off
         started = time.monotonic()
         first_force = len(forces)
         next_sample = started
+        worst = 0.0                   # the largest hover error after the first 5 s
         while time.monotonic() - started < seconds:
             next_sample += 1.0 / rate
             time.sleep(max(0.0, next_sample - time.monotonic()))
             position, velocity = vehicle.sample()
+            if time.monotonic() - started >= 5.0:
+                worst = max(worst, float(np.linalg.norm(position - setpoint)))
             stamp = time.time_ns()
             time.sleep(rng.uniform(0.0, jitter))          # the bridge's own delay
             state = type('S', (), {'position': position, 'velocity': velocity})
@@ -159,8 +172,12 @@ def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, off
                 'force_share': len(got) / max(1, int(elapsed / 0.01)),
                 'hover_error_m': error, 'odometry_rate_hz': rate, 'jitter_s': jitter,
                 'lag_s': lag, 'drag_per_s': drag, 'start_offset_m': offset,
-                'accel_setpoints': len(accels)}
+                'accel_setpoints': len(accels), 'busy_processes': busy,
+                'max_error_after_5s_m': worst, 'controller_errors': len(errors),
+                'first_error': errors[0] if errors else ''}
     finally:
+        for hog in hogs:
+            hog.kill()
         done.set()
         spinner.join(5.0)
         controller.terminate()
@@ -195,6 +212,8 @@ def main(argv=None) -> int:
     parser.add_argument('--lag', type=float, default=0.05, help='force lag, s')
     parser.add_argument('--drag', type=float, default=0.1, help='linear drag, 1/s')
     parser.add_argument('--offset', type=float, default=0.5, help='start off the setpoint, m')
+    parser.add_argument('--busy', type=int, default=0,
+                        help='busy processes beside the controller (the load test: one a core)')
     parser.add_argument('--domain', type=int, default=None)
     args = parser.parse_args(argv)
     if args.domain is None:
@@ -202,7 +221,7 @@ def main(argv=None) -> int:
         from dftc_ros.sim.domain import free_domain_id
         args.domain = free_domain_id()
     print(json.dumps(fly(args.seconds, args.rate, args.jitter, args.lag, args.drag,
-                         args.offset, args.domain), indent=2))
+                         args.offset, args.domain, args.busy), indent=2))
     return 0
 
 
