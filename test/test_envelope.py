@@ -45,6 +45,12 @@ def test_the_shipped_envelope_is_the_campaign_in_the_docs():
     assert (gains['beta_rate'], gains['kappa_rate']) == envelope.RATES   # the gains it flew
     doc = (DOCS / 'envelope.md').read_text()
     assert study.table(envelope.FLOWN) in doc
+    # the corners and gusts of the smaller campaign: every flight there, its tables in the doc
+    more = yaml.safe_load((DOCS / 'envelope_corners_gusts.yaml').read_text())
+    rows = study.read(DOCS / 'envelope' / 'corners_gusts.csv')
+    assert len([r for r in rows if r['failed'] == 'False']) == len(more['cases']) * len(
+        list(itertools.product(*more['grid'].values())))
+    assert study.case_tables(rows) in doc
 
 
 def test_the_defaults_lie_inside_and_a_steep_p_outside_with_the_flight_named():

@@ -16,10 +16,12 @@
 The envelope study's files from its campaign (docs/envelope.md), in a source checkout.
 
     dftc_campaign docs/envelope.yaml --out results/envelope
-    python -m dftc_ros.sim.envelope results/envelope
+    dftc_campaign docs/envelope_corners_gusts.yaml --out results/envelope_corners_gusts
+    python -m dftc_ros.sim.envelope results/envelope results/envelope_corners_gusts
 
-copies the campaign's ``results.csv`` and heat map to ``docs/envelope/``, writes the table of
-docs/envelope.md and the ``FLOWN`` block of ``dftc_ros/core/envelope.py`` from it.
+copies the campaigns' ``results.csv`` (and the first's heat map) to ``docs/envelope/``, writes
+the tables of docs/envelope.md and the ``FLOWN`` block of ``dftc_ros/core/envelope.py`` from
+the first; the second's tables go to docs/envelope.md only.
 """
 
 from __future__ import annotations
@@ -70,6 +72,18 @@ def table(flown: dict) -> str:
     return '\n'.join(lines)
 
 
+def case_tables(rows) -> str:
+    """Markdown: for each case, the worst of both vehicles and each vehicle's, as table()."""
+    parts = []
+    for case in dict.fromkeys(r['case'] for r in rows):
+        of_case = [r for r in rows if r['case'] == case]
+        parts.append(f'`{case}`, worst of both vehicles:\n\n{table(worst(of_case))}')
+        for vehicle in sorted({r['rotorpy_plant.vehicle'] for r in of_case}, reverse=True):
+            parts.append(f'`{case}`, {vehicle}:\n\n' + table(worst(
+                [r for r in of_case if r['rotorpy_plant.vehicle'] == vehicle])))
+    return '\n\n'.join(parts)
+
+
 def replace_block(text: str, begin: str, end: str, body: str) -> str:
     pattern = re.compile(re.escape(begin) + '.*?' + re.escape(end), re.S)
     if not pattern.search(text):
@@ -80,8 +94,9 @@ def replace_block(text: str, begin: str, end: str, body: str) -> str:
 def main(argv=None) -> int:
     """Write docs/envelope/ and core/envelope.py's FLOWN from a campaign's folder."""
     argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print('usage: python -m dftc_ros.sim.envelope CAMPAIGN_OUT', file=sys.stderr)
+    if len(argv) not in (1, 2):
+        print('usage: python -m dftc_ros.sim.envelope CAMPAIGN_OUT [CORNERS_GUSTS_OUT]',
+              file=sys.stderr)
         return 2
     out = Path(argv[0])
     DOCS.mkdir(parents=True, exist_ok=True)
@@ -101,8 +116,13 @@ def main(argv=None) -> int:
         + table(worst([r for r in rows if r['rotorpy_plant.vehicle'] == vehicle]))
         for vehicle in sorted({r['rotorpy_plant.vehicle'] for r in rows}, reverse=True)]
     doc = ROOT / 'docs' / 'envelope.md'
-    doc.write_text(replace_block(doc.read_text(), '<!-- table:begin -->', '<!-- table:end -->',
-                                 '\n\n'.join(tables)))
+    text = replace_block(doc.read_text(), '<!-- table:begin -->', '<!-- table:end -->',
+                         '\n\n'.join(tables))
+    if len(argv) == 2:
+        shutil.copyfile(Path(argv[1]) / 'results.csv', DOCS / 'corners_gusts.csv')
+        text = replace_block(text, '<!-- more:begin -->', '<!-- more:end -->',
+                             case_tables(read(DOCS / 'corners_gusts.csv')))
+    doc.write_text(text)
     print(f'wrote {DOCS}, {module} and {doc}')
     return 0
 
