@@ -194,14 +194,31 @@ def run(quick: bool):
     """Figures for bench/run_all.py."""
     from common import Figure
     from dftc_ros.sim.domain import free_domain_id
-    result = fly(6.0 if quick else 12.0, 100.0, 0.002, 0.05, 0.1, 0.5, free_domain_id())
+    seconds = 6.0 if quick else 12.0
+    result = fly(seconds, 100.0, 0.002, 0.05, 0.1, 0.5, free_domain_id())
+    # the load test (issue 19): as many busy processes as cores, at the controller's priority,
+    # for 60 s; against the same vehicle without the load, in this run
+    cores = os.cpu_count() or 1
+    plain = fly(20.0 if quick else 60.0, 100.0, 0.002, 0.05, 0.1, 0.5, free_domain_id())
+    loaded = fly(20.0 if quick else 60.0, 100.0, 0.002, 0.05, 0.1, 0.5, free_domain_id(),
+                 busy=cores)
     return [Figure('external_odometry_hover_error', result['hover_error_m'] * 100,
                    result['start_offset_m'] * 100, 'cm', 'lower',
                    f'timer sampling: hover error after {result["seconds"]:.0f} s on a lagged, '
                    'draggy vehicle with 100 Hz wall-clock odometry',
                    'the error at the start (the same run)',
                    '≤ 2 cm after 10 s, forces for ≥ 95 % of ticks, all finite',
-                   'bash .ci/dev bench --only external_odometry', result)]
+                   'bash .ci/dev bench --only external_odometry', result),
+            Figure('external_odometry_loaded_max_error', loaded['max_error_after_5s_m'] * 100,
+                   plain['max_error_after_5s_m'] * 100, 'cm', 'lower',
+                   f'the same vehicle beside {cores} busy processes (one a core, the '
+                   f'controller\'s priority) for {loaded["seconds"]:.0f} s: the largest hover '
+                   f'error after 5 s; {loaded["controller_errors"]} ERROR statuses of the '
+                   'controller', 'the same run without the load',
+                   'hover within 5 cm for 60 s, no ERROR loop',
+                   'bash .ci/dev bench --only external_odometry',
+                   loaded | {f'unloaded_{k}': plain[k] for k in (
+                       'max_error_after_5s_m', 'controller_errors', 'force_share')})]
 
 
 def main(argv=None) -> int:
