@@ -345,12 +345,16 @@ def read_samples(path, namespace: str, dt: float, off_grid_odometry: bool = Fals
     {topic: {k: sample}} of the :data:`LOOP_SAMPLES` topics in a bag, first sample per k.
 
     Odometry is (position, world-frame velocity). With ``off_grid_odometry`` an odometry
-    stamped off the Δt grid is skipped (a plant publishing at its own rate), not refused.
+    stamped off the Δt grid is skipped (a plant publishing at its own rate), not refused. A
+    force stamped off the grid is skipped: the controller stamps a failsafe output there when
+    no sample waits for it (after the end of a run, or while the stream is lost), so that it
+    answers no sample.
 
     Raises
     ------
     RunFailedError
-        If a stamp is off the Δt grid or a certificate lacks one of its labels.
+        If a stamp of the reference, the certificate or (on the grid) the odometry is off the
+        Δt grid, or a certificate lacks one of its labels.
 
     """
     dt_ns = dt_nanoseconds(dt)
@@ -370,6 +374,8 @@ def read_samples(path, namespace: str, dt: float, off_grid_odometry: bool = Fals
                         continue
                     odom.setdefault(_index(msg.header.stamp, dt_ns), _odometry(msg))
                 elif name == 'force_setpoint':
+                    if _ns(msg.header.stamp) % dt_ns:
+                        continue  # a failsafe output between samples: it answers none
                     f = msg.wrench.force
                     force.setdefault(_index(msg.header.stamp, dt_ns), (f.x, f.y, f.z))
                 elif name == 'certificate':
