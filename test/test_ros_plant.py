@@ -140,7 +140,8 @@ def test_realtime_plant_holds_the_initial_state_until_a_controller_answers(launc
 
 
 # -- item 10: finished, then reset and flown again without restarting a process ---------------
-def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe):
+def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe,
+                                                                   fault_matrix):
     odom_sub, odoms = probe.collect(Odometry, 'odom')
     diag_sub, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
     # the plant first, heard before a controller can start the run (a loaded machine can
@@ -153,6 +154,7 @@ def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe
     wait_until(lambda: end in stamps(odoms), 60, 'the first run to reach t_final = 0.5 s')
     first = [m for m in list(odoms) if cv.from_time(m.header.stamp) == end][-1]
     wait_until(lambda: 0.5 in finished_at(diagnostics), 5, 'the plant to say finished')
+    ended = time.monotonic()
     # the end of the run is a state (issue 19): the plant leaves odom, the controller reads
     # WARN idle, not ERROR stale odometry once a second
     wait_until(lambda: probe.node.count_publishers('/odom') == 0, 5, 'the plant to leave odom')
@@ -160,6 +162,10 @@ def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe
                                if s.name.endswith('FTS law') and 'idle' in s.message], 10,
                       'the controller to say idle')[0]
     assert idle.level == DiagnosticStatus.WARN and 'the odometry source left' in idle.message
+    fault_matrix.add('stream', 'the end of a run: lgvi_plant reaches t_final (the controller '
+                     'left running)', time.monotonic() - ended, 'the plant leaves odom; the '
+                     'controller: WARN "idle since t = ... s: the odometry source left", '
+                     'logged once, never ERROR; ~/reset flies the same run again')
     assert not [s for a in list(diagnostics) for s in a.status
                 if s.name.endswith('FTS law') and s.level == DiagnosticStatus.ERROR]
     answer = trigger(probe, '/lgvi_plant/start')

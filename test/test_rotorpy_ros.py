@@ -191,7 +191,8 @@ def test_rotorpy_in_realtime_next_to_a_controller_on_the_wall_clock(probe, launc
 
 
 @pytest.mark.ros
-def test_a_realtime_plant_frozen_for_a_while_says_it_fell_behind_real_time(probe, launch):
+def test_a_realtime_plant_frozen_for_a_while_says_it_fell_behind_real_time(probe, launch,
+                                                                           fault_matrix):
     # issue 19: a realtime plant that cannot keep real time (here: stopped by SIGSTOP for
     # 0.6 s, as a starved process is) skips ahead rather than integrate one long step, and
     # says so: ERROR with its real-time factor, OK again once it has kept up for 1 s
@@ -206,14 +207,20 @@ def test_a_realtime_plant_frozen_for_a_while_says_it_fell_behind_real_time(probe
     os.kill(plant.proc.pid, signal.SIGSTOP)
     time.sleep(0.6)                                   # the stall itself is the subject here
     os.kill(plant.proc.pid, signal.SIGCONT)
+    resumed = time.monotonic()
     behind = wait_until(lambda: [s for s in statuses()
                                  if s.level == DiagnosticStatus.ERROR], 10, 'the ERROR')[0]
+    detected = time.monotonic() - resumed
     assert behind.message.startswith('running behind real time: the machine cannot integrate')
     factor = float({v.key: v.value for v in behind.values}['real_time_factor'])
     assert 0.0 < factor < 1.0
     count = len(statuses())
     wait_until(lambda: [s for s in statuses()[count:] if s.message == 'running'], 10,
                'running in real time again')
+    fault_matrix.add('timing', 'realtime rotorpy_plant frozen 0.6 s (SIGSTOP), as a starved '
+                     'process is', detected, 'it skips ahead, never one long step: ERROR '
+                     '"running behind real time ..." with real_time_factor '
+                     f'{factor:.2f}; OK again once it has kept up for 1 s')
 
 
 @pytest.mark.ros
