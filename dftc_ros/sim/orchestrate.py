@@ -480,13 +480,14 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         raise RunFailedError(_write_failure(recorder.error, bag_path, state['k'] * dt))
     if state['gap'] is not None:
         samples = read_samples(bag_path, ns, dt)
+        topic, first, last = state['gap']
         # up to the last step the loop's three per-step topics all reached (reference comes
-        # in windows that reach ahead)
-        upto = min(max(samples[name], default=-1)
-                   for name in ('odom', 'force_setpoint', 'certificate'))
+        # in windows that reach ahead), and at least to the gap's end: the loop ran on to it
+        # (a bag whose forces stop before the gap counted 0 lost: a CI run here)
+        upto = max(last, min(max(samples[name], default=-1)
+                             for name in ('odom', 'force_setpoint', 'certificate')))
         per_step = ('odom', 'force_setpoint', 'certificate')  # reference: windows, resent
         missing = missing_samples({name: samples[name] for name in per_step}, upto)
-        topic, first, last = state['gap']
         raise RunFailedError(
             f'the recorder lost samples while the loop ran on (first {topic} k = {first} ... '
             f'{last}; its queues hold {qos_profiles.RECORDER.depth}, was dftc_sim stopped or '
