@@ -128,8 +128,12 @@ class Blend(Trajectory):
     max_acceleration: float = 3.0
     max_jerk: float = 10.0
 
-    @property
-    def duration(self) -> float:
+    def __post_init__(self):
+        # T once: a sample must not sample the two trajectories at `at` again (Waypoints
+        # nests one Blend a corner, and desired_path samples 1000 points)
+        object.__setattr__(self, 'duration', self._shortest())
+
+    def _shortest(self) -> float:
         """T, s: the shortest blend within both limits."""
         a, b = self.old.sample(self.at), self.new.sample(self.at)
         gap = float(np.linalg.norm(b.position - a.position))
