@@ -187,12 +187,17 @@ def Waypoints(points, speed: float = 0.5, max_acceleration: float = 3.0,  # noqa
         if length == 0.0:
             continue
         line = Line(a, (b - a) * (speed / length), t)
-        trajectory = (Blend(trajectory, line, t, max_acceleration, max_jerk)
-                      if max_acceleration > 0.0 else Switch(trajectory, line, t))
+        trajectory = changed(trajectory, line, t, max_acceleration, max_jerk)
         t += length / speed
-    end = Hover(tuple(points[-1]))
-    return (Blend(trajectory, end, t, max_acceleration, max_jerk) if max_acceleration > 0.0
-            else Switch(trajectory, end, t))
+    return changed(trajectory, Hover(tuple(points[-1])), t, max_acceleration, max_jerk)
+
+
+def changed(old: Trajectory, new: Trajectory, at: float, max_acceleration: float,
+            max_jerk: float) -> Trajectory:
+    """``old`` until ``at`` (s), then ``new``: blended within the limits, or at once with 0."""
+    if max_acceleration > 0.0:
+        return Blend(old, new, at, max_acceleration, max_jerk)
+    return Switch(old, new, at)
 
 
 @dataclass(frozen=True)

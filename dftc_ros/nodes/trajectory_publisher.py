@@ -53,7 +53,7 @@ import sys
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.settings import TrajectorySettings
 from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
-from dftc_ros.core.trajectory import Blend, trajectory_from
+from dftc_ros.core.trajectory import Blend, changed, trajectory_from
 from dftc_ros.ros import conversions, qos, wire
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, declare_settings
 from dftc_ros.ros.runner import run_node
@@ -220,17 +220,15 @@ class TrajectoryPublisherNode(Node):
         if self.change is None:
             return
         (self.settings, new), self.change = self.change, None
-        blend = None
-        if self.last_k is not None and self.settings.max_acceleration > 0.0:
-            # while running, the old trajectory blends into the new: a setpoint moved is no
-            # jump of the reference (the law would ask for it within one Δt)
+        if self.last_k is None:
+            self.trajectory = new
+        else:  # while running, from now: blended in (a setpoint moved is no jump), or at once
             now = (self.last_k - (self.anchor_k if self.follows_clock else 0)) * self.settings.dt
-            blend = Blend(self.trajectory, new, now, self.settings.max_acceleration,
-                          self.settings.max_jerk)
-        self.trajectory = new if blend is None or blend.duration == 0.0 else blend
+            self.trajectory = changed(self.trajectory, new, now, self.settings.max_acceleration,
+                                      self.settings.max_jerk)
+        blended = self.trajectory.duration if isinstance(self.trajectory, Blend) else 0.0
         self.get_logger().info(f'switched to a {self.settings.type} trajectory' + (
-            f', blended over {blend.duration:.2f} s from t = {blend.at:.3f} s'
-            if self.trajectory is blend else ''))
+            f', blended over {blended:.2f} s' if blended else ''))
         if self.last_k is not None:
             self.publish_from(self.last_k)
         self.publish_path()
