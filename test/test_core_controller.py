@@ -452,3 +452,29 @@ def test_a_source_clock_off_by_0_3_s_is_refused_or_shown(offset):
         assert not [c for c in bench.out if c.kind == 'law']
     else:
         assert status.values['odometry_age_s'] == pytest.approx(0.3)
+
+
+def test_timer_sampling_a_stream_that_stops_says_one_thing_then_idle_when_it_left():
+    # beside a mocap-like rclpy source (30 Hz, wall stamps) that stopped: the old loop said
+    # prediction_limit with the age in its text, a new message (and a log line) every look, and
+    # never idle; now stale odometry is one stable ERROR, and idle once the source has left
+    bench = TimerBench()
+    for k in range(20):
+        bench.send_reference(k)
+        bench.odometry_at(k * bench.dt_ns, bench.state)
+        bench.tick(k * bench.dt_ns)
+    bench.send_reference(20)
+    bench.loop.log.clear()
+    messages = set()
+    for k in range(20, 120):                           # 1 s of ticks, no odometry
+        bench.tick(k * bench.dt_ns)
+        bench.keep(bench.loop.watch(bench.node, bench.steady, 1))
+        if bench.loop.status.level == ERROR:
+            messages.add(bench.loop.status.message)
+    assert bench.loop.status.code == 'stale_odometry'
+    assert len(messages) <= 2                          # prediction_limit, then stale: stable
+    assert len(bench.loop.log) <= 2
+    for k in range(120, 140):
+        bench.tick(k * bench.dt_ns)
+        bench.keep(bench.loop.watch(bench.node, bench.steady, 0))
+    assert (bench.loop.status.level, bench.loop.status.code) == (WARN, 'idle')

@@ -609,13 +609,6 @@ class ControllerLoop:
                 'the sample clock does not tick: no timer tick for more than odom_timeout '
                 f'{timeout:g} s on the steady clock while odometry comes with newer stamps '
                 '(use_sim_time without /clock?)')
-        if (self.timer_mode and self.waiting_tick is not None and self.latest is not None
-                and self.waiting_tick[1] - self.latest[0]
-                > round(self.settings.max_prediction * 1e9)):
-            age = (self.waiting_tick[1] - self.latest[0]) * SECOND
-            return 'prediction_limit', (
-                f'the newest odometry is {age:.3f} s older than the tick, beyond max_prediction '
-                f'{self.settings.max_prediction:g} s: too old to roll forward')
         if (node_age > timeout or steady_age > timeout) and self.source_left:
             return 'idle', (f'idle since t = {(self.answered or 0) * SECOND:.6f} s: the odometry '
                             'source left (no publisher on odom: the end of a run)')
@@ -626,6 +619,13 @@ class ControllerLoop:
             return 'stale_odometry', (
                 f'stale odometry: none valid on the {clock} clock for more than odom_timeout '
                 f'{timeout:g} s{stopped}')
+        if (self.timer_mode and self.waiting_tick is not None and self.latest is not None
+                and self.waiting_tick[1] - self.latest[0]
+                > round(self.settings.max_prediction * 1e9)):
+            # (the age is odometry_age_s, a value: a message that names it changes every look)
+            return 'prediction_limit', (
+                'the newest odometry is older than the tick by more than max_prediction '
+                f'{self.settings.max_prediction:g} s: too old to roll forward')
         waiting = self.pending or self.waiting_tick is not None
         if waiting and self.waiting_since is not None:
             waited = (steady_ns - self.waiting_since) * SECOND
