@@ -274,6 +274,13 @@ class TimerBench(Bench):
     def odometry_at(self, stamp: int, state: State) -> list:
         return self.keep(self.loop.odometry(stamp, 'odom', state, self.node, self.steady))
 
+    def fly(self, k0: int, k1: int) -> None:
+        """Ticks k0 ... k1-1, each with its reference window and odometry stamped at it."""
+        for k in range(k0, k1):
+            self.send_reference(k)
+            self.odometry_at(k * self.dt_ns, self.state)
+            self.tick(k * self.dt_ns)
+
 
 def test_timer_sampling_predicts_the_odometry_to_the_tick():
     bench = TimerBench()
@@ -323,10 +330,7 @@ def test_timer_sampling_failsafe_in_a_paused_simulation_is_stamped_where_it_stan
     # takes over on the steady clock, stamped at the simulated time, never ahead of it, and
     # never at an answered tick (CI, stop 21: stamps ran 0.5 s ahead of a stopped /clock)
     bench = TimerBench()
-    for k in range(10):
-        bench.send_reference(k)
-        bench.odometry_at(k * bench.dt_ns, bench.state)
-        bench.tick(k * bench.dt_ns)
+    bench.fly(0, 10)
     answered = {c.stamp for c in bench.out}
     failsafe = bench.watch(looks=200)                # 2 s of steady time, the clock stopped
     assert failsafe and all(c.kind == 'failsafe' for c in failsafe)
@@ -459,10 +463,7 @@ def test_timer_sampling_a_stream_that_stops_says_one_thing_then_idle_when_it_lef
     # prediction_limit with the age in its text, a new message (and a log line) every look, and
     # never idle; now stale odometry is one stable ERROR, and idle once the source has left
     bench = TimerBench()
-    for k in range(20):
-        bench.send_reference(k)
-        bench.odometry_at(k * bench.dt_ns, bench.state)
-        bench.tick(k * bench.dt_ns)
+    bench.fly(0, 20)
     bench.send_reference(20)
     bench.loop.log.clear()
     messages = set()
