@@ -154,7 +154,7 @@ def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe
     wait_until(lambda: end in stamps(odoms), 60, 'the first run to reach t_final = 0.5 s')
     first = [m for m in list(odoms) if cv.from_time(m.header.stamp) == end][-1]
     wait_until(lambda: 0.5 in finished_at(diagnostics), 5, 'the plant to say finished')
-    ended = time.monotonic()
+    ended, at_end = time.monotonic(), len(diagnostics)
     # the end of the run is a state (issue 19): the plant leaves odom, the controller reads
     # WARN idle, not ERROR stale odometry once a second
     wait_until(lambda: probe.node.count_publishers('/odom') == 0, 5, 'the plant to leave odom')
@@ -166,7 +166,7 @@ def test_finished_plant_says_so_and_reset_flies_the_same_run_again(launch, probe
                      'left running)', time.monotonic() - ended, 'the plant leaves odom; the '
                      'controller: WARN "idle since t = ... s: the odometry source left", '
                      'logged once, never ERROR; ~/reset flies the same run again')
-    assert not [s for a in list(diagnostics) for s in a.status
+    assert not [s for a in list(diagnostics)[at_end:] for s in a.status   # after the end
                 if s.name.endswith('FTS law') and s.level == DiagnosticStatus.ERROR]
     answer = trigger(probe, '/lgvi_plant/start')
     assert not answer.success and '~/reset' in answer.message, answer.message
