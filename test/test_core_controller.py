@@ -17,7 +17,7 @@
 from dftc_ros.core.controller import ControllerLoop
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import State
-from dftc_ros.core.monitor import ERROR, OK, WARN
+from dftc_ros.core.monitor import CertificateMonitor, ERROR, OK, WARN
 from dftc_ros.core.plant import plant_from
 from dftc_ros.core.settings import ControllerSettings, PlantSettings
 from dftc_ros.core.trajectory import Helix, Hover, ReferencePoint
@@ -451,7 +451,8 @@ def test_a_source_clock_off_by_0_3_s_is_refused_or_shown(offset):
     status = bench.loop.status
     if offset > 0:
         assert (status.level, status.code) == (ERROR, 'rejected_odometry')
-        assert '0.300 s ahead of the node clock on arrival' in status.message
+        assert 'ahead of the node clock on arrival' in status.message
+        assert status.values['offset_s'] == pytest.approx(0.3)
         assert 'synchronise' in status.message
         assert not [c for c in bench.out if c.kind == 'law']
     else:
@@ -479,3 +480,35 @@ def test_timer_sampling_a_stream_that_stops_says_one_thing_then_idle_when_it_lef
         bench.tick(k * bench.dt_ns)
         bench.keep(bench.loop.watch(bench.node, bench.steady, 0))
     assert (bench.loop.status.level, bench.loop.status.code) == (WARN, 'idle')
+    assert bench.loop.log[-1][0] == WARN and 'idle since' in bench.loop.log[-1][1]  # said, once
+    assert sum('idle since' in message for _, message in bench.loop.log) == 1
+
+
+def test_a_condition_keeps_one_message_while_it_lasts_its_numbers_are_values():
+    # issue 19: times, ages and counters inside the text made a new message at every look, so
+    # diagnostic_aggregator could not group a status and the log said it again every second
+    bench = Bench()
+    bench.keep(bench.loop.reference('odom', bench.window(0, 12), 0, 0))
+    bench.fly(0, 10, reference=False)
+    messages, waited = set(), []
+    for look in range(1, 150):                         # the reference stops, odometry flows
+        if look % 25 == 0:
+            bench.send_odometry(10)
+        bench.watch()
+        if bench.loop.status.code == 'no_reference':
+            messages.add(bench.loop.status.message)
+            waited.append(bench.loop.status.values.get('waiting_t'))
+    assert len(messages) == 1 and waited[0] == pytest.approx(10 * bench.settings.dt)
+    timer = TimerBench()
+    timer.fly(0, 5)
+    refused = set()
+    for k in range(5, 15):                             # a source 2 s behind, then 3 s
+        timer.send_reference(k)
+        timer.odometry_at(k * timer.dt_ns - (2 + k % 2) * 10 ** 9, timer.state)
+        refused.add(timer.loop.status.message)
+        offset = timer.loop.status.values['offset_s']
+        timer.tick(k * timer.dt_ns)
+    assert len(refused) == 1 and offset == pytest.approx(-2.0 - 14 % 2, abs=0.02)
+    monitor = CertificateMonitor()                     # two gaps, the same words
+    verdicts = [monitor.judge(k, 1.0, False, k * 0.01) for k in (0, 5, 9)]
+    assert verdicts[1].message == verdicts[2].message and verdicts[2].code == 'gap'

@@ -303,7 +303,7 @@ def test_lost_sample_is_noticed_and_not_bridged(bench, fault_matrix):
     sent = bench.steady
     k = bench.step()
     status = bench.wait_status(WARN, 'sample gap', seen)
-    assert f'{k * DT:.6f}' in status.message
+    assert status.values['t'] == pytest.approx(k * DT)
     fault_matrix.add('timing', 'one odometry sample lost (k and k+2 arrive)',
                      since(bench, sent), 'WARN "sample gap"; 𝒱_{k+2} - 𝒱_k is not taken as one '
                      'step')
@@ -337,6 +337,7 @@ def test_reference_loss_enters_the_failsafe_and_recovers(bench, fault_matrix):
         bench.look(0.01)
         assert since(bench, stopped) < 2.0
     status = bench.wait_status(ERROR, 'no reference for t_k', seen)
+    assert status.values['waiting_t'] >= status.values['last_answered_t']
     detected = since(bench, stopped)
     assert 'reference_timeout 0.5 s' in status.message and 'failsafe hold' in status.message
     failsafe = [c for c in bench.commands[count:] if c.kind == 'failsafe']
@@ -349,15 +350,15 @@ def test_reference_loss_enters_the_failsafe_and_recovers(bench, fault_matrix):
     bench.step()
     bench.wait_status(OK, 'recovered', seen)
     fault_matrix.add('stream', 'reference stops while odometry flows (trajectory publisher '
-                     'killed)', detected, 'ERROR "no reference for t_k ... (reference_timeout '
-                     '0.5 s)"; failsafe hold = -m g for each sample that waited, Δt apart; '
-                     'recovered on the next window')
+                     'killed)', detected, 'ERROR "no reference for t_k (the value '
+                     'waiting_t) within reference_timeout 0.5 s"; failsafe hold = -m g for each '
+                     'sample that waited, Δt apart; recovered on the next window')
 
 
 def test_a_single_far_future_stamp_is_refused_without_poisoning_the_stream(bench, fault_matrix):
     seen, sent, k = len(bench.statuses), bench.steady, bench.k
     bench.send_odometry(bench.odometry(k, stamp_ns=(k + 10**8) * DT_NS))   # 1e6 s ahead
-    bench.wait_status(ERROR, 's ahead of the stream', seen)
+    bench.wait_status(ERROR, 'ahead of the stream', seen)
     detected = since(bench, sent)
     seen = len(bench.statuses)
     assert bench.step() == k                       # the very next valid sample is answered
@@ -425,7 +426,8 @@ def test_a_tracking_error_beyond_its_limit_is_an_error(bench, fault_matrix):
     assert 'the vehicle is being lost' in status.message
     assert bench.forces_at(k * DT_NS)      # the law keeps commanding
     fault_matrix.add('divergence', 'the vehicle 8 m off its reference', since(bench, sent),
-                     'ERROR "tracking error 8 m exceeds max_position_error 5 m"; the law keeps '
+                     'ERROR "tracking error (the value position_error) exceeds max_position_error '
+                     '5 m", position_error 8 m; the law keeps '
                      'commanding')
 
 

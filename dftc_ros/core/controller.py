@@ -183,14 +183,19 @@ class ControllerLoop:
         return round(max(self.settings.dt, self.settings.odom_timeout / WATCHDOG_DIVISIONS) * 1e9)
 
     # -- inputs -----------------------------------------------------------------------------
-    def refuse(self, what: str, reason: str) -> list:
-        """Refuse an input that could not be decoded or broke a rule: ERROR, no output."""
+    def refuse(self, what: str, reason: str, values: dict | None = None) -> list:
+        """
+        Refuse an input that could not be decoded or broke a rule: ERROR, no output.
+
+        ``values`` are the numbers of the refusal (the stamp, how far off): the reason names
+        the rule, so that a stream of refused messages keeps one message.
+        """
         self.rejected += 1
         code = f'rejected_{what}'
         message = f'rejected {what}: {reason}'
         if what == 'odometry':
             self.refused = message   # until a valid one comes: answers say so
-        self.report(ERROR, code, message, {'rejected': self.rejected})
+        self.report(ERROR, code, message, {'rejected': self.rejected, **(values or {})})
         return []
 
     def foreign(self, what: str, sequence: int | None) -> list | None:
@@ -209,9 +214,9 @@ class ControllerLoop:
                 self.sequence[what] = sequence
             return None
         names = self.publishers.get(what) or 'see ros2 topic info -v'
-        return self.refuse(what, f'a second source publishes on it (message {sequence} of its '
-                           f'publisher while the one flown on is at {last}; publishers: '
-                           f'{names}): ignored until it leaves')
+        return self.refuse(what, 'a second source publishes on it (its message numbers are '
+                           f'not those of the one flown on; publishers: {names}): ignored '
+                           'until it leaves', {'sequence': sequence, 'flown_sequence': last})
 
     def odometry(self, stamp: int, frame_id: str, state: State, node_ns: int, steady_ns: int,
                  arrived: int = 0) -> list:
@@ -230,18 +235,18 @@ class ControllerLoop:
         before = self.timeline.last
         kind = self.timeline.accept(k)
         if kind == 'refused':
-            what = ('went backwards' if k < before else
-                    f'is {(k - before) * self.settings.dt:.3f} s ahead of the stream')
-            return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s {what} (last '
-                               f'{before * self.settings.dt:.6f} s); taken as a jump of the '
-                               'clock only if the next sample continues it')
+            what = 'went backwards' if k < before else 'is ahead of the stream'
+            return self.refuse('odometry', f'the stamp {what} (the values stamp, last_t); '
+                               'taken as a jump of the clock only if the next sample continues '
+                               'it', {'stamp': stamp * SECOND,
+                                      'last_t': before * self.settings.dt})
         if kind == 'resynchronised' or (before is None and self.answered is not None
                                         and stamp < self.answered):
             self._restart_timeline(before, k)   # a reset (or a clock set back) after a loss
         elif kind == 'repeat' and self.last is not None and stamp == self.last[0].stamp:
             if state != self.last[1]:
-                return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s repeats with '
-                                   'another state')
+                return self.refuse('odometry', 'a stamp repeats with another state',
+                                   {'stamp': stamp * SECOND})
             self._alive(node_ns, steady_ns)     # a re-sent sample: the same answer again
             return [dataclasses.replace(self.last[0], kind='repeat')]
         self._alive(node_ns, steady_ns)
@@ -330,6 +335,7 @@ class ControllerLoop:
             return []
         code, message = reason
         level = WARN if code == 'idle' else ERROR
+        values = self._fault_values(node_ns, steady_ns)   # before the failsafe answers
         if not self.in_failsafe:
             self.in_failsafe = True
             if code != 'no_reference':
@@ -340,7 +346,7 @@ class ControllerLoop:
             why = ("silent: no setpoint, the autopilot's own failsafe acts"
                    if self.engaged else 'nothing published: the law has not flown the vehicle '
                    'yet')
-            self.report(level, code, f'{message}; {why}', self._fault_values(node_ns, steady_ns))
+            self.report(level, code, f'{message}; {why}', values)
             return []
         force = (self.law.model.hover_force if self.settings.failsafe == 'hold'
                  else np.zeros(3))
@@ -350,8 +356,7 @@ class ControllerLoop:
         if state is not None:                  # it answered a sample that waited
             self.answered = stamp
         self.sent.append((stamp, force))
-        self.report(level, code, f'{message}; failsafe {self.settings.failsafe}',
-                    self._fault_values(node_ns, steady_ns))
+        self.report(level, code, f'{message}; failsafe {self.settings.failsafe}', values)
         return [command]
 
     def publisher_lost(self) -> list:
@@ -381,7 +386,7 @@ class ControllerLoop:
     def report(self, level: int, code: str, message: str, values: dict | None = None,
                event: bool = False) -> None:
         """
-        Take the status; an ERROR that changed, or a WARN above the last, goes to the log.
+        Take the status; a WARN or an ERROR that is news (another message) goes to the log.
 
         At most one line a second of each level (rclpy's own throttle looks up its caller's
         source file first: 1.5 ms a call, more than a sample at 1 kHz).
@@ -389,8 +394,7 @@ class ControllerLoop:
         An ``event`` (a time jump: a state that the next answer replaces at once) is logged
         and published whatever the rate limit, so that it is never lost.
         """
-        if (event or (level == ERROR and message != self.status.message) or (
-                level == WARN and level > self.status.level)) and (
+        if (event or (level >= WARN and message != self.status.message)) and (
                 self.now - self.logged.get(level, -LOG_PERIOD) >= LOG_PERIOD):
             self.log.append((level, message))
             self.logged[level] = self.now
@@ -429,7 +433,8 @@ class ControllerLoop:
         try:
             out = self.law.force(state.position, state.velocity, preview)
         except DftcError as error:
-            return self.refuse('odometry', f'no force for t_k = {stamp * SECOND:.6f} s: {error}')
+            return self.refuse('odometry', f'no force for this sample: {error}',
+                               {'stamp': stamp * SECOND})
         k = round(stamp / self.dt_ns)
         if not self.timer_mode:                  # the model's own step to this sample
             self.prediction_error = self._model_error(stamp, state)
@@ -478,19 +483,19 @@ class ControllerLoop:
                 f'{self.refused}')
         elif error > self.settings.max_position_error:
             level, code, message = ERROR, 'tracking_error', (
-                f'tracking error {error:.3g} m exceeds max_position_error '
+                'tracking error (the value position_error) exceeds max_position_error '
                 f'{self.settings.max_position_error:g} m: the vehicle is being lost')
         elif level == OK and self.demanding is not None and stamp <= self.demanding[0]:
             level, code, message = WARN, 'demand', self.demanding[1]
         elif level == OK and self.prediction_error > self.settings.prediction_tolerance:
             level, code, message = WARN, 'prediction', (
-                f'odometry {self.prediction_error:.3g} m from where the model predicted it '
-                f'(prediction_tolerance {self.settings.prediction_tolerance:g} m): a '
+                'odometry farther from where the model predicted it (the value model_error) '
+                f'than prediction_tolerance {self.settings.prediction_tolerance:g} m: a '
                 'disturbance, a model error or odometry that jumped')
         elif level == OK and late > LATE_SHARE * len(self.late) and len(self.late) >= 20:
             level, code, message = WARN, 'late', (
-                f'answered late: {late} of the last {len(self.late)} samples took longer than '
-                f'Δt = {self.settings.dt:g} s from reception to force')
+                f'answered late: more than {LATE_SHARE:.0%} of the last samples (the value '
+                f'late) took longer than Δt = {self.settings.dt:g} s from reception to force')
         values = {'t': stamp * SECOND, 'V': float(out.lyapunov), 'position_error': error,
                   'gaps': self.monitor.gaps, 'rejected': self.rejected, 'late': late,
                   'V_rise': max(command.rise, 0.0), 'model_error': self.prediction_error}
@@ -523,23 +528,26 @@ class ControllerLoop:
             self.latest = None                       # the node clock went back since
         ahead = max(AHEAD_TOLERANCE, 2 * self.dt_ns)  # (a /clock may come just after)
         if stamp > node_ns + ahead:
-            return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s is '
-                               f'{(stamp - node_ns) * SECOND:.3f} s ahead of the node clock '
-                               'on arrival: the clocks of the source and of this node disagree '
-                               '(synchronise them, e.g. chrony or PTP, or stamp on arrival); '
-                               'odometry from the future cannot be predicted to a tick')
+            return self.refuse('odometry', 'the stamp is ahead of the node clock on arrival '
+                               '(by the value offset_s): the clocks of the source and of this '
+                               'node disagree (synchronise them, e.g. chrony or PTP, or stamp '
+                               'on arrival); odometry from the future cannot be predicted to a '
+                               'tick', {'stamp': stamp * SECOND,
+                                        'offset_s': (stamp - node_ns) * SECOND})
         self.age = (node_ns - stamp) * SECOND     # latency, or a clock behind: a value
         if node_ns - stamp > tolerance:
-            return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s is '
-                               f'{(node_ns - stamp) * SECOND:.3f} s behind the node clock, '
-                               f'older than odom_timeout {timeout:g} s (is the source on the '
-                               'same clock: use_sim_time, /clock?)')
+            return self.refuse('odometry', 'the stamp is behind the node clock (by the value '
+                               f'offset_s), older than odom_timeout {timeout:g} s (is the '
+                               'source on the same clock: use_sim_time, /clock?)',
+                               {'stamp': stamp * SECOND,
+                                'offset_s': (stamp - node_ns) * SECOND})
         if self.latest is not None and stamp <= self.latest[0]:
             if stamp == self.latest[0] and state == self.latest[1]:
                 self._alive(node_ns, steady_ns)      # the same sample again
                 return []
-            return self.refuse('odometry', f'stamp {stamp * SECOND:.6f} s is not after the '
-                               f'last one, {self.latest[0] * SECOND:.6f} s')
+            return self.refuse('odometry', 'the stamp is not after the last one (the values '
+                               'stamp, last_t)', {'stamp': stamp * SECOND,
+                                                  'last_t': self.latest[0] * SECOND})
         if self.latest is not None:                  # how far it lies from its prediction
             b, _ = self._predict(self.latest[0], self.latest[1], stamp)
             self.prediction_error = float(norm(state.position - b))
@@ -630,26 +638,39 @@ class ControllerLoop:
         if waiting and self.waiting_since is not None:
             waited = (steady_ns - self.waiting_since) * SECOND
             if waited > self.settings.reference_timeout:
-                t_wait = (min(self.pending) * self.dt_ns if self.pending
-                          else self.waiting_tick[1])
+                t_wait = self._t_wait()
                 return 'no_reference', (
-                    f'no reference for t_k = {t_wait * SECOND:.6f} s for {waited:.2f} s '
-                    f'(reference_timeout {self.settings.reference_timeout:g} s): '
-                    f'{self._held(t_wait)}')
+                    'no reference for t_k (the value waiting_t) within reference_timeout '
+                    f'{self.settings.reference_timeout:g} s: {self._held(t_wait)}')
         return None
 
     def _fault_values(self, node_ns: int, steady_ns: int) -> dict:
         """Return the numbers of a fault as /diagnostics values (its message stays the same)."""
         node_time, steady_time = self.last_valid
-        return {'odometry_age_s': max(node_ns - node_time, steady_ns - steady_time) * SECOND,
-                'last_answered_t': (self.answered or 0) * SECOND, 'rejected': self.rejected}
+        values = {'odometry_age_s': max(node_ns - node_time, steady_ns - steady_time) * SECOND,
+                  'last_answered_t': (self.answered or 0) * SECOND, 'rejected': self.rejected}
+        t_wait = self._t_wait()
+        if t_wait is not None:
+            values['waiting_t'] = t_wait * SECOND
+            if self.waiting_since is not None:
+                values['waited_s'] = (steady_ns - self.waiting_since) * SECOND
+        span = self.track.span()
+        if span:
+            values['reference_first_t'], values['reference_last_t'] = (x * SECOND for x in span)
+        return values
+
+    def _t_wait(self) -> int | None:
+        """Return the oldest t_k waiting for its reference (ns), or None."""
+        if self.pending:
+            return min(self.pending) * self.dt_ns
+        return self.waiting_tick[1] if self.waiting_tick is not None else None
 
     def _held(self, t_wait: int) -> str:
         span = self.track.span()
         if not span:
             return 'no reference received (is trajectory_publisher running?)'
         first, last = span
-        held = f'the reference holds t = {first * SECOND:.3f} ... {last * SECOND:.3f} s'
+        held = 'the reference holds other times (the values reference_first_t, reference_last_t)'
         if not first <= t_wait <= last + 10 ** 9:
             held += ('; is trajectory_publisher on the same clock as the odometry '
                      '(use_sim_time)?')

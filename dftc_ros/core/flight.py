@@ -16,8 +16,10 @@
 Flights of the controller loop through a stream model: latency, jitter, losses, late ticks.
 
 :func:`fly_stream` flies ``core.controller.ControllerLoop`` (the node's decisions, failsafe
-and status included) against the LGVI plant in real time on one simulated clock: the plant
-steps at Δt holding the newest command (zero-order hold, as ``lgvi_plant`` in realtime), its
+and status included) against a plant model in real time on one simulated clock: the LGVI
+point mass of ``core.plant``, or any :class:`PlantModel` (rotorpy's quadrotor:
+``sim.quadrotor.QuadrotorPlant``). The plant steps at Δt holding the newest command
+(zero-order hold, as ``lgvi_plant`` in realtime), its
 odometry of t_k reaches the loop ``delay`` later (unless lost), the reference window of the
 trajectory publisher comes with each sample, the watchdog looks as the node's does, and in
 timer sampling the ticks come at t_k plus the controller's own lateness. Deterministic: one
@@ -30,6 +32,7 @@ from dataclasses import dataclass, field
 import heapq
 
 from dftc_ros.core.controller import ControllerLoop
+from dftc_ros.core.errors import InvalidStateError
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import norm, State, STATE_LIMIT
 from dftc_ros.core.plant import plant_from
@@ -38,6 +41,35 @@ from dftc_ros.core.trajectory import trajectory_from
 import numpy as np
 
 WINDOW = 50  # points of each reference window, as trajectory_publisher's preview_points
+
+
+class PlantModel:
+    """
+    What :func:`fly_stream` flies: ``state`` (the vehicle now) and ``hold``.
+
+    ``hold(force, t, duration)`` holds the world-frame force F (N; m v' = m g + F) from t for
+    ``duration`` s; it raises ``InvalidStateError`` if the vehicle is lost. ``idle_force``
+    is held before the controller's first command (N).
+    """
+
+    state: State
+    idle_force = np.zeros(3)
+
+    def hold(self, force: np.ndarray, t: float, duration: float) -> None:  # pragma: no cover
+        raise NotImplementedError
+
+
+class PointMass(PlantModel):
+    """The LGVI plant of ``PlantSettings`` (eq. 4) as a :class:`PlantModel`, one step a hold."""
+
+    def __init__(self, settings):
+        self.plant, self.state = plant_from(settings)
+
+    def hold(self, force, t, duration):
+        b, v = self.plant.advance(self.state.position, self.state.velocity, force, t)
+        if np.abs(b).max() >= STATE_LIMIT:
+            raise InvalidStateError(f't = {t:.3f} s: the position left the envelope')
+        self.state = State(b, v)
 
 
 @dataclass(frozen=True)
@@ -93,6 +125,7 @@ class StreamFlight:
     commands: list = field(default_factory=list)   # (t received, kind, stamp)
     answers: list = field(default_factory=list)    # (t_k, level, code) of each law answer
     diverged: bool = False
+    reason: str = ''
 
     @property
     def position_error(self) -> np.ndarray:
@@ -104,26 +137,31 @@ class StreamFlight:
         return float(np.sqrt(np.mean(e * e)))
 
 
-def fly_stream(controller, plant_settings, trajectory_settings, stream: Stream = Stream(),
+def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream(),
                t_final: float | None = None) -> StreamFlight:
     """
-    Fly ``ControllerLoop`` on the LGVI plant through ``stream`` for ``t_final`` s.
+    Fly ``ControllerLoop`` on ``plant`` through ``stream`` for ``t_final`` s.
 
     Parameters
     ----------
-    controller, plant_settings, trajectory_settings : settings
-        ``ControllerSettings``, ``PlantSettings``, ``TrajectorySettings`` (one Δt).
+    controller, trajectory_settings : settings
+        ``ControllerSettings``, ``TrajectorySettings`` (one Δt).
+    plant : PlantSettings or PlantModel
+        The LGVI plant's settings (:class:`PointMass`), or a plant model.
     stream : Stream
         The odometry's latency, jitter, losses and the ticks' lateness.
     t_final : float, optional
-        s; the plant's ``t_final`` if not given.
+        s; the plant settings' ``t_final`` if not given.
+
+    A plant that raises ``InvalidStateError`` ends the flight there: ``diverged``, with the
+    reason.
 
     """
     loop = ControllerLoop(controller, law_from(controller))
-    plant, state = plant_from(plant_settings)
+    model = plant if isinstance(plant, PlantModel) else PointMass(plant)
     trajectory = trajectory_from(trajectory_settings)
     dt, dt_ns = controller.dt, loop.dt_ns
-    n = steps_for(t_final or plant_settings.t_final, dt)
+    n = steps_for(t_final or plant.t_final, dt)
     times = np.arange(n + 1) * dt
     delays = stream.delays(times)
     events = []                       # (time ns, order, kind, k)
@@ -134,16 +172,19 @@ def fly_stream(controller, plant_settings, trajectory_settings, stream: Stream =
         if loop.timer_mode:
             heapq.heappush(events, (k * dt_ns + round(stream.tick_delay * 1e9), 3, 'tick', k))
     heapq.heappush(events, (loop.watch_period(), 4, 'watch', 0))
-    odometry, force = {}, np.zeros(3)
+    odometry, force = {}, model.idle_force
     rows, flight = [], StreamFlight(*(np.empty(0),) * 4)
     while events:
         now, _, kind, k = heapq.heappop(events)
         commands = []
         if kind == 'step':
             if k > 0:
-                b, v = plant.advance(state.position, state.velocity, force, times[k - 1])
-                state = State(b, v) if np.abs(b).max() < STATE_LIMIT else state
-                flight.diverged |= bool(np.abs(b).max() >= STATE_LIMIT)
+                try:
+                    model.hold(force, times[k - 1], dt)
+                except InvalidStateError as exc:
+                    flight.diverged, flight.reason = True, str(exc)
+                    break
+            state = model.state
             odometry[k] = state
             rows.append((times[k], state.position, trajectory.sample(times[k]).position, force))
             window = {(k + i) * dt_ns: trajectory.sample((k + i) * dt) for i in range(WINDOW)}

@@ -75,11 +75,11 @@ class CertificateMonitor:
                            'certificate does not hold while clipped, so a rise of V is expected',
                            rise)
         if gap and not recovering:
-            return Verdict(WARN, 'gap', f'sample gap before t = {t:.6f} s: the law restarts '
-                           'from this sample', rise)
+            return Verdict(WARN, 'gap', 'sample gap: samples were lost before this one (its '
+                           'time is the value t); the law restarts from it', rise)
         if rise > max(FLOAT_NOISE * lyapunov, FLOAT_NOISE_ABSOLUTE):
-            return Verdict(WARN, 'lyapunov_rise',
-                           f'Lyapunov value increased by {rise:.3e} at t = {t:.6f} s', rise)
+            return Verdict(WARN, 'lyapunov_rise', 'Lyapunov value increased beyond float noise '
+                           '(by the value V_rise)', rise)
         return Verdict(OK, 'recovered' if recovering else 'tracking',
                        'recovered: tracking' if recovering else 'tracking', rise)
 

@@ -48,8 +48,9 @@ import sys
 import types
 
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
+from dftc_ros.core.flight import PlantModel
 from dftc_ros.core.laws import discrete_gains_of, law_from, Limits, max_thrust_of
-from dftc_ros.core.model import norm
+from dftc_ros.core.model import norm, State
 from dftc_ros.core.settings import ControllerSettings, steps_for
 from dftc_ros.core.simulate import Metrics, metrics_of, Run
 from dftc_ros.core.trajectory import Blend, Helix, Hover, ReferencePoint, Trajectory
@@ -341,6 +342,37 @@ class Quadrotor:
             if on_step is not None:
                 on_step(i + 1, n)
         return Hold(peak, saturated)
+
+
+class QuadrotorPlant(PlantModel):
+    """
+    A :class:`Quadrotor` as a plant of ``core.flight.fly_stream``: world force in, state out.
+
+    The force F (N) is held as the acceleration setpoint a = F/m + g (``Quadrotor.hold``),
+    as ``rotorpy_plant`` with ``command: force`` takes it. The vehicle is lost beyond
+    ``LOST_ERROR`` m from where it started or ``LOST_SPEED`` m/s, or when rotorpy refuses.
+    """
+
+    def __init__(self, quad: Quadrotor):
+        self.quad = quad
+        self.start = quad.state.position
+        self.idle_force = -quad.mass * GRAVITY       # a = 0, as rotorpy_plant before a command
+
+    @property
+    def state(self) -> State:
+        s = self.quad.state
+        return State(s.position, s.velocity)
+
+    def hold(self, force, t, duration):
+        try:
+            self.quad.hold(np.asarray(force) / self.quad.mass + GRAVITY, duration)
+        except ValueError as exc:
+            raise InvalidStateError(f't = {t:.3f} s: rotorpy failed: {exc}') from None
+        s = self.quad.state
+        away, speed = float(norm(s.position - self.start)), float(norm(s.velocity))
+        if not (away <= LOST_ERROR + 10.0 and speed <= LOST_SPEED):
+            raise InvalidStateError(f't = {t + duration:.3f} s: {away:.3g} m from the start, '
+                                    f'speed {speed:.3g} m/s')
 
 
 # --- trajectories --------------------------------------------------------------------------
