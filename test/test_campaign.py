@@ -336,3 +336,23 @@ def test_a_killed_client_resumes_with_the_missing_flights_only(tmp_path, schedul
     assert about['flown'] == 16 - len(before) and about['cluster']['scheduler'] == scheduler
     keys = _journal(out)
     assert len(keys) == len(set(keys)) == 16 and not math.isnan(float(rows(out)[0]['rms_error']))
+
+
+def test_monte_carlo_in_chunks_on_the_cluster_equals_the_one_process_run(tmp_path, scheduler,
+                                                                          workers):
+    # issue 17: dftc_monte_carlo on the same cluster, its vehicles in chunks; vehicle i of a
+    # batch is its one-vehicle run, so the chunks joined are the one-process run bit for bit
+    args = ['--vehicles', '90', '--dt', '0.05', '0.1', '--t-final', '3', '--csv', '--quiet']
+    one = subprocess.run([shutil.which('dftc_monte_carlo'), *args, '--out', str(tmp_path / 'one')],
+                         cwd=REPO, capture_output=True, text=True, timeout=120)
+    many = subprocess.run([shutil.which('dftc_monte_carlo'), *args, '--out',
+                           str(tmp_path / 'many'), '--scheduler', scheduler, '--chunk', '20'],
+                          cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert one.returncode == many.returncode == 0, one.stderr + many.stderr
+    assert (tmp_path / 'one' / 'vehicles.csv').read_bytes() == (
+        tmp_path / 'many' / 'vehicles.csv').read_bytes()
+    groups = [json.loads((tmp_path / name / 'monte_carlo.json').read_text())['groups']
+              for name in ('one', 'many')]
+    for group in groups[0] + groups[1]:
+        del group['seconds'], group['vehicle_steps_per_second']   # wall times
+    assert groups[0] == groups[1] and len(groups[0]) == 4

@@ -99,3 +99,26 @@ def test_a_healthy_flight_off_the_model_reads_ok(sampling):
 def test_a_model_error_beyond_prediction_tolerance_is_a_warning():
     flight = fly(sampling='odometry', mass=6.0, prediction_tolerance=1e-4)
     assert 'prediction' in {code for _, _, code in flight.answers}
+
+
+ROTORPY = case_params('rotorpy_helix.yaml')
+#: issue 19's targets on the helix at Δt = 0.01 s (RMS of ‖b̃‖ over its second 5 s, m) at a
+#: constant latency (s); 200 ms: measured 124 mm with the default limits (2 x the weight,
+#: 45°), 103 mm without them, 74 mm at p = 1.12 (docs/model.md "Late odometry on rotorpy")
+ROTORPY_TARGETS = {0.02: 0.015, 0.05: 0.020, 0.1: 0.030, 0.2: 0.130}
+
+
+@pytest.mark.parametrize('latency', sorted(ROTORPY_TARGETS))
+def test_rotorpy_helix_flies_through_late_odometry_rolled_forward(latency):
+    # issue 19: the law fed rotorpy's state D s old as if current strayed 49.6 / 145 / 1,889 mm
+    # and diverged at D = 20 / 50 / 100 / 200 ms; the loop rolls the odometry forward over the
+    # commands sent since its stamp (timer sampling, the config's own), in-process
+    quadrotor = pytest.importorskip('dftc_ros.sim.quadrotor')
+    plant = ROTORPY['rotorpy_plant']
+    quad = quadrotor.Quadrotor(plant.vehicle, plant.step, None, plant.t_final,
+                               plant.initial_position, plant.initial_velocity)
+    flight = fly_stream(ROTORPY['fts_controller'], quadrotor.QuadrotorPlant(quad),
+                        ROTORPY['trajectory_publisher'], Stream(latency=latency), plant.t_final)
+    assert not flight.diverged and flight.t[-1] == pytest.approx(plant.t_final)
+    assert flight.rms_error(after=plant.t_final / 2) <= ROTORPY_TARGETS[latency]
+    assert not [c for _, c, _ in flight.commands if c == 'failsafe']

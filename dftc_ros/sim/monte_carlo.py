@@ -25,12 +25,15 @@ Examples
     python -m dftc_ros.sim.monte_carlo --out results/monte_carlo   # 10 000 vehicles, 3 Δt
     python -m dftc_ros.sim.monte_carlo --vehicles 1000 --dt 0.02 --scheme discrete
     python -m dftc_ros.sim.monte_carlo --params-file config/enu_helix.yaml --csv --out res/e
+    python -m dftc_ros.sim.monte_carlo --workers 2            # in chunks on a Dask cluster
+    python -m dftc_ros.sim.monte_carlo --scheduler tcp://10.0.0.5:8786 --chunk 1000
 
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 from dataclasses import asdict, dataclass
 import json
 import math
@@ -43,7 +46,7 @@ from dftc_ros.core.laws import law_from, SCHEME_TITLES
 from dftc_ros.core.model import gain_matrix, State, VehicleModel
 from dftc_ros.core.plant import Disturbance, LGVIPlant
 from dftc_ros.core.settings import steps_for
-from dftc_ros.core.simulate import Run, simulate
+from dftc_ros.core.simulate import Metrics, Run, simulate
 from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.sim.cases import case_params, SCHEMES
 import matplotlib
@@ -193,27 +196,79 @@ def summarise(run: Run, seconds: float) -> dict:
     }
 
 
-def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
-            tolerance: float) -> dict:
+def run_group(params: dict, draw_: Draw, scheme: str, dt: float, t_final: float,
+              tolerance: float) -> Run:
     """
-    Run every (scheme, Δt) group; return {(scheme, dt): (Run, summary)}.
+    Run the vehicles of ``draw_`` with one law at one Δt (one array entry per vehicle).
 
     Every vehicle has the file's gravity, disturbance, trajectory and limits and its own
     drawn mass, gains and initial state; ``law_from`` makes its law, as for one vehicle.
     """
     plant, control = params['lgvi_plant'], params['fts_controller']
-    trajectory = trajectory_from(params['trajectory_publisher'])
     disturbance = Disturbance(plant.disturbance_force, plant.disturbance_amplitude,
                               plant.disturbance_frequency)
+    # the controller's model (law_from) and the plant's, each from its node
+    law = group_law(control, draw_, scheme, dt)
+    plant_model = VehicleModel(draw_.mass, dt, plant.gravity)
+    return simulate(law, LGVIPlant(plant_model, disturbance),
+                    trajectory_from(params['trajectory_publisher']), draw_.initial, t_final,
+                    record=False, tolerance=tolerance)
+
+
+def chunk(draw_: Draw, start: int, stop: int) -> Draw:
+    """Return vehicles start ... stop-1 of a draw."""
+    return Draw(State(draw_.initial.position[start:stop], draw_.initial.velocity[start:stop]),
+                {name: value[start:stop] for name, value in draw_.values.items()})
+
+
+def joined(runs: list) -> Run:
+    """
+    One run of the vehicles of ``runs`` in order, as if run together.
+
+    Vehicle i of a batch is its one-vehicle run by construction, so the metrics of chunks
+    laid end to end are those of the whole batch; ``reason`` names the first chunk's
+    vehicle that diverged (its index in the whole draw).
+    """
+    first = runs[0]
+    metrics = Metrics((sum(r.diverged.size for r in runs),), first.metrics.tolerance)
+    for name in ('dv_max', 'samples', 'final_position_error', 'max_thrust', 'settling_time',
+                 'last_t'):
+        setattr(metrics, name, np.concatenate([getattr(r.metrics, name) for r in runs]))
+    reasons, offset = [], 0
+    for run in runs:              # 'k = K: vehicle (I,) left ...', I within its chunk
+        if run.reason:
+            k, _, rest = run.reason.partition(': vehicle (')
+            i, _, rest = rest.partition(',)')
+            reasons.append((int(k.removeprefix('k = ')),
+                            f'{k}: vehicle ({int(i) + offset},){rest}'))
+        offset += run.diverged.size
+    reason = min(reasons, key=lambda r: r[0])[1] if reasons else ''
+    return Run(first.scheme, first.dt, first.t_final, metrics,
+               np.concatenate([r.settling_time for r in runs]),
+               np.concatenate([r.diverged for r in runs]), reason)
+
+
+def run_all(params: dict, draw_: Draw, schemes, dts, t_final: float,
+            tolerance: float, client=None, chunk_size: int = 2500) -> dict:
+    """
+    Run every (scheme, Δt) group; return {(scheme, dt): (Run, summary)}.
+
+    With a ``distributed.Client``, each group's vehicles go to its workers in chunks of
+    ``chunk_size``, and are joined back in order: the same numbers as in one process.
+    """
     results = {}
     for scheme in schemes:
         for dt in dts:
-            # the controller's model (law_from) and the plant's, each from its node
-            law = group_law(control, draw_, scheme, dt)
-            plant_model = VehicleModel(draw_.mass, dt, plant.gravity)
             start = time.perf_counter()
-            run = simulate(law, LGVIPlant(plant_model, disturbance), trajectory, draw_.initial,
-                           t_final, record=False, tolerance=tolerance)
+            if client is None:
+                run = run_group(params, draw_, scheme, dt, t_final, tolerance)
+            else:
+                cuts = range(0, draw_.vehicles, chunk_size)
+                futures = [client.submit(run_group, params,
+                                         chunk(draw_, a, min(a + chunk_size, draw_.vehicles)),
+                                         scheme, dt, t_final, tolerance, pure=False)
+                           for a in cuts]
+                run = joined(client.gather(futures))
             results[(scheme, dt)] = (run, summarise(run, time.perf_counter() - start))
     return results
 
@@ -363,6 +418,14 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--out', default='results/monte_carlo', metavar='DIR',
                     help='output folder (default results/monte_carlo)')
     ap.add_argument('--quiet', action='store_true', help='print nothing but errors')
+    where = ap.add_mutually_exclusive_group()
+    where.add_argument('--workers', type=int, metavar='N',
+                       help='run the vehicles in chunks on a local Dask cluster of N worker '
+                            'processes')
+    where.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                       help='run the vehicles in chunks on the cluster of this dask scheduler')
+    ap.add_argument('--chunk', type=int, default=2500, metavar='N',
+                    help='vehicles per task on a cluster (default 2500)')
     return ap
 
 
@@ -380,10 +443,19 @@ def main(argv=None) -> int:
         params = case_params(args.params_file)
         spread = Spread(args.position_spread, args.velocity_spread, args.gain_spread,
                         args.mass_spread, tuple(args.p_range))
+        if args.chunk < 1:
+            raise InvalidParameterError(f'--chunk must be >= 1, got {args.chunk}')
+        if args.workers is not None and args.workers < 1:
+            raise InvalidParameterError(f'--workers must be >= 1, got {args.workers}')
         vehicles = draw(params, args.vehicles, spread, np.random.default_rng(args.seed))
         dts = sorted(set(args.dt))
-        results = run_all(params, vehicles, args.scheme, dts, args.t_final,
-                          args.settling_tolerance)
+        with contextlib.ExitStack() as stack:
+            client = None
+            if args.workers or args.scheduler:
+                from dftc_ros.sim.campaign import connect
+                client = stack.enter_context(connect(args.workers, args.scheduler))
+            results = run_all(params, vehicles, args.scheme, dts, args.t_final,
+                              args.settling_tolerance, client, args.chunk)
     except DftcError as error:
         print(f'dftc_monte_carlo: error: {error}', file=sys.stderr)
         return 2

@@ -314,14 +314,15 @@ class Quadrotor:
         """Return the wind velocity at t, m/s (held over each ``WIND_STEP``)."""
         return self._wind.at(t)
 
-    def hold(self, acceleration, duration: float, on_step=None) -> Hold:
+    def hold(self, acceleration, duration: float, on_step=None, saturation: bool = True) -> Hold:
         """
         Fly the acceleration setpoint a (m/s², world frame) for ``duration`` s.
 
         rotorpy gets ``cmd_acc = a - g`` (F/m, see the module docstring). A step counts as
         saturated when a rotor speed that rotorpy's allocation asks for is outside
-        [``rotor_speed_min``, ``rotor_speed_max``] (it clips them). ``on_step(i, n)``, if
-        given, is called after each step i = 1 ... n (``state`` is then the state at its end).
+        [``rotor_speed_min``, ``rotor_speed_max``] (it clips them); ``saturation`` False
+        skips that look (a quarter of the time of a step). ``on_step(i, n)``, if given, is
+        called after each step i = 1 ... n (``state`` is then the state at its end).
         """
         control = {'cmd_acc': np.asarray(acceleration, dtype=float) - GRAVITY}
         n = max(1, int(math.ceil(duration / self.step - 1e-9)))
@@ -333,9 +334,9 @@ class Quadrotor:
         peak, saturated = 0.0, 0.0
         for i in range(n):
             self._state['wind'] = self.wind_at(self.t).copy()
-            wanted = self._model.get_cmd_motor_speeds(self._state, control)
-            if np.any(wanted < lo) or np.any(wanted > hi):
-                saturated += h
+            if saturation:
+                wanted = self._model.get_cmd_motor_speeds(self._state, control)
+                saturated += h * bool(np.any(wanted < lo) or np.any(wanted > hi))
             self._state = self._model.step(self._state, control, h)
             self.t += h
             peak = max(peak, float(k_eta * np.sum(self._state['rotor_speeds'] ** 2)))
@@ -365,7 +366,8 @@ class QuadrotorPlant(PlantModel):
 
     def hold(self, force, t, duration):
         try:
-            self.quad.hold(np.asarray(force) / self.quad.mass + GRAVITY, duration)
+            self.quad.hold(np.asarray(force) / self.quad.mass + GRAVITY, duration,
+                           saturation=False)
         except ValueError as exc:
             raise InvalidStateError(f't = {t:.3f} s: rotorpy failed: {exc}') from None
         s = self.quad.state
