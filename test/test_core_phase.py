@@ -300,6 +300,35 @@ def test_a_realtime_plant_behind_real_time_is_an_error_until_it_keeps_up_for_a_s
     assert plant.run.real_time_factor == pytest.approx(plant.run.t / (plant.run.t + skipped))
 
 
+def test_a_realtime_plant_that_cannot_keep_real_time_halts_and_says_why():
+    # issue 19: the README's realtime example beside one busy process a core ran at a
+    # real-time factor of 0.31, skipping ahead every tick; the vehicle was lost 30 m off.
+    # A stall is flown through (ERROR while behind, as above); a load is not: halted
+    stalled = Plant(rotorpy(mode='realtime', wait_for_controller=False, step=0.002,
+                            force_timeout=60.0), at=10.0)
+    for i in range(1, 501):                                # 5 s in real time
+        stalled.at(10.0 + i * 0.01).tick()
+    stalled.at(15.6).tick()                                # a 0.6 s stall: 0.8 over 3 s
+    for i in range(1, 200):
+        stalled.at(15.6 + i * 0.01).tick()
+    assert stalled.run.phase == RUNNING and stalled.run.status == (OK, RUNNING)
+    loaded = Plant(rotorpy(mode='realtime', wait_for_controller=False, step=0.002), at=10.0)
+    i = 0
+    while loaded.run.phase == RUNNING and i < 100:         # ticks 0.12 s apart: 2 ms each
+        i += 1
+        loaded.at(10.0 + i * 0.12).tick()
+    assert loaded.run.phase == FINISHED and 3.0 <= i * 0.12 <= 3.2
+    level, message = loaded.run.status
+    assert level == ERROR and message.startswith('halted: the machine cannot integrate')
+    assert 'use mode lockstep' in message and '~/reset' in message
+    assert loaded.run.real_time_factor < 0.75
+    steps = len(loaded.steps)
+    loaded.at(14.0).tick()
+    assert len(loaded.steps) == steps and not loaded.run.listening   # held, deaf
+    assert loaded.reset().success and loaded.run.phase == RUNNING
+    assert loaded.run.status == (OK, RUNNING)
+
+
 # -- the end of a run, and again ------------------------------------------------------------
 @pytest.mark.parametrize('plant_of', CONFIGURATIONS.values(), ids=CONFIGURATIONS)
 def test_a_finished_run_is_quiet_and_holds_until_reset(plant_of):

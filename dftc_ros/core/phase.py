@@ -25,6 +25,7 @@ decisions can be tested on fake clocks. The physics stays in the node's plant.
 
 from __future__ import annotations
 
+import collections
 from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
@@ -42,6 +43,10 @@ HEARTBEAT_PERIOD = 0.05  # s, steady clock: the node's timer; the initial state 
 RESEND_PERIOD = 0.25     # s, steady clock: lockstep re-sends the sample it waits at
 MAX_CATCH_UP = 0.1       # s: off the grid, realtime integrates at most this much per tick
 BEHIND_HOLD = 1.0        # s, steady: the ERROR of a skip holds this long after the last one
+#: A realtime run whose real-time factor over the last HALT_WINDOW s of wall time falls below
+#: HALT_FACTOR halts: the vehicle held where it was, ERROR, until ~/reset. A stall of the
+#: machine (0.6 s: 0.8 over 3 s) is flown through; a load it cannot keep up with is not.
+HALT_WINDOW, HALT_FACTOR = 3.0, 0.75
 
 #: What a call asks the node to do, combined with ``|``.
 PUBLISH = 1   # publish the current sample: odometry at ``t_ns``
@@ -138,6 +143,9 @@ class PlantRun:
         self.k, self.t_ns, self.target_ns, self.skipped_ns = 0, 0, 0, 0
         self.behind_ns = None      # steady ns of the last skip ahead (realtime off the grid)
         self.skipped_total_ns = 0
+        self.skips = collections.deque()   # (steady ns, ns skipped) of the last HALT_WINDOW
+        self.halted = None         # the real-time factor that halted the run, or None
+        self.running_ns = None
         self.command, self.stale, self.origin_ns = _ZERO, False, None
         self.waiting_ns = self.sent_ns = self.command_ns = now_ns
         self.publishers = 0
@@ -171,6 +179,7 @@ class PlantRun:
     def _run(self, now_ns: int) -> int:
         self.phase = RUNNING
         self.waiting_ns = self.sent_ns = self.command_ns = self.origin_ns = now_ns
+        self.running_ns = now_ns
         if self.settings.lockstep and self.k < self.settings.first_answered:
             self.command, self.target_ns = _ZERO, sample_stamp(self.k + 1, self.settings.dt_ns)
             return self._out(PUBLISH | CLOCK | STEP)
@@ -262,7 +271,12 @@ class PlantRun:
             self.skipped_ns = behind - s.step_ns
             self.origin_ns += self.skipped_ns
             self.behind_ns, self.skipped_total_ns = now_ns, self.skipped_total_ns + self.skipped_ns
+            self.skips.append((now_ns, self.skipped_ns))
             behind, action = s.step_ns, STEP | LATE
+            factor = self._recent_factor(now_ns)
+            if factor is not None and factor < HALT_FACTOR:
+                self.phase, self.halted = FINISHED, factor
+                return 0
         elif self.behind_ns is not None and now_ns - self.behind_ns > BEHIND_HOLD * NANOSECONDS:
             self.behind_ns = None  # kept up for BEHIND_HOLD: real time again
         steps = behind // s.step_ns
@@ -271,10 +285,25 @@ class PlantRun:
         self.target_ns = self.t_ns + steps * s.step_ns
         return action
 
+    def _recent_factor(self, now_ns: int) -> float | None:
+        """Return the real-time factor over the last HALT_WINDOW s (None before as long)."""
+        window = round(HALT_WINDOW * NANOSECONDS)
+        while self.skips and self.skips[0][0] <= now_ns - window:
+            self.skips.popleft()
+        if now_ns - self.running_ns < window:
+            return None
+        return 1.0 - sum(skipped for _, skipped in self.skips) / window
+
     # -- outputs ----------------------------------------------------------------------------
     @property
     def real_time_factor(self) -> float:
-        """Return the simulated time over the wall time since running (1: real time), or 1."""
+        """
+        Return the simulated time over the wall time since running (1: real time), or 1.
+
+        A halted run: the factor over the last HALT_WINDOW that halted it.
+        """
+        if self.halted is not None:
+            return self.halted
         if self.settings.on_grid or self.origin_ns is None or self.t_ns == 0:
             return 1.0
         return self.t_ns / (self.t_ns + self.skipped_total_ns)
@@ -300,6 +329,12 @@ class PlantRun:
         ``step`` (the vehicle stands still in the time skipped), so its flight is not the
         physics it shows; ``real_time_factor`` says by how much.
         """
+        if self.phase == FINISHED and self.halted is not None:
+            return ERROR, (f'halted: the machine cannot integrate the vehicle in real time (a '
+                           f'real-time factor below {HALT_FACTOR:g} over {HALT_WINDOW:g} s, the '
+                           'value real_time_factor), so its flight would not be physics: the '
+                           'vehicle is held where it was; use mode lockstep, a longer step, or '
+                           'a less loaded machine, then ~/reset')
         if self.phase == RUNNING and self.behind_ns is not None:
             return ERROR, ('running behind real time: the machine cannot integrate the vehicle '
                            'as fast as the wall clock, so the plant skips ahead (the vehicle '
