@@ -308,16 +308,19 @@ def test_a_realtime_plant_that_cannot_keep_real_time_halts_and_says_why():
                             force_timeout=60.0), at=10.0)
     for i in range(1, 501):                                # 5 s in real time
         stalled.at(10.0 + i * 0.01).tick()
-    stalled.at(15.6).tick()                                # a 0.6 s stall: 0.8 over 3 s
+    stalled.at(15.6).tick()                                # a 0.6 s stall, then 2 s
     for i in range(1, 200):
         stalled.at(15.6 + i * 0.01).tick()
+    stalled.at(19.6).tick()
+    for i in range(1, 200):
+        stalled.at(19.6 + i * 0.01).tick()
     assert stalled.run.phase == RUNNING and stalled.run.status == (OK, RUNNING)
     loaded = Plant(rotorpy(mode='realtime', wait_for_controller=False, step=0.002), at=10.0)
     i = 0
     while loaded.run.phase == RUNNING and i < 100:         # ticks 0.12 s apart: 2 ms each
         i += 1
         loaded.at(10.0 + i * 0.12).tick()
-    assert loaded.run.phase == FINISHED and 3.0 <= i * 0.12 <= 3.2
+    assert loaded.run.phase == FINISHED and i == 5                 # 5 skips, 0.59 s
     level, message = loaded.run.status
     assert level == ERROR and message.startswith('halted: the machine cannot integrate')
     assert 'use mode lockstep' in message and '~/reset' in message

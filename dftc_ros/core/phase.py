@@ -43,10 +43,14 @@ HEARTBEAT_PERIOD = 0.05  # s, steady clock: the node's timer; the initial state 
 RESEND_PERIOD = 0.25     # s, steady clock: lockstep re-sends the sample it waits at
 MAX_CATCH_UP = 0.1       # s: off the grid, realtime integrates at most this much per tick
 BEHIND_HOLD = 1.0        # s, steady: the ERROR of a skip holds this long after the last one
-#: A realtime run whose real-time factor over the last HALT_WINDOW s of wall time falls below
-#: HALT_FACTOR halts: the vehicle held where it was, ERROR, until ~/reset. A stall of the
-#: machine (0.6 s: 0.8 over 3 s) is flown through; a load it cannot keep up with is not.
-HALT_WINDOW, HALT_FACTOR = 3.0, 0.75
+#: A realtime run that skips ahead HALT_SKIPS times or more within HALT_WINDOW s of wall
+#: time, HALT_SKIPPED s in all, halts: the vehicle held where it was, ERROR, until ~/reset.
+#: A stall of the machine (one skip, however long) is flown through, and so is a plant that
+#: now and then falls 0.1 s behind; a load it cannot keep up with (a skip every tick) is not:
+#: beside two busy processes on two cores the vehicle was a metre off within the 3 s that a
+#: windowed real-time factor took to fall below 0.75, and lost 30 m off later; halted at
+#: the fifth skip it is held within centimetres (test_ros_load.py).
+HALT_WINDOW, HALT_SKIPS, HALT_SKIPPED = 3.0, 5, 0.5
 
 #: What a call asks the node to do, combined with ``|``.
 PUBLISH = 1   # publish the current sample: odometry at ``t_ns``
@@ -145,7 +149,6 @@ class PlantRun:
         self.skipped_total_ns = 0
         self.skips = collections.deque()   # (steady ns, ns skipped) of the last HALT_WINDOW
         self.halted = None         # the real-time factor that halted the run, or None
-        self.running_ns = None
         self.command, self.stale, self.origin_ns = _ZERO, False, None
         self.waiting_ns = self.sent_ns = self.command_ns = now_ns
         self.publishers = 0
@@ -179,7 +182,6 @@ class PlantRun:
     def _run(self, now_ns: int) -> int:
         self.phase = RUNNING
         self.waiting_ns = self.sent_ns = self.command_ns = self.origin_ns = now_ns
-        self.running_ns = now_ns
         if self.settings.lockstep and self.k < self.settings.first_answered:
             self.command, self.target_ns = _ZERO, sample_stamp(self.k + 1, self.settings.dt_ns)
             return self._out(PUBLISH | CLOCK | STEP)
@@ -273,9 +275,8 @@ class PlantRun:
             self.behind_ns, self.skipped_total_ns = now_ns, self.skipped_total_ns + self.skipped_ns
             self.skips.append((now_ns, self.skipped_ns))
             behind, action = s.step_ns, STEP | LATE
-            factor = self._recent_factor(now_ns)
-            if factor is not None and factor < HALT_FACTOR:
-                self.phase, self.halted = FINISHED, factor
+            if self._cannot_keep_up(now_ns):
+                self.phase, self.halted = FINISHED, self.real_time_factor
                 return 0
         elif self.behind_ns is not None and now_ns - self.behind_ns > BEHIND_HOLD * NANOSECONDS:
             self.behind_ns = None  # kept up for BEHIND_HOLD: real time again
@@ -285,14 +286,12 @@ class PlantRun:
         self.target_ns = self.t_ns + steps * s.step_ns
         return action
 
-    def _recent_factor(self, now_ns: int) -> float | None:
-        """Return the real-time factor over the last HALT_WINDOW s (None before as long)."""
-        window = round(HALT_WINDOW * NANOSECONDS)
-        while self.skips and self.skips[0][0] <= now_ns - window:
+    def _cannot_keep_up(self, now_ns: int) -> bool:
+        """Whether the skips of the last HALT_WINDOW say a load, not a stall."""
+        while self.skips and self.skips[0][0] <= now_ns - round(HALT_WINDOW * NANOSECONDS):
             self.skips.popleft()
-        if now_ns - self.running_ns < window:
-            return None
-        return 1.0 - sum(skipped for _, skipped in self.skips) / window
+        return (len(self.skips) >= HALT_SKIPS
+                and sum(skipped for _, skipped in self.skips) > HALT_SKIPPED * NANOSECONDS)
 
     # -- outputs ----------------------------------------------------------------------------
     @property
@@ -300,7 +299,7 @@ class PlantRun:
         """
         Return the simulated time over the wall time since running (1: real time), or 1.
 
-        A halted run: the factor over the last HALT_WINDOW that halted it.
+        A halted run: the factor when it halted.
         """
         if self.halted is not None:
             return self.halted
@@ -330,11 +329,11 @@ class PlantRun:
         physics it shows; ``real_time_factor`` says by how much.
         """
         if self.phase == FINISHED and self.halted is not None:
-            return ERROR, (f'halted: the machine cannot integrate the vehicle in real time (a '
-                           f'real-time factor below {HALT_FACTOR:g} over {HALT_WINDOW:g} s, the '
-                           'value real_time_factor), so its flight would not be physics: the '
-                           'vehicle is held where it was; use mode lockstep, a longer step, or '
-                           'a less loaded machine, then ~/reset')
+            return ERROR, (f'halted: the machine cannot integrate the vehicle in real time (it '
+                           f'skipped ahead {HALT_SKIPS} times or more within {HALT_WINDOW:g} s; '
+                           'the value real_time_factor), so its flight would not be physics: '
+                           'the vehicle is held where it was; use mode lockstep, a longer '
+                           'step, or a less loaded machine, then ~/reset')
         if self.phase == RUNNING and self.behind_ns is not None:
             return ERROR, ('running behind real time: the machine cannot integrate the vehicle '
                            'as fast as the wall clock, so the plant skips ahead (the vehicle '
