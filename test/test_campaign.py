@@ -338,8 +338,8 @@ def test_a_killed_client_resumes_with_the_missing_flights_only(tmp_path, schedul
     assert len(keys) == len(set(keys)) == 16 and not math.isnan(float(rows(out)[0]['rms_error']))
 
 
-def test_monte_carlo_in_chunks_on_the_cluster_equals_the_one_process_run(tmp_path, scheduler,
-                                                                          workers):
+def test_monte_carlo_in_chunks_on_the_cluster_equals_the_one_process_run(
+        tmp_path, scheduler, workers):
     # issue 17: dftc_monte_carlo on the same cluster, its vehicles in chunks; vehicle i of a
     # batch is its one-vehicle run, so the chunks joined are the one-process run bit for bit
     args = ['--vehicles', '90', '--dt', '0.05', '0.1', '--t-final', '3', '--csv', '--quiet']
