@@ -122,3 +122,6 @@ def test_rotorpy_helix_flies_through_late_odometry_rolled_forward(latency):
     assert not flight.diverged and flight.t[-1] == pytest.approx(plant.t_final)
     assert flight.rms_error(after=plant.t_final / 2) <= ROTORPY_TARGETS[latency]
     assert not [c for _, c, _ in flight.commands if c == 'failsafe']
+    if latency <= 0.05:   # a healthy flight reads OK (issue 19: ≥ 99 % of its statuses)
+        after = [level for t, level, _ in flight.answers if t >= 2.0]
+        assert sum(level == 0 for level in after) >= 0.99 * len(after)
