@@ -34,8 +34,9 @@ import sys
 
 from conftest import REPO, wait_until
 from dftc_ros.config import scenario_of
+from dftc_ros.core.flight import fly_stream, Stream
 from dftc_ros.core.simulate import run_scenario
-from dftc_ros.sim import campaign
+from dftc_ros.sim import campaign, UsageError
 from dftc_ros.sim.campaign import plan, run_campaign
 from dftc_ros.sim.cases import case_params
 from dftc_ros.sim.cli import main as dftc_sim
@@ -99,6 +100,33 @@ def test_a_row_is_dftc_sim_offline_of_its_settings(tmp_path, client):
     row, = rows(tmp_path / 'c')
     assert (float(row['dv_max']), float(row['final_error']), float(row['max_thrust'])) == (
         summary['dV_max'], summary['final_position_error'], summary['max_thrust'])
+
+
+def test_odometry_latency_is_an_axis_flown_through_the_controllers_loop(tmp_path, client):
+    # issue 17: a latency axis. stream.* keys are core.flight.Stream's; a flight with a stream
+    # is fly_stream's (the node's loop through the stream model), one without is unchanged
+    # (its key too: the journals of campaigns without a stream hold)
+    spec = {'plant': 'lgvi', 'params_file': 'paper_dt0p01.yaml', 't_final': 4.0,
+            'grid': {'stream.latency': [0.0, 0.05], 'fts_controller.sampling': ['timer',
+                                                                                 'odometry']}}
+    campaign = plan(spec)
+    plain = plan(spec | {'grid': {'fts_controller.sampling': ['timer', 'odometry']}})
+    assert [f.key for f in campaign.flights[:2]] == [f.key for f in plain.flights]
+    run_campaign(campaign, tmp_path, client)
+    table = {(r['stream.latency'], r['fts_controller.sampling']): r for r in rows(tmp_path)}
+    params = case_params('paper_dt0p01.yaml', t_final=4.0)
+    controller = params['fts_controller'].changed({'sampling': 'timer'}, running=False)
+    direct = fly_stream(controller, params['lgvi_plant'], params['trajectory_publisher'],
+                        Stream(latency=0.05)).run('discrete', 0.01, 4.0)
+    assert float(table[('0.05', 'timer')]['final_error']) == \
+        direct.summary()['final_position_error']
+    # rolled forward, late odometry costs millimetres; used as if current, far more
+    late = {s: float(table[('0.05', s)]['rms_error']) for s in ('timer', 'odometry')}
+    assert late['odometry'] > 2 * late['timer'], late
+    with pytest.raises(UsageError, match='stream.latency = -0.1: must be a number of seconds'):
+        plan(spec | {'grid': {'stream.latency': [-0.1]}})
+    with pytest.raises(UsageError, match="'stream.delay': the stream model has"):
+        plan(spec | {'grid': {'stream.delay': [0.1]}})
 
 
 def test_a_flight_that_raises_is_a_row_with_its_reason(tmp_path, client, monkeypatch):

@@ -37,6 +37,7 @@ from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import norm, State, STATE_LIMIT
 from dftc_ros.core.plant import plant_from
 from dftc_ros.core.settings import steps_for
+from dftc_ros.core.simulate import metrics_of, Run
 from dftc_ros.core.trajectory import trajectory_from
 import numpy as np
 
@@ -121,9 +122,12 @@ class StreamFlight:
     position: np.ndarray
     desired: np.ndarray
     force: np.ndarray
+    velocity: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
     statuses: list = field(default_factory=list)   # (t, level, code) on each change
     commands: list = field(default_factory=list)   # (t received, kind, stamp)
     answers: list = field(default_factory=list)    # (t_k, level, code) of each law answer
+    lyapunov: list = field(default_factory=list)   # (t_k, 𝒱_k) of each law answer
+    outputs: list = field(default_factory=list)    # (k, Command) of each law answer
     diverged: bool = False
     reason: str = ''
 
@@ -136,9 +140,41 @@ class StreamFlight:
         e = self.position_error[self.t >= after]
         return float(np.sqrt(np.mean(e * e)))
 
+    def run(self, scheme: str, dt: float, t_final: float) -> Run:
+        """
+        Return the law's answers as a :class:`Run` (as ``dftc_sim`` reads it from a bag).
+
+        One row per answer t_k: the vehicle's true state at t_k, the reference, the law's F_k
+        and certificate (with latency, the law answered its prediction of that state).
+        """
+        ks = np.array([k for k, _ in self.outputs], dtype=int)
+        commands = [command for _, command in self.outputs]
+        outputs = [command.output for command in commands]
+        rows = np.minimum(ks, len(self.t) - 1)
+        series = {'t': ks * dt, 'position': self.position[rows].reshape(-1, 3),
+                  'velocity': self.velocity[rows].reshape(-1, 3),
+                  'desired': self.desired[rows].reshape(-1, 3),
+                  'force': np.array([c.force for c in commands]).reshape(-1, 3),
+                  'velocity_error': np.array([o.velocity_error for o in outputs]).reshape(-1, 3),
+                  'lyapunov': np.array([float(o.lyapunov) for o in outputs]),
+                  'position_lyapunov': np.array([float(o.position_lyapunov) for o in outputs]),
+                  'saturated': np.array([bool(o.saturated) for o in outputs])}
+        series['t'] = np.array([k * dt for k in ks])
+        series['position_error'] = series['position'] - series['desired']
+        metrics, settling = metrics_of(series['t'], series['lyapunov'],
+                                       series['position_error'], series['force'])
+        return Run(scheme, dt, t_final, metrics, settling, np.array(self.diverged), self.reason,
+                   series)
+
+    def dv_max(self, dt: float) -> float:
+        """ΔV_max of eq. (35) over the law's answers of consecutive samples (0 if none rose)."""
+        rises = [v - u for (s, u), (t, v) in zip(self.lyapunov, self.lyapunov[1:])
+                 if round((t - s) / dt) == 1 and v > u]
+        return float(max(rises, default=0.0))
+
 
 def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream(),
-               t_final: float | None = None) -> StreamFlight:
+               t_final: float | None = None, first_tick: int = 0) -> StreamFlight:
     """
     Fly ``ControllerLoop`` on ``plant`` through ``stream`` for ``t_final`` s.
 
@@ -152,6 +188,9 @@ def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream()
         The odometry's latency, jitter, losses and the ticks' lateness.
     t_final : float, optional
         s; the plant settings' ``t_final`` if not given.
+    first_tick : int
+        Timer sampling: the first tick k (a timer under /clock ticks first at t_1, as beside
+        ``rotorpy_plant`` in lockstep); the plant holds ``idle_force`` until an answer.
 
     A plant that raises ``InvalidStateError`` ends the flight there: ``diverged``, with the
     reason.
@@ -169,7 +208,7 @@ def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream()
         heapq.heappush(events, (k * dt_ns, 0, 'step', k))
         if np.isfinite(delays[k]):
             heapq.heappush(events, (k * dt_ns + round(delays[k] * 1e9), 2, 'odometry', k))
-        if loop.timer_mode:
+        if loop.timer_mode and k >= first_tick:
             heapq.heappush(events, (k * dt_ns + round(stream.tick_delay * 1e9), 3, 'tick', k))
     heapq.heappush(events, (loop.watch_period(), 4, 'watch', 0))
     odometry, force = {}, model.idle_force
@@ -186,7 +225,8 @@ def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream()
                     break
             state = model.state
             odometry[k] = state
-            rows.append((times[k], state.position, trajectory.sample(times[k]).position, force))
+            rows.append((times[k], state.position, trajectory.sample(times[k]).position, force,
+                         state.velocity))
             window = {(k + i) * dt_ns: trajectory.sample((k + i) * dt) for i in range(WINDOW)}
             commands = loop.reference(controller.world_frame, window, now, now)
         elif kind == 'odometry':
@@ -202,10 +242,12 @@ def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream()
             flight.commands.append((now * 1e-9, command.kind, command.stamp))
             if command.kind == 'law':
                 flight.answers.append((command.stamp * 1e-9, loop.status.level, loop.status.code))
+                flight.lyapunov.append((command.stamp * 1e-9, float(command.output.lyapunov)))
+                flight.outputs.append((round(command.stamp / dt_ns), command))
         status = loop.status
         if not flight.statuses or flight.statuses[-1][1:] != (status.level, status.code):
             flight.statuses.append((now * 1e-9, status.level, status.code))
     flight.t = np.array([r[0] for r in rows])
-    flight.position, flight.desired, flight.force = (
-        np.array([r[i] for r in rows]) for i in (1, 2, 3))
+    flight.position, flight.desired, flight.force, flight.velocity = (
+        np.array([r[i] for r in rows]) for i in (1, 2, 3, 4))
     return flight

@@ -26,7 +26,10 @@ bundled config, as ``dftc_sim --params-file``), ``t_final`` (s), a ``grid`` of
 ``NODE.PARAMETER: [values]`` (every combination is flown; ``NODE.dt`` sets the Δt of the three
 nodes, as ``dftc_sim --dt``; ``rotorpy_plant.vehicle`` also sets the controller's mass and
 ``max_thrust`` to the vehicle's), optional named ``cases`` ({name: {NODE.PARAMETER: value}},
-each crossed with the grid: initial offsets, wind, seeds) and an optional heat map
+each crossed with the grid: initial offsets, wind, seeds), the stream model's axes
+``stream.latency``, ``stream.jitter``, ``stream.seed``, ``stream.tick_delay`` (odometry that
+reaches the controller late: ``core.flight.Stream``; a grid or case key like the others) and
+an optional heat map
 ``plot: {value: max_error, x: fts_controller.dt, y: fts_controller.p}``.
 
 Each flight is ``dftc_sim --offline`` of its settings (the same loop, the same numbers) on a
@@ -43,7 +46,7 @@ from __future__ import annotations
 import argparse
 from contextlib import contextmanager
 import csv
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 import hashlib
 import importlib.metadata
 import itertools
@@ -57,6 +60,7 @@ import time
 
 from dftc_ros.config import run_nodes, scenario_of
 from dftc_ros.core.errors import DftcError, InvalidParameterError
+from dftc_ros.core.flight import fly_stream, Stream
 from dftc_ros.core.model import dot, norm
 from dftc_ros.core.params import NODE_TABLES, unknown_parameter
 from dftc_ros.core.settings import NODE_SETTINGS
@@ -67,6 +71,9 @@ from dftc_ros.sim.extras import extra
 import numpy as np
 import yaml
 
+#: The stream model's axes (``core.flight.Stream``), spec keys ``stream.NAME``: the odometry's
+#: constant latency and jitter (s), its seed, a starved controller's late ticks (s).
+STREAM_FIELDS = ('latency', 'jitter', 'seed', 'tick_delay')
 #: The keys a spec may have.
 SPEC_KEYS = ('plant', 'params_file', 't_final', 'grid', 'cases', 'plot')
 #: The plant of a spec -> its node.
@@ -219,6 +226,11 @@ def _mapping(value, where: str) -> dict:
 
 def _node_parameter(key: str, nodes, where: str) -> tuple[str, str]:
     node, _, name = key.partition('.')
+    if node == 'stream':
+        if name not in STREAM_FIELDS:
+            raise UsageError(f'spec: {where}: {key!r}: the stream model has '
+                             f'{", ".join("stream." + f for f in STREAM_FIELDS)}')
+        return node, name
     if node not in nodes:
         raise UsageError(f'spec: {where}: {key!r} is not NODE.PARAMETER of a node of this '
                          f'run ({", ".join(nodes)})')
@@ -230,6 +242,9 @@ def _node_parameter(key: str, nodes, where: str) -> tuple[str, str]:
 def _set(params: dict, key: str, value) -> dict:
     """Copy ``params`` with NODE.PARAMETER ``key`` set (dt in all nodes, a vehicle's mass)."""
     node, _, name = key.partition('.')
+    if node == 'stream':
+        return dict(params) | {'stream': _stream(params.get('stream', Stream()), key, name,
+                                                 value)}
     changes = {node: {name: value}}
     if name == 'dt':
         changes = {other: {'dt': value} for other in params}
@@ -248,7 +263,19 @@ def _set(params: dict, key: str, value) -> dict:
     return merged
 
 
+def _stream(stream: Stream, key: str, name: str, value) -> Stream:
+    """Copy ``stream`` with ``name`` set, checked: seconds ≥ 0, an integer seed."""
+    good = (isinstance(value, int) and value >= 0 if name == 'seed' else
+            isinstance(value, (int, float)) and math.isfinite(value) and 0.0 <= value <= 10.0)
+    if isinstance(value, bool) or not good:
+        what = 'an integer >= 0' if name == 'seed' else 'a number of seconds in [0, 10]'
+        raise UsageError(f'spec: {key} = {value!r}: must be {what}')
+    return replace(stream, **{name: value})
+
+
 def _flight(plant: str, params: dict, axes: dict) -> Flight:
+    stream = params.get('stream', Stream())
+    params = {node: settings for node, settings in params.items() if node != 'stream'}
     try:
         if plant == 'rotorpy':
             from dftc_ros.sim.quadrotor import rotorpy_scenario
@@ -259,6 +286,8 @@ def _flight(plant: str, params: dict, axes: dict) -> Flight:
         where = ', '.join(f'{k} = {v!r}' for k, v in axes.items()) or 'the flight'
         raise UsageError(f'spec: {where}: {error}') from None
     values = {node: _plain(settings.as_parameters()) for node, settings in params.items()}
+    if stream != Stream():   # (only then in the key: the journals of campaigns without it hold)
+        values['stream'] = asdict(stream)
     text = json.dumps({'plant': plant, 'params': values}, sort_keys=True)
     return Flight(axes, values, hashlib.sha256(text.encode()).hexdigest()[:16])
 
@@ -278,10 +307,17 @@ def fly_flight(plant: str, params: dict) -> dict:
     Never raises: an exception is a row with ``failed`` true, NaN figures and its reason.
     """
     try:
-        settings = {node: NODE_SETTINGS[node](**values) for node, values in params.items()}
+        stream = Stream(**params['stream']) if 'stream' in params else None
+        settings = {node: NODE_SETTINGS[node](**values) for node, values in params.items()
+                    if node != 'stream'}
         if plant == 'rotorpy':
             from dftc_ros.sim.quadrotor import rotorpy_run
-            run = rotorpy_run(settings)[0]
+            run = rotorpy_run(settings, stream)[0]
+        elif stream is not None:   # the controller's loop through the stream model
+            scenario = scenario_of(settings)
+            run = fly_stream(scenario.controller, scenario.plant, scenario.trajectory,
+                             stream).run(scenario.controller.scheme, scenario.plant.dt,
+                                         scenario.plant.t_final)
         else:
             run = run_scenario(scenario_of(settings))
         return figures(run, settings['fts_controller'].gravity)

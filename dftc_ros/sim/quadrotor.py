@@ -52,7 +52,7 @@ from dftc_ros.core.flight import PlantModel
 from dftc_ros.core.laws import discrete_gains_of, law_from, Limits, max_thrust_of
 from dftc_ros.core.model import norm, State
 from dftc_ros.core.settings import ControllerSettings, steps_for
-from dftc_ros.core.simulate import Metrics, metrics_of, Run
+from dftc_ros.core.simulate import Metrics, metrics_of
 from dftc_ros.core.trajectory import Blend, Helix, Hover, ReferencePoint, Trajectory
 from dftc_ros.sim.extras import extra
 import numpy as np
@@ -354,10 +354,11 @@ class QuadrotorPlant(PlantModel):
     ``LOST_ERROR`` m from where it started or ``LOST_SPEED`` m/s, or when rotorpy refuses.
     """
 
-    def __init__(self, quad: Quadrotor):
-        self.quad = quad
+    def __init__(self, quad: Quadrotor, saturation: bool = False):
+        self.quad, self.saturation = quad, saturation
         self.start = quad.state.position
         self.idle_force = -quad.mass * GRAVITY       # a = 0, as rotorpy_plant before a command
+        self.rotor_peak = self.time_saturated = 0.0  # of the holds (``saturation``: looked at)
 
     @property
     def state(self) -> State:
@@ -366,8 +367,10 @@ class QuadrotorPlant(PlantModel):
 
     def hold(self, force, t, duration):
         try:
-            self.quad.hold(np.asarray(force) / self.quad.mass + GRAVITY, duration,
-                           saturation=False)
+            held = self.quad.hold(np.asarray(force) / self.quad.mass + GRAVITY, duration,
+                                  saturation=self.saturation)
+            self.rotor_peak = max(self.rotor_peak, held.max_rotor_thrust)
+            self.time_saturated += held.time_saturated
         except ValueError as exc:
             raise InvalidStateError(f't = {t:.3f} s: rotorpy failed: {exc}') from None
         s = self.quad.state
@@ -878,28 +881,33 @@ def check_vehicle(plant, controller) -> None:
                                     f"not rotorpy's {GRAVITY.tolist()}")
 
 
-def rotorpy_run(params: dict):
+def rotorpy_run(params: dict, stream=None):
     """
     Fly a ``rotorpy_plant`` scenario offline (core + rotorpy); return (Run, Flight).
 
-    The same loop as the three nodes in lockstep: a = 0 until the controller's first tick
-    at t_1, then at every t_k the law on the true state (the odometry stamped t_k), its
-    a_k held until t_{k+1}. The :class:`dftc_ros.core.simulate.Run` holds k = 1 ... N, as
-    ``dftc_sim --plant rotorpy`` reads them back from its bag.
+    The loop of the three nodes in lockstep (``core.flight.fly_stream``, the controller's
+    own ``ControllerLoop``): a = 0 until the controller's first tick at t_1, then at every t_k
+    the law on the odometry stamped t_k, its a_k held until t_{k+1}; through ``stream``
+    (latency, jitter, ...; none by default). The :class:`dftc_ros.core.simulate.Run` holds
+    k = 1 ... N, as ``dftc_sim --plant rotorpy`` reads them back from its bag: the vehicle's
+    true state at t_k and the law's answer (with a stream, the law answered its prediction).
     """
+    from dftc_ros.core.flight import fly_stream, Stream
     plant, controller, case = rotorpy_scenario(params)
-    outputs = []
-    flight = fly(FTSController('fts_controller', controller), case, plant.dt, plant.vehicle,
-                 plant.step, first_tick=1, on_tick=lambda k, state, c: outputs.append(c.last))
-    s = flight.series
-    series = {'t': s['t'], 'position': s['position'], 'velocity': s['velocity'],
-              'desired': s['desired'], 'force': s['force'],
-              'position_error': s['position'] - s['desired'],
-              'velocity_error': np.array([out.velocity_error for out in outputs]
-                                         ).reshape(-1, 3),
-              'lyapunov': s['lyapunov'],
-              'position_lyapunov': np.array([float(out.position_lyapunov) for out in outputs]),
-              'saturated': np.array([bool(out.saturated) for out in outputs])}
-    run = Run(controller.scheme, plant.dt, plant.t_final, flight.metrics,
-              flight.metrics.settling(), np.array(flight.diverged), flight.reason, series)
+    model = QuadrotorPlant(Quadrotor(plant.vehicle, plant.step, case.wind, case.t_final,
+                                     case.initial_position, case.initial_velocity, case.aero),
+                           saturation=True)
+    flown = fly_stream(controller, model, params['trajectory_publisher'], stream or Stream(),
+                       plant.t_final, first_tick=1)
+    run = flown.run(controller.scheme, plant.dt, plant.t_final)
+    series, metrics = run.series, run.metrics
+    error = norm(series['position_error'])
+    after = series['t'] >= case.settled_from - 1e-9
+    rms = max_e = None
+    if not flown.diverged and after.any():
+        rms, max_e = float(np.sqrt(np.mean(error[after] ** 2))), float(error[after].max())
+    flight = Flight('fts_controller', case.name, plant.dt, rms, max_e, float(metrics.max_thrust),
+                    model.rotor_peak, model.time_saturated, flown.diverged, flown.reason,
+                    float(metrics.dv_max), metrics,
+                    {**series, 'error': error, 'thrust': norm(series['force'])})
     return run, flight
