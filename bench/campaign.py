@@ -29,14 +29,11 @@ time of a flight varies several-fold, its CPU time does not, so ``cpu_overhead_p
 The three runs take turns, three times, each round starting with the next one (once with
 ``--quick``); the figures are the medians, every round's time is in the details.
 
-Limits: the machine has 2 cores shared with other engineers' test runs (load averages of
-2-11 while this was measured), so the 2-worker run gets both cores only when nothing else
-runs, and the wall time of the same 32 flights varied 19-45 s on 2 workers and 32-57 s in
-the plain loop between rounds of one run: the wall-clock medians then measure the other load,
-not the campaign, and show neither target met nor missed (the best rounds: 19.1 s on 2
-workers against 31.6 s on 1, 1.65×). The CPU times vary far less: ``cpu_overhead_percent``
-was 4.0 % (14 % in an earlier run at load 3-8). Run it on an idle machine for the figures
-the targets are about.
+Measured on a quiet machine (docs/benchmarks.md): 1.74x at 2 workers, the wall time per flight
+at 1 worker 1 % below the plain loop's (its CPU time 7.8 % above: the scheduler and the client
+run in this process). On a machine shared with other test runs (load averages of 2-11) the
+wall-clock medians measure the other load instead (0.89x in one such run); the CPU times vary
+far less. Run it alone.
 
 Run alone: ``python bench/campaign.py [--quick]`` prints the figures as JSON.
 """

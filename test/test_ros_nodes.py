@@ -26,6 +26,7 @@ from dftc_ros.core.laws import law_from
 from dftc_ros.core.timing import dt_nanoseconds, sample_index
 from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import pytest
@@ -136,13 +137,47 @@ def test_parameter_service_refuses_with_reasons_and_takes_integers_as_doubles(
         (Parameter.Type.DOUBLE.value, x) for x in (2.0, 1.2, 4.0)]
 
 
+def aggregate(statuses, groups: dict) -> dict:
+    """
+    Group statuses as diagnostic_aggregator's GenericAnalyzer does: ``startswith`` a prefix.
+
+    {group: {name with the prefix removed (``remove_prefix``): [statuses]}}; a status no
+    group takes goes to 'Other', as the aggregator's.
+    """
+    out = {group: {} for group in (*groups, 'Other')}
+    for status in statuses:
+        group = next((g for g, prefix in groups.items() if status.name.startswith(prefix)),
+                     'Other')
+        name = status.name.removeprefix(groups.get(group, ''))
+        out[group].setdefault(name, []).append(status)
+    return out
+
+
 def test_namespaced_vehicles_fly_their_own_trajectories(launch, probe):
     start_loop(launch, ENU, ns='uav1')
     start_loop(launch, ENU, '-p', 'type:=hover', '-p', 'centre:=[0.0, 0.0, 2.0]', ns='uav2')
     sub1, odom1 = probe.collect(Odometry, '/uav1/odom')
     sub2, odom2 = probe.collect(Odometry, '/uav2/odom')
+    _, diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
     probe.matched(sub1, sub2)
     wait_until(lambda: len(odom1) > 400 and len(odom2) > 400, 60, 'both vehicles to fly 4 s')
+    # issue 19: what the nodes publish groups by name prefix, one stable item per node
+    statuses = [s for array in list(diagnostics) for s in array.status]
+    groups = aggregate(statuses, {'uav1': '/uav1/', 'uav2': '/uav2/'})
+    assert not groups['Other'], [s.name for s in groups['Other']]
+    for ns in ('uav1', 'uav2'):
+        items = groups[ns]
+        assert sorted(name.split(':')[0] for name in items) == ['fts_controller',
+                                                                 'lgvi_plant'], list(items)
+        assert all(s.hardware_id == f'/{ns}' for group in items.values() for s in group)
+        law = next(group for name, group in items.items() if name.startswith('fts_controller'))
+        codes = {}                                         # one message per condition
+        for status in law:
+            code = {kv.key: kv.value for kv in status.values}['code']
+            codes.setdefault(code, set()).add(status.message)
+        assert 'tracking' in codes and all(len(m) == 1 for m in codes.values()), codes
+        assert not [kv.value for group in items.values() for s in group for kv in s.values
+                    if kv.value[:1] in '\'"']                # values carry no quotes
     dt_ns = dt_nanoseconds(0.01)
     helix = trajectory_from(load_params(ENU)['trajectory_publisher'])
     last1 = max(list(odom1), key=lambda m: cv.from_time(m.header.stamp))

@@ -194,7 +194,7 @@ class FTSControllerNode(Node):
         for status in self.loop.diagnostics(self.wall.now().nanoseconds):
             self.diagnostics_pub.publish(conversions.diagnostics(
                 f'{self.get_fully_qualified_name()}: FTS law', status.level, status.message,
-                self.get_fully_qualified_name(), {'code': status.code, **status.values}))
+                conversions.hardware_id(self), {'code': status.code, **status.values}))
 
     def start_flown_timer(self):
         """(Re)start the wall timer of flown_path at flown_path_period; none at 0."""

@@ -139,8 +139,8 @@ class LGVIPlantNode(SelfEnding, Node):
         self.status = (level, message)
         self.diagnostics_pub.publish(conversions.diagnostics(
             f'{self.get_fully_qualified_name()}: LGVI plant', level, message,
-            self.get_namespace(), {'t': self.run.t, 'k': self.run.k, 'phase': self.run.phase,
-                                   'mode': self.settings.mode}))
+            conversions.hardware_id(self), {'t': self.run.t, 'k': self.run.k,
+                                            'phase': self.run.phase, 'mode': self.settings.mode}))
 
     def on_settings(self, plant):
         """Apply checked settings: the plant they built, the run (a new t_final too)."""

@@ -172,7 +172,7 @@ class RotorpyPlantNode(SelfEnding, Node):
         self.status = (level, message)
         self.diagnostics_pub.publish(conversions.diagnostics(
             f'{self.get_fully_qualified_name()}: rotorpy {self.settings.vehicle}', level,
-            message, self.get_namespace(),
+            message, conversions.hardware_id(self),
             {'t': self.run.t, 'phase': self.run.phase, 'mode': self.settings.mode,
              'tilt_deg': math.degrees(self.vehicle.quad.state.tilt),
              'time_saturated': self.vehicle.saturated,

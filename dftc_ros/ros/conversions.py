@@ -318,6 +318,16 @@ def diagnostics(name: str, level: int, message: str, hardware_id: str, values: d
     return array
 
 
+def hardware_id(node) -> str:
+    """
+    Return the vehicle a node's statuses are about: its namespace (``/uav1``), else its name.
+
+    One id for every node of a vehicle, so that /diagnostics groups by vehicle; never '/'.
+    """
+    namespace = node.get_namespace()
+    return namespace if namespace != '/' else node.get_name()
+
+
 def _plain_number(value):
     """Return a numpy scalar as the Python number it holds, anything else as it is."""
     return value.item() if isinstance(value, np.generic) else value
