@@ -107,8 +107,8 @@ def test_odometry_latency_is_an_axis_flown_through_the_controllers_loop(tmp_path
     # is fly_stream's (the node's loop through the stream model), one without is unchanged
     # (its key too: the journals of campaigns without a stream hold)
     spec = {'plant': 'lgvi', 'params_file': 'paper_dt0p01.yaml', 't_final': 4.0,
-            'grid': {'stream.latency': [0.0, 0.05], 'fts_controller.sampling': ['timer',
-                                                                                 'odometry']}}
+            'grid': {'stream.latency': [0.0, 0.05],
+                     'fts_controller.sampling': ['timer', 'odometry']}}
     campaign = plan(spec)
     plain = plan(spec | {'grid': {'fts_controller.sampling': ['timer', 'odometry']}})
     assert [f.key for f in campaign.flights[:2]] == [f.key for f in plain.flights]

@@ -167,8 +167,8 @@ def test_namespaced_vehicles_fly_their_own_trajectories(launch, probe):
     assert not groups['Other'], [s.name for s in groups['Other']]
     for ns in ('uav1', 'uav2'):
         items = groups[ns]
-        assert sorted(name.split(':')[0] for name in items) == ['fts_controller',
-                                                                 'lgvi_plant'], list(items)
+        nodes = sorted(name.split(':')[0] for name in items)
+        assert nodes == ['fts_controller', 'lgvi_plant'], list(items)
         assert all(s.hardware_id == f'/{ns}' for group in items.values() for s in group)
         law = next(group for name, group in items.items() if name.startswith('fts_controller'))
         codes = {}                                         # one message per condition
