@@ -440,6 +440,7 @@ def test_a_source_clock_off_by_0_3_s_is_refused_or_shown(offset):
     # latency, rolled forward (no stream can tell the two apart without a time sync), and
     # the age is on /diagnostics.
     bench = TimerBench()
+    bench.helix = Hover(tuple(bench.state.position))      # at rest on its setpoint: no clip
     bench.send_reference(0)
     shift = round(offset * 1e9)
     for k in range(20):
@@ -455,8 +456,10 @@ def test_a_source_clock_off_by_0_3_s_is_refused_or_shown(offset):
         assert status.values['offset_s'] == pytest.approx(0.3)
         assert 'synchronise' in status.message
         assert not [c for c in bench.out if c.kind == 'law']
-    else:
+    else:   # flown, rolled forward, but never OK: latency or a clock behind, it cannot tell
         assert status.values['odometry_age_s'] == pytest.approx(0.3)
+        assert (status.level, status.code) == (WARN, 'odometry_late')
+        assert 'synchronise' in status.message
 
 
 def test_timer_sampling_a_stream_that_stops_says_one_thing_then_idle_when_it_left():

@@ -64,6 +64,10 @@ DIAGNOSTICS_MIN_PERIOD = 100_000_000  # ns, steady: a change at the same level, 
 SECOND = 1e-9  # s per ns
 LOG_PERIOD = 1_000_000_000  # ns, steady: at most one log line of a level this often
 AHEAD_TOLERANCE = 100_000_000  # ns: odometry stamped further ahead of the node clock is refused
+#: s: timer sampling on odometry older than this on arrival is WARN ``odometry_late``: it is
+#: rolled forward, right for latency, wrong for a source clock behind this node's, and no
+#: stream tells the two apart without a time sync (issue 17: never a wrong prediction, OK)
+LATE_ODOMETRY = 0.1
 MODEL_NOISE = 1e-9  # m: a model error below this is rounding (the plant is the law's model)
 ROUNDING = 1e-15  # m per m of position (4.5 ulp): the smallest error a sample carries
 SENT_WINDOW = 4096  # commands kept for the prediction of late odometry
@@ -492,6 +496,12 @@ class ControllerLoop:
                 'odometry farther from where the model predicted it (the value model_error) '
                 f'than prediction_tolerance {self.settings.prediction_tolerance:g} m: a '
                 'disturbance, a model error or odometry that jumped')
+        elif level == OK and self.timer_mode and self.age > LATE_ODOMETRY:
+            level, code, message = WARN, 'odometry_late', (
+                f'odometry arrives more than {LATE_ODOMETRY:g} s after its stamp (the value '
+                'odometry_age_s): rolled forward to the tick, which is right for latency and '
+                "wrong for a source whose clock is behind this node's (synchronise the hosts: "
+                'chrony or PTP)')
         elif level == OK and late > LATE_SHARE * len(self.late) and len(self.late) >= 20:
             level, code, message = WARN, 'late', (
                 f'answered late: more than {LATE_SHARE:.0%} of the last samples (the value '
