@@ -89,6 +89,7 @@ def test_each_row_is_the_direct_run_bit_for_bit(tmp_path, client):
         tilt = np.degrees(np.arccos(-force[:, 2] / np.linalg.norm(force, axis=1)))
         np.testing.assert_allclose(float(row['max_tilt']), tilt.max(), rtol=1e-12)
         assert row['diverged'] == row['failed'] == 'False' and len(row['key']) == 16
+        assert math.isnan(float(row['max_vehicle_tilt']))   # a point mass has no attitude
 
 
 def test_a_row_is_dftc_sim_offline_of_its_settings(tmp_path, client):
@@ -225,6 +226,9 @@ def test_a_rotorpy_row_is_dftc_sim_offline_and_a_vehicle_brings_its_mass(tmp_pat
                                                                 summary['max_thrust'])
     vehicles = plan(spec | {'grid': {'rotorpy_plant.vehicle': ['hummingbird', 'crazyflie']}})
     assert [f.params['fts_controller']['mass'] for f in vehicles.flights] == [0.5, 0.03]
+    # the vehicle's own tilt beside the one asked for (issue 17): it lags the command
+    asked, tilted = float(row['max_tilt']), float(row['max_vehicle_tilt'])
+    assert 0.0 < tilted < asked <= 45.0 + 1e-9
 
 
 def test_the_progress_bar_says_done_total_failures_and_eta():

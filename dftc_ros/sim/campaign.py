@@ -81,9 +81,10 @@ PLANTS = {'lgvi': 'lgvi_plant', 'rotorpy': 'rotorpy_plant'}
 #: The parameters file of a spec without one (dftc_sim's defaults).
 DEFAULT_PARAMS = {'lgvi': PAPER_CASES[0][0], 'rotorpy': 'rotorpy_helix.yaml'}
 #: The figures of a flight, in the columns of results.csv (SI units; tilt in deg).
-FIGURES = ('rms_error', 'max_error', 'final_error', 'max_thrust', 'max_tilt', 'dv_max')
+FIGURES = ('rms_error', 'max_error', 'final_error', 'max_thrust', 'max_tilt', 'dv_max',
+           'max_vehicle_tilt')
 UNITS = {'rms_error': 'm', 'max_error': 'm', 'final_error': 'm', 'max_thrust': 'N',
-         'max_tilt': 'deg', 'dv_max': '1'}
+         'max_tilt': 'deg', 'dv_max': '1', 'max_vehicle_tilt': 'deg'}
 #: The columns after the figures.
 OUTCOME = ('diverged', 'failed', 'reason', 'key')
 JOURNAL, RESULTS, ABOUT, HEATMAP = 'journal.jsonl', 'results.csv', 'campaign.json', 'heatmap.png'
@@ -312,7 +313,9 @@ def fly_flight(plant: str, params: dict) -> dict:
                     if node != 'stream'}
         if plant == 'rotorpy':
             from dftc_ros.sim.quadrotor import rotorpy_run
-            run = rotorpy_run(settings, stream)[0]
+            run, flight = rotorpy_run(settings, stream)
+            return figures(run, settings['fts_controller'].gravity) | {
+                'max_vehicle_tilt': flight.max_vehicle_tilt}
         elif stream is not None:   # the controller's loop through the stream model
             scenario = scenario_of(settings)
             run = fly_stream(scenario.controller, scenario.plant, scenario.trajectory,
@@ -332,7 +335,9 @@ def figures(run, gravity) -> dict:
     ``rms_error`` and ``max_error``: of ‖b̃_k‖ over t_k ≥ t_final/2, m (the steady part, as in
     docs/comparison.md); ``final_error``, ``max_thrust`` (N) and ``dv_max``: those of
     summary.json; ``max_tilt``: the largest angle of the force from the direction opposite to
-    ``gravity``, deg (the attitude the law asks of a quadrotor: its thrust axis).
+    ``gravity``, deg (the attitude the law asks of a quadrotor: its thrust axis);
+    ``max_vehicle_tilt``: NaN here (a point mass has none; rotorpy's flights give the
+    vehicle's own, at the ticks).
     """
     summary = run.summary()
     t, force = run.series['t'], run.series['force']
@@ -344,7 +349,8 @@ def figures(run, gravity) -> dict:
             'max_error': _peak(error), 'final_error': _number(summary['final_position_error']),
             'max_thrust': _number(summary['max_thrust']),
             'max_tilt': _peak(np.degrees(np.arccos(cosine))),
-            'dv_max': float(summary['dV_max']), 'diverged': bool(summary['diverged']),
+            'dv_max': float(summary['dV_max']), 'max_vehicle_tilt': math.nan,
+            'diverged': bool(summary['diverged']),
             'failed': False, 'reason': summary['reason']}
 
 
@@ -464,7 +470,8 @@ def write_results(campaign: Campaign, done: dict, path: Path) -> None:
         writer = csv.writer(stream, lineterminator='\n')
         writer.writerow(campaign.columns + FIGURES + OUTCOME)
         for flight in campaign.flights:
-            outcome = done[flight.key] | {'key': flight.key}
+            # (a journal from before a figure was added has none: NaN)
+            outcome = dict.fromkeys(FIGURES, math.nan) | done[flight.key] | {'key': flight.key}
             writer.writerow([_cell(flight.axes[c]) for c in campaign.columns]
                             + [_cell(outcome[c]) for c in FIGURES + OUTCOME])
 

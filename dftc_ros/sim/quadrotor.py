@@ -359,6 +359,7 @@ class QuadrotorPlant(PlantModel):
         self.start = quad.state.position
         self.idle_force = -quad.mass * GRAVITY       # a = 0, as rotorpy_plant before a command
         self.rotor_peak = self.time_saturated = 0.0  # of the holds (``saturation``: looked at)
+        self.max_tilt = 0.0                          # rad: the vehicle's, at the end of each hold
 
     @property
     def state(self) -> State:
@@ -371,6 +372,7 @@ class QuadrotorPlant(PlantModel):
                                   saturation=self.saturation)
             self.rotor_peak = max(self.rotor_peak, held.max_rotor_thrust)
             self.time_saturated += held.time_saturated
+            self.max_tilt = max(self.max_tilt, self.quad.state.tilt)
         except ValueError as exc:
             raise InvalidStateError(f't = {t:.3f} s: rotorpy failed: {exc}') from None
         s = self.quad.state
@@ -708,6 +710,7 @@ class Flight:
     dv_max: float | None
     metrics: Metrics = field(repr=False, default=None)
     series: dict = field(default_factory=dict, repr=False)
+    max_vehicle_tilt: float | None = None   # deg: the vehicle's own, at the ticks (rotorpy_run)
 
     def summary(self) -> dict:
         """JSON-ready, without the series and the metrics."""
@@ -909,5 +912,6 @@ def rotorpy_run(params: dict, stream=None):
     flight = Flight('fts_controller', case.name, plant.dt, rms, max_e, float(metrics.max_thrust),
                     model.rotor_peak, model.time_saturated, flown.diverged, flown.reason,
                     float(metrics.dv_max), metrics,
-                    {**series, 'error': error, 'thrust': norm(series['force'])})
+                    {**series, 'error': error, 'thrust': norm(series['force'])},
+                    math.degrees(model.max_tilt))
     return run, flight
