@@ -126,7 +126,6 @@ class StreamFlight:
     statuses: list = field(default_factory=list)   # (t, level, code) on each change
     commands: list = field(default_factory=list)   # (t received, kind, stamp)
     answers: list = field(default_factory=list)    # (t_k, level, code) of each law answer
-    lyapunov: list = field(default_factory=list)   # (t_k, 𝒱_k) of each law answer
     outputs: list = field(default_factory=list)    # (k, Command) of each law answer
     diverged: bool = False
     reason: str = ''
@@ -159,18 +158,11 @@ class StreamFlight:
                   'lyapunov': np.array([float(o.lyapunov) for o in outputs]),
                   'position_lyapunov': np.array([float(o.position_lyapunov) for o in outputs]),
                   'saturated': np.array([bool(o.saturated) for o in outputs])}
-        series['t'] = np.array([k * dt for k in ks])
         series['position_error'] = series['position'] - series['desired']
         metrics, settling = metrics_of(series['t'], series['lyapunov'],
                                        series['position_error'], series['force'])
         return Run(scheme, dt, t_final, metrics, settling, np.array(self.diverged), self.reason,
                    series)
-
-    def dv_max(self, dt: float) -> float:
-        """ΔV_max of eq. (35) over the law's answers of consecutive samples (0 if none rose)."""
-        rises = [v - u for (s, u), (t, v) in zip(self.lyapunov, self.lyapunov[1:])
-                 if round((t - s) / dt) == 1 and v > u]
-        return float(max(rises, default=0.0))
 
 
 def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream(),
@@ -242,7 +234,6 @@ def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream()
             flight.commands.append((now * 1e-9, command.kind, command.stamp))
             if command.kind == 'law':
                 flight.answers.append((command.stamp * 1e-9, loop.status.level, loop.status.code))
-                flight.lyapunov.append((command.stamp * 1e-9, float(command.output.lyapunov)))
                 flight.outputs.append((round(command.stamp / dt_ns), command))
         status = loop.status
         if not flight.statuses or flight.statuses[-1][1:] != (status.level, status.code):

@@ -226,23 +226,19 @@ def joined(runs: list) -> Run:
     One run of the vehicles of ``runs`` in order, as if run together.
 
     Vehicle i of a batch is its one-vehicle run by construction, so the metrics of chunks
-    laid end to end are those of the whole batch; ``reason`` names the first chunk's
-    vehicle that diverged (its index in the whole draw).
+    laid end to end are those of the whole batch; ``reason`` is that of the first chunk
+    where a vehicle diverged, which numbers its vehicles from the chunk's first.
     """
     first = runs[0]
     metrics = Metrics((sum(r.diverged.size for r in runs),), first.metrics.tolerance)
     for name in ('dv_max', 'samples', 'final_position_error', 'max_thrust', 'settling_time',
                  'last_t'):
         setattr(metrics, name, np.concatenate([getattr(r.metrics, name) for r in runs]))
-    reasons, offset = [], 0
-    for run in runs:              # 'k = K: vehicle (I,) left ...', I within its chunk
-        if run.reason:
-            k, _, rest = run.reason.partition(': vehicle (')
-            i, _, rest = rest.partition(',)')
-            reasons.append((int(k.removeprefix('k = ')),
-                            f'{k}: vehicle ({int(i) + offset},){rest}'))
-        offset += run.diverged.size
-    reason = min(reasons, key=lambda r: r[0])[1] if reasons else ''
+    reason, start = '', 0
+    for run in runs:
+        if run.reason and not reason:
+            reason = f'vehicles from {start}: {run.reason}'
+        start += run.diverged.size
     return Run(first.scheme, first.dt, first.t_final, metrics,
                np.concatenate([r.settling_time for r in runs]),
                np.concatenate([r.diverged for r in runs]), reason)

@@ -48,7 +48,7 @@ import sys
 import types
 
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
-from dftc_ros.core.flight import PlantModel
+from dftc_ros.core.flight import fly_stream, PlantModel, Stream
 from dftc_ros.core.laws import discrete_gains_of, law_from, Limits, max_thrust_of
 from dftc_ros.core.model import norm, State
 from dftc_ros.core.settings import ControllerSettings, steps_for
@@ -351,7 +351,8 @@ class QuadrotorPlant(PlantModel):
 
     The force F (N) is held as the acceleration setpoint a = F/m + g (``Quadrotor.hold``),
     as ``rotorpy_plant`` with ``command: force`` takes it. The vehicle is lost beyond
-    ``LOST_ERROR`` m from where it started or ``LOST_SPEED`` m/s, or when rotorpy refuses.
+    ``LOST_ERROR`` + 10 m from where it started (the plant does not know the reference, which
+    may lie 10 m away) or ``LOST_SPEED`` m/s, or when rotorpy refuses.
     """
 
     def __init__(self, quad: Quadrotor, saturation: bool = False):
@@ -370,12 +371,12 @@ class QuadrotorPlant(PlantModel):
         try:
             held = self.quad.hold(np.asarray(force) / self.quad.mass + GRAVITY, duration,
                                   saturation=self.saturation)
-            self.rotor_peak = max(self.rotor_peak, held.max_rotor_thrust)
-            self.time_saturated += held.time_saturated
-            self.max_tilt = max(self.max_tilt, self.quad.state.tilt)
         except ValueError as exc:
             raise InvalidStateError(f't = {t:.3f} s: rotorpy failed: {exc}') from None
         s = self.quad.state
+        self.rotor_peak = max(self.rotor_peak, held.max_rotor_thrust)
+        self.time_saturated += held.time_saturated
+        self.max_tilt = max(self.max_tilt, s.tilt)
         away, speed = float(norm(s.position - self.start)), float(norm(s.velocity))
         if not (away <= LOST_ERROR + 10.0 and speed <= LOST_SPEED):
             raise InvalidStateError(f't = {t + duration:.3f} s: {away:.3g} m from the start, '
@@ -895,7 +896,6 @@ def rotorpy_run(params: dict, stream=None):
     k = 1 ... N, as ``dftc_sim --plant rotorpy`` reads them back from its bag: the vehicle's
     true state at t_k and the law's answer (with a stream, the law answered its prediction).
     """
-    from dftc_ros.core.flight import fly_stream, Stream
     plant, controller, case = rotorpy_scenario(params)
     model = QuadrotorPlant(Quadrotor(plant.vehicle, plant.step, case.wind, case.t_final,
                                      case.initial_position, case.initial_velocity, case.aero),
