@@ -20,7 +20,7 @@ a controller, running, finished, reset; lockstep's re-sends and time-out, realti
 command and its catch-up off the grid.
 """
 
-from dftc_ros.core.errors import PreviewError
+from dftc_ros.core.errors import InvalidParameterError, PreviewError
 from dftc_ros.core.monitor import ERROR, OK, WARN
 from dftc_ros.core.params import PLANT, ROTORPY_PLANT
 from dftc_ros.core.phase import (
@@ -118,6 +118,28 @@ def test_lockstep_sends_clock_with_every_n_th_step_and_every_re_sent_sample():
     plant.command(0)
     plant.at(0.3).timer()
     assert plant.sent[-1] == (DT, True)
+
+
+def test_an_injected_odometry_dropout_publishes_nothing_in_its_window_and_flies_on():
+    # issue 16: the fault of the ROS = offline parity test (odometry lost, then back);
+    # lockstep steps a dropped sample at once with the last force held, as a realtime plant
+    # holds it, since a controller sampling on odometry has nothing to answer
+    plant = Plant(lgvi(odom_dropout_start=0.02, odom_dropout_duration=0.03, t_final=0.1))
+    plant.command(0)
+    plant.command(DT, value=(4.0, 5.0, 6.0))
+    assert [t for t, _ in plant.sent] == [0, DT, 5 * DT]   # t_2, t_3, t_4 never sent
+    assert [step[:2] for step in plant.steps] == [(k * DT, (k + 1) * DT) for k in range(5)]
+    assert {step[2] for step in plant.steps[1:]} == {(4.0, 5.0, 6.0)}
+    assert plant.run.k == 5 and plant.run.status == (OK, RUNNING)
+    realtime = Plant(lgvi(mode='realtime', wait_for_controller=False, odom_dropout_start=0.01,
+                          odom_dropout_duration=0.01))
+    realtime.at(0.01).tick()
+    assert realtime.run.dropping and realtime.run.status[0] == WARN
+    assert 'dropping odometry' in realtime.run.status[1] and realtime.sent == [(0, True)]
+    realtime.at(0.02).tick()
+    assert not realtime.run.dropping and realtime.sent[-1] == (2 * DT, True)
+    with pytest.raises(InvalidParameterError, match='odom_dropout_duration'):
+        PlantSettings(odom_dropout_duration=-0.1)
 
 
 def test_lockstep_re_sends_every_quarter_second_while_it_waits():

@@ -20,9 +20,11 @@ import sys
 
 from conftest import CONFIG
 from dftc_ros.config import load_params, scenario_of, with_overrides
+from dftc_ros.core.errors import InvalidParameterError
+from dftc_ros.core.flight import fly_stream, Stream
 from dftc_ros.core.simulate import run_scenario
 from dftc_ros.sim.orchestrate import ros_run
-from dftc_ros.sim.recorder import header_stamp_ns
+from dftc_ros.sim.recorder import header_stamp_ns, TYPESTORE
 import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
@@ -50,6 +52,55 @@ def test_ros_run_equals_offline_run(tmp_path, scheme):
         assert summary['final_position_error'] <= 1e-9
     else:
         assert summary['dV_max'] > 1e-7
+
+
+def test_ros_run_with_odometry_lost_for_0_7_s_equals_the_offline_loop(tmp_path):
+    # issue 16: ROS = offline with a fault in it. lgvi_plant drops the odometry of t_k in
+    # [1.0, 1.7) s (its fault injection), the stream model loses the same samples: the
+    # controller's loop (screening, status, the vehicle drifting on the last force held and
+    # then clipped) flies the same forces both ways. odom_timeout is above the loss: in
+    # lockstep the lost 0.7 s take no wall time, and the watchdog also looks on the steady
+    # clock, so a failsafe cannot be the same both ways (the failsafe's own parity is
+    # in-process, test_core_flight.py)
+    params = with_overrides(load_params(os.path.join(CONFIG, 'paper_dt0p01.yaml')),
+                            {'t_final': 3.0, 'odom_timeout': 1.0, 'odom_dropout_start': 1.0,
+                             'odom_dropout_duration': 0.7})
+    ros = ros_run(params, tmp_path, quiet=True, timeout=90)
+    flight = fly_stream(params['fts_controller'], params['lgvi_plant'],
+                        params['trajectory_publisher'], Stream(lost=((1.0, 1.7),)), 3.0)
+    offline = flight.run('discrete', 0.01, 3.0)
+    ks = np.round(ros.t / 0.01).astype(int)
+    assert len(ks) == 301 - 70 and not set(ks) & set(range(100, 170))
+    np.testing.assert_array_equal(ros.t, offline.t)
+    assert np.max(np.abs(ros.position - offline.position)) <= 1e-12
+    assert np.max(np.abs(ros.force - offline.force)) <= 1e-9
+    np.testing.assert_allclose(ros.lyapunov, offline.lyapunov, rtol=1e-12, atol=1e-300)
+    # the status of each answer (certificate_fields' level), and the codes on /diagnostics
+    levels, codes = {}, set()
+    with Reader(tmp_path / 'bag') as reader:
+        for connection, _, raw in reader.messages():
+            if connection.topic == '/certificate_fields':
+                msg = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
+                levels.setdefault(header_stamp_ns(raw) // 10_000_000, msg.status[0].level)
+            elif connection.topic == '/diagnostics':
+                for status in TYPESTORE.deserialize_cdr(raw, connection.msgtype).status:
+                    if status.name.endswith('FTS law'):
+                        codes |= {v.value for v in status.values if v.key == 'code'}
+    assert [levels[k] for k in ks] == [level for _, level, _ in flight.answers]
+    assert codes == {code for _, _, code in flight.statuses} == {'waiting', 'tracking',
+                                                                 'clipped'}
+
+
+def test_a_ros_run_that_could_not_end_is_refused_before_anything_starts(tmp_path):
+    # a timer controller never answers t_0 under /clock (it hung 120 s, then "timed out
+    # while waiting for /force_setpoint"); a dropout over t_final never delivers the end
+    params = load_params(os.path.join(CONFIG, 'paper_dt0p05.yaml'))
+    with pytest.raises(InvalidParameterError, match='sampling = timer does not fit'):
+        ros_run(with_overrides(params, {'sampling': 'timer'}), tmp_path)
+    with pytest.raises(InvalidParameterError, match='drop the last sample'):
+        ros_run(with_overrides(params, {'odom_dropout_start': 9.0,
+                                        'odom_dropout_duration': 2.0}), tmp_path)
+    assert not (tmp_path / 'bag').exists()
 
 
 def test_bag_is_a_rosbag2_mcap_with_every_topic(tmp_path):

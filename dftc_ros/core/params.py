@@ -213,6 +213,14 @@ PLANT = _table(
               'it, at start-up and after ~/start too (autostart false); false: step from the '
               'start, with zero force until a setpoint comes. Lockstep always waits for its '
               'answer', read_only=True),
+    ParamSpec('odom_dropout_start', DOUBLE, 0.0, 's', 'fault injection: the plant publishes '
+              'no odometry for the samples t_k in [odom_dropout_start, odom_dropout_start + '
+              'odom_dropout_duration) while running (a lost link; /clock goes on, WARN '
+              'odom_dropout). Lockstep steps those samples at once, holding the last force: '
+              'for a controller sampling on odometry, which has nothing to answer',
+              0.0, 1e7),
+    ParamSpec('odom_dropout_duration', DOUBLE, 0.0, 's', 'fault injection: how long the '
+              'odometry dropout lasts; 0: none', 0.0, 1e7),
 )
 
 #: rotorpy_plant: rotorpy's quadrotor (dftc_ros.sim.quadrotor); its mass and gravity are the

@@ -97,6 +97,7 @@ class RunSettings:
     command: str = 'force_setpoint'  # for messages: the commands' topic,
     stale: str = 'stale_force = zero'  # the stale policy,
     hint: str = ''                   # what to check when publishers do not answer
+    dropout: tuple = ()              # (start, end) ns: no odometry for t_k in [start, end)
 
     @classmethod
     def of(cls, settings) -> RunSettings:
@@ -108,8 +109,12 @@ class RunSettings:
                   'wait_for_controller': settings.wait_for_controller,
                   'force_timeout': settings.force_timeout, 'dt_ns': dt_ns}
         if not isinstance(settings, RotorpyPlantSettings):
+            start, length = settings.odom_dropout_start, settings.odom_dropout_duration
             return cls(**common, step_ns=dt_ns, end_ns=end, hold_stale=settings.stale_force ==
                        'hold', clock_decimation=settings.clock_decimation,
+                       dropout=(round(start * NANOSECONDS), round((start + length)
+                                                                  * NANOSECONDS))
+                       if length > 0 else (),
                        stale=f'stale_force = {settings.stale_force}',
                        hint='a controller answers only odometry it has a reference for (its '
                             '/diagnostics says what it waits for)')
@@ -125,6 +130,15 @@ class RunSettings:
 
 
 _ZERO = np.zeros(3)
+
+
+def dropped_samples(settings: RunSettings, last: int) -> frozenset:
+    """Return the samples k = 0 ... ``last`` whose odometry the dropout of ``settings`` drops."""
+    if not settings.dropout:
+        return frozenset()
+    start, end = settings.dropout
+    return frozenset(k for k in range(last + 1)
+                     if start <= sample_stamp(k, settings.dt_ns) < end)
 
 
 class PlantRun:
@@ -339,10 +353,24 @@ class PlantRun:
                            'as fast as the wall clock, so the plant skips ahead (the vehicle '
                            'stands still in the time skipped); use mode lockstep, a longer '
                            'step, or a less loaded machine')
+        if self.dropping:
+            return WARN, ('running; dropping odometry: a fault injected (odom_dropout_start, '
+                          'odom_dropout_duration), no odometry until the value dropout_end')
         if self.phase == RUNNING and self.stale:
             return WARN, (f'running; no {self.settings.command} for more than force_timeout: '
                           f'applying {self.settings.stale}')
         return _STATUS[self.phase]
 
+    @property
+    def dropping(self) -> bool:
+        """Whether the current sample falls in the injected odometry dropout."""
+        window = self.settings.dropout
+        return self.phase == RUNNING and bool(window) and window[0] <= self.t_ns < window[1]
+
     def _out(self, action: int) -> int:
+        if self.dropping:   # the sample is never published; lockstep flies on at once
+            action &= ~PUBLISH
+            if self.settings.lockstep:
+                self.target_ns = sample_stamp(self.k + 1, self.settings.dt_ns)
+                action |= STEP
         return action if self.settings.clock else action & ~CLOCK

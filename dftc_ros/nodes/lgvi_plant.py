@@ -90,22 +90,24 @@ class LGVIPlantNode(SelfEnding, Node):
         self.act(self.run.begin(self.now()))
 
     def act(self, action: int):
-        """Do what the run asked: publish sample k (and /clock), step, or stop."""
-        if action & PUBLISH:
-            self.odom_pub.publish(conversions.state_to_odometry(
-                self.state, self.run.t_ns, self.settings.world_frame, self.settings.body_frame,
-                self.odom_msg))
+        """Do what the run asked: publish sample k, /clock, step (again), or stop."""
+        while True:
+            if action & PUBLISH:
+                self.odom_pub.publish(conversions.state_to_odometry(
+                    self.state, self.run.t_ns, self.settings.world_frame,
+                    self.settings.body_frame, self.odom_msg))
             if action & CLOCK:
                 self.clock_pub.publish(conversions.clock(self.run.t_ns))
-        if action & FAIL:
-            return self.fail(self.run.failure)
-        if action & STEP:
+            if action & FAIL:
+                return self.fail(self.run.failure)
+            if not action & STEP:
+                break
             try:
                 self.state = self.plant.step(self.state, self.run.command,
                                              self.run.k * self.settings.dt)
             except DftcError as error:
                 return self.fail(f'step {self.run.k}: the vehicle left the envelope: {error}')
-            return self.act(self.run.stepped(self.now()))
+            action = self.run.stepped(self.now())
         self.show(self.run.status)
 
     # -- callbacks --------------------------------------------------------------------------
@@ -139,8 +141,11 @@ class LGVIPlantNode(SelfEnding, Node):
         self.status = (level, message)
         self.diagnostics_pub.publish(conversions.diagnostics(
             f'{self.get_fully_qualified_name()}: LGVI plant', level, message,
-            conversions.hardware_id(self), {'t': self.run.t, 'k': self.run.k,
-                                            'phase': self.run.phase, 'mode': self.settings.mode}))
+            conversions.hardware_id(self), {
+                't': self.run.t, 'k': self.run.k, 'phase': self.run.phase,
+                'mode': self.settings.mode,
+                **({'dropout_end': self.run.settings.dropout[1] * 1e-9}
+                   if self.run.dropping else {})}))
 
     def on_settings(self, plant):
         """Apply checked settings: the plant they built, the run (a new t_final too)."""

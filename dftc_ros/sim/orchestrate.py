@@ -52,7 +52,8 @@ import threading
 import time
 
 from dftc_ros.config import run_nodes, scenario_of, write_params
-from dftc_ros.core.errors import PreviewError
+from dftc_ros.core.errors import InvalidParameterError, PreviewError
+from dftc_ros.core.phase import dropped_samples, RunSettings
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import Run
 from dftc_ros.core.timing import dt_nanoseconds, sample_index, sample_stamp
@@ -293,6 +294,11 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         plant_settings = rotorpy_scenario(params)[0]  # checked: dt, mass, sampling
     else:
         plant_settings = scenario_of(params).plant  # checked: one dt, at least one step
+        if params['fts_controller'].sampling == 'timer':
+            raise InvalidParameterError(
+                'fts_controller.sampling = timer does not fit lgvi_plant in lockstep: a timer '
+                'under /clock ticks first at t_1, and the plant waits for the answer to t_0 '
+                '(use sampling: odometry, or the plant in realtime with dftc_bringup)')
     dt, t_final = plant_settings.dt, plant_settings.t_final
     first = 1 if rotorpy else 0  # the first sample the controller answers
     if not t_final > 0.0:
@@ -306,6 +312,12 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         shutil.rmtree(bag_path)
     dt_ns = dt_nanoseconds(dt)
     last_ns = sample_stamp(steps, dt_ns)
+    # the plant's injected dropout: no odometry there, so no answer; not a lost sample
+    dropped = dropped_samples(RunSettings.of(plant_settings), steps)
+    if steps in dropped:
+        raise InvalidParameterError(
+            f'lgvi_plant.odom_dropout_start/duration drop the last sample (t = {t_final:g} s): '
+            'the run would never end; end the dropout before t_final')
     params_file = out / 'params.yaml'
     write_params({name: params[name] for name in nodes}, params_file,
                  sim_time={plant: False})
@@ -325,7 +337,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
                 k = sample_index(stamp, dt_ns)
             except PreviewError:   # off the grid: the bag's reader refuses it, naming it
                 k = last_k[topic]
-            if k > last_k[topic] + 1 and state['gap'] is None:
+            if (k > last_k[topic] + 1 and state['gap'] is None
+                    and not dropped.issuperset(range(last_k[topic] + 1, k))):
                 state['gap'] = (topic, last_k[topic] + 1, k - 1)
                 state['gap_seen'] = time.monotonic()
             last_k[topic] = max(last_k[topic], k)
@@ -487,13 +500,15 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         upto = max(last, min(max(samples[name], default=-1)
                              for name in ('odom', 'force_setpoint', 'certificate')))
         per_step = ('odom', 'force_setpoint', 'certificate')  # reference: windows, resent
-        missing = missing_samples({name: samples[name] for name in per_step}, upto)
+        missing = missing_samples({name: samples[name] for name in per_step}, upto,
+                                  dropped=dropped)
         raise RunFailedError(
             f'the recorder lost samples while the loop ran on (first {topic} k = {first} ... '
             f'{last}; its queues hold {qos_profiles.RECORDER.depth}, was dftc_sim stopped or '
             f'starved?): {per_topic(missing, upto)}; the run was stopped')
     (out / 'timing.json').write_text(json.dumps(timing, indent=2) + '\n')
-    return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller'].scheme, first)
+    return run_from_bag(bag_path, ns, dt, t_final, params['fts_controller'].scheme, first,
+                        dropped)
 
 
 def lost_all_told(state: dict, last_k: dict, settle: float = 0.25,

@@ -293,7 +293,7 @@ LOOP_SAMPLES = ('odom', 'force_setpoint', 'reference', 'certificate')
 
 
 def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str,
-                 first: int = 0) -> Run:
+                 first: int = 0, dropped=frozenset()) -> Run:
     """
     Rebuild a :class:`Run` from the messages of a bag, so run.csv shows the wire.
 
@@ -304,7 +304,8 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str,
     ``V_position``, ``saturated``). The samples are k = ``first`` ... N: a controller on a
     timer under ``rotorpy_plant``'s /clock answers first at t_1. Odometry stamped off the
     grid (a plant that publishes at its own rate) is skipped; a twist given in the body frame
-    is rotated into the world frame.
+    is rotated into the world frame. The samples ``dropped`` (the plant's injected odometry
+    dropout: no odometry, so no answer) are left out of the run.
 
     Raises
     ------
@@ -315,15 +316,16 @@ def run_from_bag(path, namespace: str, dt: float, t_final: float, scheme: str,
     """
     n = steps_for(t_final, dt)
     samples = read_samples(path, namespace, dt, off_grid_odometry=first > 0)
-    missing = missing_samples(samples, n, first)
+    missing = missing_samples(samples, n, first, dropped)
     if any(missing.values()):
         label = next(name for name, count in missing.items() if count)
-        lost = next(k for k in range(first, n + 1) if k not in samples[label])
+        lost = next(k for k in range(first, n + 1)
+                    if k not in samples[label] and k not in dropped)
         raise RunFailedError(f'the bag {path} lacks {label} for sample k = {lost} '
                              f'({sum(missing.values())} samples missing in all: '
                              f'{per_topic(missing, n, first)})')
     odom, force, desired, cert = (samples[name] for name in LOOP_SAMPLES)
-    ks = range(first, n + 1)
+    ks = [k for k in range(first, n + 1) if k not in dropped]
     t = np.array([k * dt for k in ks])
     position = np.array([odom[k][0] for k in ks])
     desired_position = np.array([desired[k] for k in ks])
@@ -397,9 +399,9 @@ def read_samples(path, namespace: str, dt: float, off_grid_odometry: bool = Fals
     return samples
 
 
-def missing_samples(samples: dict, last: int, first: int = 0) -> dict:
-    """Count, per topic, the samples k = ``first`` ... ``last`` that it lacks."""
-    return {name: sum(1 for k in range(first, last + 1) if k not in table)
+def missing_samples(samples: dict, last: int, first: int = 0, dropped=frozenset()) -> dict:
+    """Count, per topic, the samples k = ``first`` ... ``last`` (not ``dropped``) it lacks."""
+    return {name: sum(1 for k in range(first, last + 1) if k not in table and k not in dropped)
             for name, table in samples.items()}
 
 
