@@ -1,7 +1,7 @@
 # The flight envelope of the discrete law on rotorpy (issue 18, docs/envelope.md): the exponent
 # p against Δt, on both of rotorpy's vehicles, in three cases that are not the paper's helix
-# alone; the default per-second gains (beta_rate 1.0, kappa_rate 4.18) and tilt limit (45 deg);
-# the vehicle axis sets max_thrust to the vehicle's rotors (not 2 x the weight: docs/envelope.md).
+# alone; the default per-second gains (beta_rate 1.0, kappa_rate 4.18) and limits (2 x the
+# weight, 45 deg); the vehicle axis sets the controller's mass to the vehicle's.
 # 6 x 5 x 2 x 3 = 180 flights of 5 s:
 #   dftc_campaign docs/envelope.yaml --out results/envelope
 plant: rotorpy

@@ -226,6 +226,10 @@ def test_a_rotorpy_row_is_dftc_sim_offline_and_a_vehicle_brings_its_mass(tmp_pat
                                                                 summary['max_thrust'])
     vehicles = plan(spec | {'grid': {'rotorpy_plant.vehicle': ['hummingbird', 'crazyflie']}})
     assert [f.params['fts_controller']['mass'] for f in vehicles.flights] == [0.5, 0.03]
+    # and nothing else: the limit stays the spec's (it was set to the rotors' 50.13 N, ten
+    # times the hummingbird's weight, so the envelope was flown with a looser limit than a
+    # user's default 2 x the weight)
+    assert {f.params['fts_controller']['max_thrust'] for f in vehicles.flights} == {0.0}
     # the vehicle's own tilt beside the one asked for (issue 17): it lags the command
     asked, tilted = float(row['max_tilt']), float(row['max_vehicle_tilt'])
     assert 0.0 < tilted < asked <= 45.0 + 1e-9

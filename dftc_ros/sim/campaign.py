@@ -24,9 +24,9 @@ Examples
 A spec (YAML) names the plant (``lgvi`` or ``rotorpy``), the ``params_file`` (a path or a
 bundled config, as ``dftc_sim --params-file``), ``t_final`` (s), a ``grid`` of
 ``NODE.PARAMETER: [values]`` (every combination is flown; ``NODE.dt`` sets the Δt of the three
-nodes, as ``dftc_sim --dt``; ``rotorpy_plant.vehicle`` also sets the controller's mass and
-``max_thrust`` to the vehicle's), optional named ``cases`` ({name: {NODE.PARAMETER: value}},
-each crossed with the grid: initial offsets, wind, seeds), the stream model's axes
+nodes, as ``dftc_sim --dt``; ``rotorpy_plant.vehicle`` also sets the controller's mass to the
+vehicle's, as a user gives it, its thrust limit left as the spec has it), optional named
+``cases`` ({name: {NODE.PARAMETER: value}}, each crossed with the grid: initial offsets, wind, seeds), the stream model's axes
 ``stream.latency``, ``stream.jitter``, ``stream.seed``, ``stream.tick_delay`` (odometry that
 reaches the controller late: ``core.flight.Stream``; a grid or case key like the others) and
 an optional heat map
@@ -251,10 +251,8 @@ def _set(params: dict, key: str, value) -> dict:
         changes = {other: {'dt': value} for other in params}
     elif node == 'rotorpy_plant' and name == 'vehicle':
         from dftc_ros.sim.quadrotor import VEHICLES
-        if value in VEHICLES:  # the thrust of every rotor at its top speed, as Quadrotor's
-            vehicle = VEHICLES[value]
-            changes['fts_controller'] = {'mass': float(vehicle['mass']), 'max_thrust': (
-                vehicle['num_rotors'] * vehicle['k_eta'] * vehicle['rotor_speed_max'] ** 2)}
+        if value in VEHICLES:  # (max_thrust stays: 0 is thrust_to_weight x this weight)
+            changes['fts_controller'] = {'mass': float(VEHICLES[value]['mass'])}
     merged = dict(params)
     try:
         for other, change in changes.items():
