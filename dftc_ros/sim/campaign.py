@@ -26,10 +26,10 @@ bundled config, as ``dftc_sim --params-file``), ``t_final`` (s), a ``grid`` of
 ``NODE.PARAMETER: [values]`` (every combination is flown; ``NODE.dt`` sets the Δt of the three
 nodes, as ``dftc_sim --dt``; ``rotorpy_plant.vehicle`` also sets the controller's mass to the
 vehicle's, as a user gives it, its thrust limit left as the spec has it), optional named
-``cases`` ({name: {NODE.PARAMETER: value}}, each crossed with the grid: initial offsets, wind, seeds), the stream model's axes
-``stream.latency``, ``stream.jitter``, ``stream.seed``, ``stream.tick_delay`` (odometry that
-reaches the controller late: ``core.flight.Stream``; a grid or case key like the others) and
-an optional heat map
+``cases`` ({name: {NODE.PARAMETER: value}}, each crossed with the grid: initial offsets, wind,
+seeds), the stream model's axes ``stream.latency``, ``stream.jitter``, ``stream.seed``,
+``stream.tick_delay`` (odometry that reaches the controller late: ``core.flight.Stream``; a
+grid or case key like the others) and an optional heat map
 ``plot: {value: max_error, x: fts_controller.dt, y: fts_controller.p}``.
 
 Each flight is ``dftc_sim --offline`` of its settings (the same loop, the same numbers) on a
