@@ -78,8 +78,7 @@ class FTSControllerNode(Node):
         self.reference_sub = self.create_subscription(
             MultiDOFJointTrajectory, 'reference', self.on_reference, qos.CONTROL, raw=True)
         # No QoS deadline is requested: publishers that offer none (most odometry sources)
-        # would not match. A lost publisher is seen through liveliness, stale data by the
-        # watchdog.
+        # would not match. A lost publisher is seen through liveliness, stale data by watch.
         self.odom_sub = self.create_subscription(
             Odometry, 'odom', self.on_odometry, qos.odometry(self.settings.odom_reliability),
             raw=True, event_callbacks=SubscriptionEventCallbacks(
@@ -174,17 +173,19 @@ class FTSControllerNode(Node):
             out = command.output
             if out is None:
                 continue
-            certificate = conversions.certificate_message(out, command.stamp, command.rise)
-            if self.readers.get('certificate', True):
-                self.certificate_pub.publish(certificate)
-            if command.kind != 'law':
-                continue
-            self.loop.took(command, started, published)
-            if self.settings.certificate_fields and self.readers.get('fields', True):
-                self.fields_pub.publish(conversions.certificate_fields_cdr(
-                    (*certificate.data, float(norm(out.force))), command.stamp, frame,
-                    self.loop.status.level))
-            self.flown_latest = (command.stamp, command.position)
+            law, read = command.kind == 'law', self.readers.get('certificate', True)
+            fields = law and self.settings.certificate_fields and self.readers.get('fields', True)
+            if read or fields:                    # built only to be read
+                certificate = conversions.certificate_message(out, command.stamp, command.rise)
+                if read:
+                    self.certificate_pub.publish(certificate)
+                if fields:
+                    self.fields_pub.publish(conversions.certificate_fields_cdr(
+                        (*certificate.data, float(norm(out.force))), command.stamp, frame,
+                        self.loop.status.level))
+            if law:
+                self.loop.took(command, started, published)
+                self.flown_latest = (command.stamp, command.position)
         for level, message in self.loop.log:   # (rclpy fixes a call site's severity)
             if level == ERROR:
                 self.get_logger().error(message)
