@@ -60,15 +60,13 @@ class FTSControllerNode(Node):
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.wrench, self.accel = WrenchStamped(), Vector3Stamped()
         self.readers = {}             # output -> has a subscriber (looked at by the watchdog)
-        self.force_pub = self.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
-        self.accel_pub = self.create_publisher(Vector3Stamped, 'accel_setpoint', qos.CONTROL)
-        self.certificate_pub = self.create_publisher(Float64MultiArray, 'certificate',
-                                                     qos.CONTROL)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
-                                                     qos.DIAGNOSTICS)
-        self.fields_pub = self.create_publisher(DiagnosticArray, 'certificate_fields',
-                                                qos.CONTROL)
-        self.flown_pub = self.create_publisher(Path, 'flown_path', qos.PATH)
+        (self.force_pub, self.accel_pub, self.certificate_pub, self.diagnostics_pub,
+         self.fields_pub, self.flown_pub) = (self.create_publisher(*p) for p in (
+             (WrenchStamped, 'force_setpoint', qos.CONTROL),
+             (Vector3Stamped, 'accel_setpoint', qos.CONTROL),
+             (Float64MultiArray, 'certificate', qos.CONTROL),
+             (DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS),
+             (DiagnosticArray, 'certificate_fields', qos.CONTROL), (Path, 'flown_path', qos.PATH)))
         self.flown = collections.deque(maxlen=self.settings.flown_path_length)
         self.flown_latest = None      # (t_k ns, position) of the last answer
         self.flown_timer = None
@@ -122,15 +120,14 @@ class FTSControllerNode(Node):
         Take the odometry the middleware holds already (before a tick, or after a sample).
 
         rclpy's executor runs a ready timer before a ready subscription: so a tick under
-        /clock uses the odometry that reached this node before the clock moved (DDS does not
-        promise the order of two topics; the parity tests would see a tick that did not).
+        /clock uses the odometry that reached this node before the clock moved. Odometry
+        queued means the node fell behind: the reference queued since goes first, else
+        those samples would wait for it (at 1 kHz nearly all of them did).
         """
-        sub = self.odom_sub
-        for _ in range(qos.CONTROL.depth):          # what the queue can hold, at most
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            if taken is None:
-                return
+        for i, taken in enumerate(inputs.queued(self.odom_sub)):
+            if i == 0:
+                for reference in inputs.queued(self.reference_sub):
+                    self.on_reference(*reference)
             self.on_odometry(*taken, drain=False)
 
     def on_watchdog(self):

@@ -23,7 +23,7 @@ fault is tried on the node's own path with no process and no DDS (test_core_faul
 from __future__ import annotations
 
 from dftc_ros.core.errors import DftcError
-from dftc_ros.ros import conversions, wire
+from dftc_ros.ros import conversions, qos, wire
 
 
 def _screened(loop, what: str, data: bytes, msgtype: str, steady_ns: int, sequence, read):
@@ -60,3 +60,13 @@ def reference(loop, data: bytes, node_ns: int, steady_ns: int,
     if msg is None:
         return points
     return loop.reference(msg.header.frame_id, points, node_ns, steady_ns)
+
+
+def queued(sub):
+    """Yield the (data, info) the middleware holds for the raw ``sub``, as many as it holds."""
+    for _ in range(qos.CONTROL.depth):      # what its queue can hold, at most
+        with sub.handle:
+            taken = sub.handle.take_message(sub.msg_type, sub.raw)
+        if taken is None:
+            return
+        yield taken
