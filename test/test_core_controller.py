@@ -14,6 +14,8 @@
 
 """The controller loop in-process on fake clocks: what fts_controller answers, and when."""
 
+import dataclasses
+
 from dftc_ros.core.controller import ControllerLoop
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import State
@@ -515,3 +517,25 @@ def test_a_condition_keeps_one_message_while_it_lasts_its_numbers_are_values():
     monitor = CertificateMonitor()                     # two gaps, the same words
     verdicts = [monitor.judge(k, 1.0, False, k * 0.01) for k in (0, 5, 9)]
     assert verdicts[1].message == verdicts[2].message and verdicts[2].code == 'gap'
+
+
+@pytest.mark.parametrize('clock', ['lockstep', 'wall'])
+def test_an_answer_is_late_when_the_stream_moved_on_not_when_a_simulation_waited(clock):
+    # a loaded machine makes every lockstep answer take 5 Δt of wall time: the simulated
+    # clock waits for it (the plant steps on the answer), so nothing is late; on the wall
+    # clock the same answer is 5 Δt behind the stream: WARN late (it was WARN both ways, and
+    # a loaded lockstep run read late: test_ros_pipeline.py's dropout parity run)
+    bench = Bench(dt=0.01)
+    bench.send_reference(0)
+    for k in range(40):
+        if k % 25 == 20:
+            bench.send_reference(k + 1)
+        (command,) = bench.send_odometry(k)
+        wall = k * bench.dt_ns                      # reception on the system clock
+        command = dataclasses.replace(command, arrived=wall)
+        published = wall + 5 * bench.dt_ns
+        node = bench.node if clock == 'lockstep' else k * bench.dt_ns + 5 * bench.dt_ns
+        bench.loop.took(command, wall, published, node)
+        bench.step(command)
+    assert (bench.loop.status.code == 'late') == (clock == 'wall')
+    assert sum(bench.loop.late) == (0 if clock == 'lockstep' else 40)

@@ -75,10 +75,9 @@ def test_ros_run_with_odometry_lost_for_0_7_s_equals_the_offline_loop(tmp_path):
     assert np.max(np.abs(ros.position - offline.position)) <= 1e-12
     assert np.max(np.abs(ros.force - offline.force)) <= 1e-9
     np.testing.assert_allclose(ros.lyapunov, offline.lyapunov, rtol=1e-12, atol=1e-300)
-    # the status of each answer (certificate_fields' level), and the codes on /diagnostics;
-    # one status depends on the wall clock, not the stream: 'late' (answers slower than Δt
-    # of wall time), which a loaded machine adds to a lockstep run; 'waiting' (before the
-    # first answer) may go out before the recorder hears /diagnostics
+    # the status of each answer (certificate_fields' level), and the codes on /diagnostics
+    # ('waiting', before the first answer, may go out before the recorder hears it); a
+    # loaded machine made this run read 'late' before the rule looked at the node clock
     levels, codes = {}, set()
     with Reader(tmp_path / 'bag') as reader:
         for connection, _, raw in reader.messages():
@@ -93,12 +92,10 @@ def test_ros_run_with_odometry_lost_for_0_7_s_equals_the_offline_loop(tmp_path):
     # first watchdog look after the recorder matched, well before the loss here)
     assert set(range(100, 301)) - set(range(100, 170)) <= set(levels)
     offline = {round(t / 0.01): level for t, level, _ in flight.answers}
-    warned = {k for k, level in offline.items() if level}
-    assert warned and all(levels[k] == offline[k] for k in warned if k in levels)
-    extra = {k for k, level in levels.items() if level} - warned
-    assert not extra or 'late' in codes, sorted(extra)   # a WARN offline has not: 'late'
-    assert codes - {'waiting', 'late'} == {code for _, _, code in flight.statuses} - {
-        'waiting'} == {'tracking', 'clipped'}
+    assert {k: levels[k] for k in ks if k in levels} == {k: offline[k] for k in levels}
+    assert any(offline.values())                              # the clipped answers
+    assert codes - {'waiting'} == {code for _, _, code in flight.statuses} - {'waiting'} == {
+        'tracking', 'clipped'}
 
 
 def test_a_ros_run_that_could_not_end_is_refused_before_anything_starts(tmp_path):

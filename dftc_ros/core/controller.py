@@ -379,11 +379,20 @@ class ControllerLoop:
                     f'it{hint}')
         return []
 
-    def took(self, command: Command, started: int, published: int) -> None:
-        """Take the times (system clock, ns) of a law command's computation and publication."""
+    def took(self, command: Command, started: int, published: int,
+             node_ns: int | None = None) -> None:
+        """
+        Take the times (system clock, ns) of a law command's computation and publication.
+
+        An answer is late when it took longer than Δt from reception and the stream moved
+        on meanwhile: ``node_ns``, the node clock at publication, lies more than Δt past its
+        t_k. In lockstep the simulated clock waits for the answer (a loaded machine slows
+        the run, it does not make an answer late); on the wall clock both say the same.
+        """
         self.latency.add(published - (command.arrived or started))
         if not command.waited:
-            self.late.append(published - command.arrived > self.dt_ns)
+            self.late.append(published - command.arrived > self.dt_ns and (
+                node_ns is None or node_ns - command.stamp > self.dt_ns))
         self.processing.add(published - started)
 
     # -- status -----------------------------------------------------------------------------
