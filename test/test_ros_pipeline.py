@@ -54,7 +54,7 @@ def test_ros_run_equals_offline_run(tmp_path, scheme):
         assert summary['dV_max'] > 1e-7
 
 
-def test_ros_run_with_odometry_lost_for_0_7_s_equals_the_offline_loop(tmp_path):
+def test_ros_run_with_odometry_lost_for_0_7_s_equals_the_offline_loop(tmp_path, fault_matrix):
     # issue 16: ROS = offline with a fault in it. lgvi_plant drops the odometry of t_k in
     # [1.0, 1.7) s (its fault injection), the stream model loses the same samples: the
     # controller's loop (screening, status, the vehicle drifting on the last force held and
@@ -96,6 +96,13 @@ def test_ros_run_with_odometry_lost_for_0_7_s_equals_the_offline_loop(tmp_path):
     assert any(offline.values())                              # the clipped answers
     assert codes - {'waiting'} == {code for _, _, code in flight.statuses} - {'waiting'} == {
         'tracking', 'clipped'}
+    fault_matrix.add(
+        'stream', 'odometry lost for 0.7 s in a lockstep run (lgvi_plant odom_dropout_start, '
+        'odom_dropout_duration), against the offline loop losing the same samples', None,
+        f'the same run both ways: forces within {np.max(np.abs(ros.force - offline.force)):.1e}'
+        f' N, positions within {np.max(np.abs(ros.position - offline.position)):.1e} m, the '
+        'level of every answer, the codes tracking then clipped (the vehicle drifted on the '
+        'last force held); no failsafe (the loss is below odom_timeout 1 s)')
 
 
 def test_a_ros_run_that_could_not_end_is_refused_before_anything_starts(tmp_path):
