@@ -91,9 +91,9 @@ def test_ros_run_with_odometry_lost_for_0_7_s_equals_the_offline_loop(tmp_path, 
     # (certificate_fields goes out only once the controller has seen its reader: from the
     # first watchdog look after the recorder matched, well before the loss here)
     assert set(range(100, 301)) - set(range(100, 170)) <= set(levels)
-    offline = {round(t / 0.01): level for t, level, _ in flight.answers}
-    assert {k: levels[k] for k in ks if k in levels} == {k: offline[k] for k in levels}
-    assert any(offline.values())                              # the clipped answers
+    answered = {round(t / 0.01): level for t, level, _ in flight.answers}
+    assert {k: levels[k] for k in ks if k in levels} == {k: answered[k] for k in levels}
+    assert any(answered.values())                             # the clipped answers
     assert codes - {'waiting'} == {code for _, _, code in flight.statuses} - {'waiting'} == {
         'tracking', 'clipped'}
     fault_matrix.add(
