@@ -215,9 +215,9 @@ PLANT = _table(
               'answer', read_only=True),
     ParamSpec('odom_dropout_start', DOUBLE, 0.0, 's', 'fault injection: the plant publishes '
               'no odometry for the samples t_k in [odom_dropout_start, odom_dropout_start + '
-              'odom_dropout_duration) while running (a lost link; /clock goes on, WARN '
-              'odom_dropout). Lockstep steps those samples at once, holding the last force: '
-              'for a controller sampling on odometry, which has nothing to answer',
+              'odom_dropout_duration) while running (a lost link; /clock goes on; WARN '
+              '"dropping odometry"). Lockstep steps those samples at once, holding the last '
+              'force: for a controller sampling on odometry, which has nothing to answer',
               0.0, 1e7),
     ParamSpec('odom_dropout_duration', DOUBLE, 0.0, 's', 'fault injection: how long the '
               'odometry dropout lasts; 0: none', 0.0, 1e7),

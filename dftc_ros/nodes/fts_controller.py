@@ -181,7 +181,8 @@ class FTSControllerNode(Node):
                         (*certificate.data, float(norm(out.force))), command.stamp, frame,
                         self.loop.status.level))
             if law:
-                self.loop.took(command, started, published, self.clocks()[0])
+                self.loop.took(command, started, published,
+                               self.get_clock().now().nanoseconds)
                 self.flown_latest = (command.stamp, command.position)
         for level, message in self.loop.log:   # (rclpy fixes a call site's severity)
             if level == ERROR:
