@@ -276,6 +276,8 @@ def probe_main(args) -> int:
         """odom_k at t_0 + k·Δt; half a period later, when due, the preview from t_{k+1}."""
         period = dt_ns
         start = time.monotonic_ns() + period
+        if controller:                  # the first window, as trajectory_publisher sends it
+            reference_pub.publish(references[0])
         for k in range(total):
             for j, deadline in ((0, start + k * period), (1, start + k * period + period // 2)):
                 wait = deadline - time.monotonic_ns()
