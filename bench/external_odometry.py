@@ -178,16 +178,22 @@ def fly(seconds: float, rate: float, jitter: float, lag: float, drag: float, off
     finally:
         for hog in hogs:
             hog.kill()
+            hog.wait()
         done.set()
         spinner.join(5.0)
-        controller.terminate()
+        # this participant goes before the controller's: destroyed while Fast DDS reported
+        # the controller's participant leaving, it hung for good in a fresh-clone run here
+        # (DomainParticipant::set_listener waiting on the discovery callback)
         executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        context.try_shutdown()
+        if not spinner.is_alive():
+            node.destroy_node()
+            context.try_shutdown()
+        controller.terminate()
         try:
             controller.wait(5.0)
         except subprocess.TimeoutExpired:
             controller.kill()
+            controller.wait()
 
 
 def run(quick: bool):
