@@ -132,13 +132,12 @@ class RunSettings:
 _ZERO = np.zeros(3)
 
 
-def dropped_samples(settings: RunSettings, last: int) -> frozenset:
+def dropped_samples(settings: RunSettings, last: int) -> range:
     """Return the samples k = 0 ... ``last`` whose odometry the dropout of ``settings`` drops."""
     if not settings.dropout:
-        return frozenset()
-    start, end = settings.dropout
-    return frozenset(k for k in range(last + 1)
-                     if start <= sample_stamp(k, settings.dt_ns) < end)
+        return range(0)
+    start, end = (-(-t // settings.dt_ns) for t in settings.dropout)   # the first k·Δt ≥ t
+    return range(min(start, last + 1), min(end, last + 1))
 
 
 class PlantRun:

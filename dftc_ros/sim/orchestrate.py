@@ -312,7 +312,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         shutil.rmtree(bag_path)
     dt_ns = dt_nanoseconds(dt)
     last_ns = sample_stamp(steps, dt_ns)
-    # the plant's injected dropout: no odometry there, so no answer; not a lost sample
+    # the plant's injected dropout (one run of samples): no odometry, no answer, not lost
     dropped = dropped_samples(RunSettings.of(plant_settings), steps)
     if steps in dropped:
         raise InvalidParameterError(
@@ -338,7 +338,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
             except PreviewError:   # off the grid: the bag's reader refuses it, naming it
                 k = last_k[topic]
             if (k > last_k[topic] + 1 and state['gap'] is None
-                    and not dropped.issuperset(range(last_k[topic] + 1, k))):
+                    and not (last_k[topic] + 1 in dropped and k - 1 in dropped)):
                 state['gap'] = (topic, last_k[topic] + 1, k - 1)
                 state['gap_seen'] = time.monotonic()
             last_k[topic] = max(last_k[topic], k)

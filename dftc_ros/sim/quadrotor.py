@@ -778,15 +778,19 @@ def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbi
     position_error = series['position'].reshape(-1, 3) - series['desired'].reshape(-1, 3)
     series['error'], series['thrust'] = norm(position_error), norm(series['force'])
     metrics, _ = metrics_of(series['t'], series['lyapunov'], position_error, series['force'])
-    after = series['t'] >= case.settled_from - 1e-9
-    rms = max_e = None
-    if not diverged and after.any():
-        err = series['error'][after]
-        rms, max_e = float(np.sqrt(np.mean(err ** 2))), float(err.max())
+    rms, max_e = settled_errors(series['t'], series['error'], case, diverged)
     fts = isinstance(controller, FTSController) and len(series['t'])
     return Flight(controller.name, case.name, dt, rms, max_e, float(metrics.max_thrust),
                   rotor_peak, saturated, diverged, reason,
                   float(metrics.dv_max) if fts else None, metrics, series)
+
+
+def settled_errors(t, error, case: Case, diverged: bool) -> tuple:
+    """RMS and max of ‖b̃_k‖ (``error``, m) over t_k ≥ the case's transient; None if diverged."""
+    after = t >= case.settled_from - 1e-9
+    if diverged or not after.any():
+        return None, None
+    return float(np.sqrt(np.mean(error[after] ** 2))), float(error[after].max())
 
 
 #: The FTS gains chosen for rotorpy's hummingbird (docs/comparison.md): the paper's β, κ at
@@ -905,10 +909,7 @@ def rotorpy_run(params: dict, stream=None):
     run = flown.run(controller.scheme, plant.dt, plant.t_final)
     series, metrics = run.series, run.metrics
     error = norm(series['position_error'])
-    after = series['t'] >= case.settled_from - 1e-9
-    rms = max_e = None
-    if not flown.diverged and after.any():
-        rms, max_e = float(np.sqrt(np.mean(error[after] ** 2))), float(error[after].max())
+    rms, max_e = settled_errors(series['t'], error, case, flown.diverged)
     flight = Flight('fts_controller', case.name, plant.dt, rms, max_e, float(metrics.max_thrust),
                     model.rotor_peak, model.time_saturated, flown.diverged, flown.reason,
                     float(metrics.dv_max), metrics,
