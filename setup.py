@@ -19,12 +19,60 @@ from pathlib import Path
 import re
 
 from setuptools import find_packages, setup
+from setuptools.command.develop import develop
+from setuptools.command.install_scripts import install_scripts
 
 package_name = 'dftc_ros'
 # The version has one source, package.xml; dftc_ros.__version__ and CHANGELOG.rst follow it
 # (test/test_packaging.py checks all three).
 version = re.search(r'<version>([^<]+)</version>',
                     (Path(__file__).parent / 'package.xml').read_text()).group(1)
+
+CONSOLE_SCRIPTS = {
+    'trajectory_publisher': 'dftc_ros.nodes.trajectory_publisher:main',
+    'fts_controller': 'dftc_ros.nodes.fts_controller:main',
+    'lgvi_plant': 'dftc_ros.nodes.lgvi_plant:main',
+    'rotorpy_plant': 'dftc_ros.nodes.rotorpy_plant:main',
+    'dftc_sim': 'dftc_ros.sim.cli:main',
+    'dftc_monte_carlo': 'dftc_ros.sim.monte_carlo:main',
+    'dftc_bringup': 'dftc_ros.sim.bringup:main',
+    'dftc_campaign': 'dftc_ros.sim.campaign:main',
+}
+
+
+def _direct(script_name, contents):
+    """
+    Return an entry-point script that imports its function at once, as pip's wrappers do.
+
+    setuptools' wrapper reads importlib.metadata first (~50 ms of imports), where a Ctrl-C is
+    a KeyboardInterrupt that CPython may swallow in an import lock's callback, and the node
+    then runs on; this one reaches dftc_ros/nodes/__init__.py's SIGINT guard right after the
+    interpreter's start-up.
+    """
+    if script_name not in CONSOLE_SCRIPTS:
+        return contents
+    text = contents.decode() if isinstance(contents, bytes) else contents
+    module, func = CONSOLE_SCRIPTS[script_name].split(':')
+    text = (text.splitlines()[0] + '\n'
+            f'# dftc_ros entry point {script_name!r} (setup.py writes it)\n'
+            f'import sys\n\nfrom {module} import {func}\n\n'
+            f"if __name__ == '__main__':\n    sys.exit({func}())\n")
+    return text.encode() if isinstance(contents, bytes) else text
+
+
+class InstallScripts(install_scripts):
+    """``setup.py install`` (colcon build) writing ``_direct`` scripts."""
+
+    def write_script(self, script_name, contents, *args):
+        super().write_script(script_name, _direct(script_name, contents), *args)
+
+
+class Develop(develop):
+    """``setup.py develop`` (pip install -e, colcon build --symlink-install) likewise."""
+
+    def write_script(self, script_name, contents, *args):
+        super().write_script(script_name, _direct(script_name, contents), *args)
+
 
 setup(
     name=package_name,
@@ -46,16 +94,6 @@ setup(
     description='Discrete-time finite-time-stable position tracking control for ROS 2',
     license='Apache-2.0',
     tests_require=['pytest'],
-    entry_points={
-        'console_scripts': [
-            'trajectory_publisher = dftc_ros.nodes.trajectory_publisher:main',
-            'fts_controller = dftc_ros.nodes.fts_controller:main',
-            'lgvi_plant = dftc_ros.nodes.lgvi_plant:main',
-            'rotorpy_plant = dftc_ros.nodes.rotorpy_plant:main',
-            'dftc_sim = dftc_ros.sim.cli:main',
-            'dftc_monte_carlo = dftc_ros.sim.monte_carlo:main',
-            'dftc_bringup = dftc_ros.sim.bringup:main',
-            'dftc_campaign = dftc_ros.sim.campaign:main',
-        ],
-    },
+    entry_points={'console_scripts': [f'{k} = {v}' for k, v in CONSOLE_SCRIPTS.items()]},
+    cmdclass={'install_scripts': InstallScripts, 'develop': Develop},
 )

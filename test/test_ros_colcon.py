@@ -49,6 +49,8 @@ def test_colcon_installs_executables_and_configs(install):
     lib = install / 'dftc_ros' / 'lib' / 'dftc_ros'
     for name in EXECUTABLES:
         assert os.access(lib / name, os.X_OK), name
+        # setup.py's scripts, not setuptools' (importlib.metadata first: a Ctrl-C window)
+        assert 'importlib' not in (lib / name).read_text(), name
     config = install / 'dftc_ros' / 'share' / 'dftc_ros' / 'config'
     assert {p.name for p in config.glob('*.yaml')} >= {
         'paper_dt0p01.yaml', 'paper_dt0p05.yaml', 'paper_dt0p1.yaml', 'enu_helix.yaml',

@@ -34,6 +34,7 @@ from dftc_ros.core.trajectory import trajectory_from
 from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
 from dftc_ros.ros.parameters import startup_values
+from dftc_ros.sim.orchestrate import node_command
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -313,7 +314,6 @@ def test_lockstep_plant_alone_says_no_controller_is_there(launch, fault_matrix):
 # -- item 9: one SIGINT or SIGTERM ends every node within 2 s, at any moment ------------------
 def _stop_once(name, args, delay, sig, log_path):
     """Start ``name``, send ``sig`` after ``delay`` s; return (exit code, seconds, output)."""
-    from dftc_ros.sim.orchestrate import node_command
     with open(log_path, 'wb') as log:
         proc = subprocess.Popen(node_command(name) + ['--ros-args', *args], stdout=log,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
@@ -331,6 +331,40 @@ def _stop_once(name, args, delay, sig, log_path):
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
     return code, took, log_path.read_text(errors='replace')
+
+
+def _imports(lines):
+    """Return the modules of ``python -X importtime``'s lines, in the order their imports ended."""
+    return [line.rsplit('|', 1)[1].strip() for line in lines
+            if line.startswith('import time:') and '|' in line]
+
+
+@pytest.mark.parametrize('name', SIGNALLED)
+def test_a_node_s_executable_imports_nothing_before_its_sigint_guard(name):
+    # setuptools' own wrapper read importlib.metadata (~50 ms of imports) before the first
+    # line of the package: a SIGINT there was swallowed in an import lock's callback and
+    # lgvi_plant ran on (issue 16). setup.py writes scripts that import the node at once.
+    script, = node_command(name)
+    text = open(script).read()
+    assert 'importlib' not in text and f'from dftc_ros.nodes.{name} import main' in text, text
+    python = text.splitlines()[0][2:].strip()
+    start_up = subprocess.run([python, '-X', 'importtime', '-c', 'pass'], capture_output=True,
+                              text=True, timeout=30).stderr.splitlines()
+    proc = subprocess.Popen([python, '-X', 'importtime', script, '--ros-args', '-p',
+                             't_final:=0.0'], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                            stdin=subprocess.DEVNULL, text=True)
+    seen = []
+    try:
+        for line in proc.stderr:     # the guard is set once dftc_ros.nodes' import ends
+            seen.append(line)
+            if _imports([line]) == ['dftc_ros.nodes']:
+                break
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=30)
+    assert _imports(seen)[-1:] == ['dftc_ros.nodes'], seen[-5:]
+    extra = set(_imports(seen)) - set(_imports(start_up)) - {'dftc_ros', 'dftc_ros.nodes'}
+    assert not extra, sorted(extra)
 
 
 def _before_our_code(traceback: str) -> bool:
@@ -364,10 +398,10 @@ def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_mat
             # <function _get_module_lock.<locals>.cb"), prints it and runs on. Neither can be
             # in this package's imports, where SIGINT has its default action from
             # dftc_ros/nodes/__init__.py on (no KeyboardInterrupt is raised there): it is
-            # Python's start-up or the entry-point script's importlib.metadata, before the
-            # first line of the package (each seen once in five fresh-clone runs, at 0.05 s;
-            # dftc_sim and dftc_bringup follow a SIGINT with SIGTERM, then SIGKILL, after their
-            # grace periods)
+            # Python's start-up, before the script's first line (each seen once in five
+            # fresh-clone runs at 0.05 s, the second in setuptools' wrapper's importlib.metadata,
+            # which the scripts no longer import: the test above; dftc_sim and dftc_bringup
+            # follow a SIGINT with SIGTERM, then SIGKILL, after their grace periods)
             swallowed = (sig == signal.SIGINT and code is None and out.startswith((
                 'Failed checking if argv[0] is an import path entry',
                 'Exception ignored in: <function _get_module_lock.<locals>.cb')))
