@@ -16,16 +16,16 @@
 Batch simulation: vehicle-steps per second of ``simulate`` over N vehicles against one.
 
 Ours: ``core.simulate.simulate`` over N random vehicles held in arrays (initial state (N, 3),
-mass (N,), gains β, κ, p (N,) and P as (N, 3) diagonals, drawn around the paper's values as
-in test/test_batch.py), Δt = 0.01 s, the paper's helix, 200 steps, metrics only (no time
-series). Baseline: the same ``simulate`` on one vehicle of that batch (arrays of shape (3,)),
-one after each batch run. The rate is N·steps closed-loop steps (law and plant) over the wall
-time of the whole call, which also holds the last law call of every vehicle, the sampling of
-the reference, the divergence check and the metrics.
+mass (N,), gains β, κ, p (N,) and P (P_r) as full symmetric positive definite (N, 3, 3),
+drawn around the paper's values as in test/test_batch.py), Δt = 0.01 s, the paper's helix,
+200 steps, metrics only (no time series). Baseline: the same ``simulate`` on one vehicle of
+that batch (arrays of shape (3,)), one after each batch run. The rate is N·steps closed-loop
+steps (law and plant) over the wall time of the whole call, which also holds the last law
+call of every vehicle, the sampling of the reference, the divergence check and the metrics.
 
-Limits: the law step itself (numpy over (N, 3) arrays, P as (N, 3, 3)) is about two thirds
-of the time at N = 10 000; the loop around it (divergence check, masks, metrics, plant) the
-rest.
+Limits: the law step itself (numpy over component-first (3, N) rows, P as (3, 3, N)) is
+about two thirds of the time at N = 10 000, a third of it in np.power's three calls; the loop
+around it (divergence check, masks, metrics, plant) the rest.
 
 Run alone: ``python bench/batch_sim.py [--quick]`` prints the figures as JSON.
 """
@@ -54,15 +54,21 @@ DT, STEPS = 0.01, 200
 GRAVITY = (0.0, 0.0, 9.81)
 
 
+def random_spd(rng, n: int, scale: float) -> np.ndarray:
+    """N full symmetric positive definite 3×3 matrices around ``scale``·I (as the tests')."""
+    a = rng.uniform(-0.4, 0.4, (n, 3, 3))
+    return scale * (np.eye(3) + 0.5 * (a + a.transpose(0, 2, 1))) + np.eye(3) * scale * 0.5
+
+
 def batch_inputs(scheme: str, n: int, seed: int = 1):
-    """(law, plant, initial state) of N random vehicles."""
+    """(law, plant, initial state) of N random vehicles, each with a full SPD P."""
     rng = np.random.default_rng(seed)
     spread = rng.uniform(0.5, 2.0, (4, n))
     if scheme == 'discrete':
-        gains = DiscreteGains(4.0 * rng.uniform(0.5, 2.0, (n, 3)), 0.01 * spread[0],
+        gains = DiscreteGains(random_spd(rng, n, 4.0), 0.01 * spread[0],
                               0.009 * spread[1], rng.uniform(1.1, 1.5, n))
     else:
-        gains = ContinuousGains(5.0 * rng.uniform(0.5, 2.0, (n, 3)), 0.8 * spread[0],
+        gains = ContinuousGains(random_spd(rng, n, 5.0), 0.8 * spread[0],
                                 rng.uniform(1.1, 1.5, n))
     initial = State(np.array([1.0, 0.0, 0.0]) + rng.uniform(-1.0, 1.0, (n, 3)),
                     rng.uniform(-0.5, 0.5, (n, 3)))
@@ -120,9 +126,10 @@ def run(quick: bool = False) -> list[Figure]:
                       f'{repeats} runs',
                 baseline_name=f'simulate() of one vehicle of the batch, {scheme} law, median '
                               f'of {repeats} runs interleaved with ours',
-                target='≥ 5 M vehicle-steps/s at N = 10 000' if n == 10_000 else '',
+                target='≥ 5 M vehicle-steps/s at N = 10 000, full SPD P' if n == 10_000
+                else '',
                 command=COMMAND,
-                details={'vehicles': n, 'steps': STEPS, 'dt_s': DT,
+                details={'vehicles': n, 'steps': STEPS, 'dt_s': DT, 'P': 'full SPD (N, 3, 3)',
                          'best_M_per_s': rate['best'] / 1e6,
                          'worst_M_per_s': rate['worst'] / 1e6,
                          'diverged_vehicles': rate['diverged'],

@@ -37,7 +37,7 @@ from types import SimpleNamespace
 from typing import NamedTuple
 
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError, PreviewError
-from dftc_ros.core.model import dot, gain_matrix, matvec, norm, VehicleModel
+from dftc_ros.core.model import dot, gain_matrix, norm, VehicleModel
 from dftc_ros.core.params import CONTROLLER, DOUBLE, ParamSpec
 from dftc_ros.core.trajectory import Preview
 import numpy as np
@@ -107,17 +107,58 @@ def _gain(name: str, value) -> np.ndarray:
     return gain_matrix(name, value)
 
 
+# The laws compute on component-first vectors, shape (3, ...): x[0] is every vehicle's x, one
+# contiguous row of a batch, so the sums of dot products and P x run over rows, not over
+# strided columns of (N, 3) arrays (4-6 times faster at N = 10 000). One vehicle's (3,) is
+# the same in both layouts. Elementwise, the arithmetic and its order are those of
+# model.dot and model.matvec, so the numbers are the same bits in either layout.
+def _first(x: np.ndarray, batch: int) -> np.ndarray:
+    """
+    Return (..., 3) as (3, ...) with ``batch`` axes after the first, contiguous.
+
+    A reference of fewer axes than the state gets axes of 1, to broadcast as in numpy.
+    """
+    x = np.asarray(x)
+    if x.ndim == 1:
+        return x.reshape((3,) + (1,) * batch) if batch else x
+    return np.ascontiguousarray(np.moveaxis(x, -1, 0)[(slice(None),)
+                                                      + (None,) * (batch + 1 - x.ndim)])
+
+
+def _last(x: np.ndarray) -> np.ndarray:
+    """Return (3, ...) as (..., 3): a view, whose components stay rows of memory."""
+    return x if x.ndim == 1 else np.moveaxis(x, 0, -1)
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """aᵀb of component-first vectors, summed in the order x, y, z (as model.dot)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
 def _product(P: np.ndarray):
     """
-    Return the map x ↦ P x of a gain of shape (..., 3, 3); for a diagonal one, one product.
+    Return x ↦ P x on component-first vectors for a gain of shape (..., 3, 3).
 
-    The diagonal form drops only products with P's zeros, which add exact zeros, so the two
-    forms give the same numbers; it is 5-10 times cheaper over a batch.
+    For a diagonal P, one product: it drops only products with P's zeros, which add exact
+    zeros, so the two forms give the same numbers. A full P is summed as model.matvec. One
+    gain for a batch of states broadcasts over it.
     """
     diagonal = np.diagonal(P, axis1=-2, axis2=-1)
     if np.array_equal(P, diagonal[..., None] * np.eye(3)):
-        return lambda x: diagonal * x
-    return lambda x: matvec(P, x)
+        rows = _first(diagonal, P.ndim - 2)                            # (3, ...)
+        return lambda x: _fit(rows, 1, x.ndim) * x
+    M = np.ascontiguousarray(np.moveaxis(P, (-2, -1), (0, 1)))         # (3, 3, ...)
+
+    def times(x):
+        A = _fit(M, 2, x.ndim + 1)
+        return A[:, 0] * x[0] + A[:, 1] * x[1] + A[:, 2] * x[2]
+    return times
+
+
+def _fit(a: np.ndarray, lead: int, ndim: int) -> np.ndarray:
+    """Return ``a`` with axes of 1 after its ``lead`` component axes, up to ``ndim`` axes."""
+    return a if a.ndim >= ndim else a.reshape(a.shape[:lead] + (1,) * (ndim - a.ndim)
+                                              + a.shape[lead:])
 
 
 def _positive_power(x: np.ndarray, r) -> np.ndarray:
@@ -205,10 +246,9 @@ class _Law:
 
     def __init__(self, model: VehicleModel, gains, limits: Limits | None = None):
         self.model, self.gains, self.limits = model, gains, limits or Limits()
-        # the model's constants, shaped for (..., 3) arrays: m, m/Δt, m g
-        self._m = np.asarray(model.mass)[..., None]
+        # the model's constants for component-first (3, ...) arrays: m, m/Δt
+        self._m = np.asarray(model.mass)
         self._m_dt = self._m / model.dt
-        self._mg = self._m * model.gravity
         for name in ('max_tilt', 'min_thrust'):
             if np.any(np.asarray(getattr(self.limits, name)) > 0.0) and not np.any(
                     model.gravity):
@@ -312,21 +352,23 @@ class DiscreteFTSLaw(_Law):
         dt = self.model.dt
         P, beta, kappa = self.gains.times_P, self.gains.beta, self.gains.kappa
         r = 1.0 - 1.0 / self.gains.p
-        d0, d1, d2 = preview[0].position, preview[1].position, preview[2].position
+        n = b.ndim - 1
+        b, v = _first(b, n), _first(v, n)
+        d0, d1, d2 = (_first(point.position, n) for point in preview[:3])
         with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
             e0 = b - d0                                          # b̃_k, eq. (3)
             # eq. (4): b_{k+1} = b_k + Δt v_k is known at k, hence b̃_{k+1} = b_{k+1} - b^d_{k+1}
             e1 = b + dt * v - d1
             w = e1 - e0                                          # ṽ_k Δt (Lemma 3.2)
-            V = 0.5 * dot(e0, P(e0))                             # V_k, eq. (5)
+            V = 0.5 * _dot(e0, P(e0))                            # V_k, eq. (5)
             s0 = _positive_power(2.0 * V, r)                     # (b̃_kᵀPb̃_k)^{1-1/p}
-            s1 = _positive_power(dot(e1, P(e1)), r)              # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
+            s1 = _positive_power(_dot(e1, P(e1)), r)             # (b̃_{k+1}ᵀPb̃_{k+1})^{1-1/p}
             # eq. (16): l_k = ṽ_k Δt + β (b̃_{k+1} + b̃_k) / (b̃_kᵀPb̃_k)^{1-1/p}. At b̃_k = 0 the
             # β-term is taken as 0, its value on the l = 0 manifold (docs/model.md, "Singular
             # points"); l_{k+1} = 𝓛 l_k holds for any l_k, so the certificate is unaffected.
             c0 = np.where(s0 > 0.0, beta / np.maximum(s0, DENOMINATOR_FLOOR), 0.0)
-            l_k = w + c0[..., None] * (e1 + e0)
-            ll = dot(l_k, l_k)
+            l_k = w + c0 * (e1 + e0)
+            ll = _dot(l_k, l_k)
             sl = _positive_power(ll, r)                          # (l_kᵀl_k)^{1-1/p}
             L = (sl - kappa) / (sl + kappa)                      # 𝓛, eq. (30)
             # eq. (27), numerator and denominator divided by (1 + κ/(lᵀl)^{1-1/p}) and
@@ -334,14 +376,15 @@ class DiscreteFTSLaw(_Law):
             #   ṽ_{k+1}Δt = (s1 𝓛 l_k - 2β b̃_{k+1}) / (s1 + β).
             # The two forms are equal; this one is finite at l_k = 0 and b̃_{k+1} = 0.
             den = s1 + beta
-            u = (s1 * L / den)[..., None] * l_k - (2.0 * beta / den)[..., None] * e1
+            u = (s1 * L / den) * l_k - (2.0 * beta / den) * e1
             # v_{k+1} = ṽ_{k+1} + v^d_{k+1}, v^d_{k+1} = (b^d_{k+2} - b^d_{k+1})/Δt
             v_next = (u + d2 - d1) / dt
             # eq. (26) with F = -φ: m v_{k+1} = m v_k + Δt (m g + F_k)
-            force = self._m_dt * (v_next - v) - self._mg
+            force = self._m_dt * (v_next - v) - self._m * _first(self.model.gravity, n)
             lyapunov = 0.5 * ll                                  # 𝒱_k, eq. (25)
             lyapunov_next = L * L * lyapunov                     # 𝓛² 𝒱_k, eqs. (29)-(30)
-        return self._limited(force, e0, w * (1.0 / dt), l_k, V, lyapunov, lyapunov_next)
+        return self._limited(_last(force), _last(e0), _last(w * (1.0 / dt)), _last(l_k), V,
+                             lyapunov, lyapunov_next)
 
 
 @dataclass(frozen=True, eq=False)
@@ -374,6 +417,11 @@ class SampledContinuousFTSLaw(_Law):
     preview_points = 1
     scheme = 'continuous'
 
+    def __init__(self, model: VehicleModel, gains, limits: Limits | None = None):
+        super().__init__(model, gains, limits)
+        # the floor's power, taken where b̃ᵀP_r b̃ is below it (one per vehicle, per run)
+        self._floor_power = _positive_power(DENOMINATOR_FLOOR, -(1.0 - 1.0 / gains.p))
+
     def lyapunov_floor(self, error):
         # 𝒱 = ½ sᵀs: |ṽ| ≤ ε/Δt, |P_r b̃| ≤ λ_max ε, b̃ᵀP_r b̃ ≥ λ_min ε²
         r = 1.0 - 1.0 / float(self.gains.p)
@@ -382,29 +430,32 @@ class SampledContinuousFTSLaw(_Law):
         return 0.5 * (error / self.model.dt + term) ** 2
 
     def step(self, b, v, preview):
-        dt, g = self.model.dt, self.model.gravity
+        dt = self.model.dt
         P, kappa_t = self.gains.times_P_r, self.gains.kappa_t
         r = 1.0 - 1.0 / self.gains.p
+        n = b.ndim - 1
+        g = _first(self.model.gravity, n)
         point = preview[0]
         with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
-            e = b - point.position                               # b̃
-            w = v - point.velocity                               # ṽ
+            e = _first(b, n) - _first(point.position, n)         # b̃
+            w = _first(v, n) - _first(point.velocity, n)         # ṽ
             Pe, Pw = P(e), P(w)
-            W = dot(e, Pe)                                       # b̃ᵀP_r b̃
+            W = _dot(e, Pe)                                      # b̃ᵀP_r b̃
             # (b̃ᵀP_r b̃)^{-(1-1/p)}, and 2r b̃ᵀP_r ṽ / w; both 0 at b̃ = 0 (σ = 0 there)
             wr = np.where(W > DENOMINATOR_FLOOR, _positive_power(W, -r),
-                          np.where(W > 0.0, _positive_power(DENOMINATOR_FLOOR, -r), 0.0))
-            cross = np.where(W > 0.0, 2.0 * r * dot(e, Pw) / W, 0.0)
-            s = w + Pe * wr[..., None]                           # s = ṽ + σ
+                          np.where(W > 0.0, self._floor_power, 0.0))
+            cross = np.where(W > 0.0, 2.0 * r * _dot(e, Pw) / W, 0.0)
+            s = w + Pe * wr                                      # s = ṽ + σ
             # σ' = P_r ṽ w^{-r} - 2r w^{-r-1} (b̃ᵀP_r ṽ) P_r b̃
-            sigma_rate = wr[..., None] * (Pw - cross[..., None] * Pe)
-            ss = dot(s, s)
+            sigma_rate = wr * (Pw - cross * Pe)
+            ss = _dot(s, s)
             rate = np.where(ss > 0.0, -(kappa_t * _positive_power(ss, -r)), -0.0)  # ṡ = rate·s
             # ṽ' = ṡ - σ' ; v' = ṽ' + a_d ; F = m (v' - g)
-            force = self._m * (rate[..., None] * s - sigma_rate + point.acceleration - g)
+            force = self._m * (rate * s - sigma_rate + _first(point.acceleration, n) - g)
             lyapunov = 0.5 * ss
             lyapunov_next = lyapunov + dt * rate * ss
-        return self._limited(force, e, w, s, 0.5 * W, lyapunov, lyapunov_next)
+        return self._limited(_last(force), _last(e), _last(w), _last(s), 0.5 * W, lyapunov,
+                             lyapunov_next)
 
 
 def feedforward_thrust(model: VehicleModel, acceleration) -> np.ndarray:
