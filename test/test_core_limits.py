@@ -95,6 +95,24 @@ def test_the_limits_keep_the_vertical_first_and_give_way_horizontally(
         assert clipped
 
 
+@given(st.lists(forces, min_size=1, max_size=4), gravities, tilts,
+       st.one_of(st.just(0.0), st.floats(0.1, 20.0)),
+       st.one_of(st.just(0.0), st.floats(0.0, 2.0)))
+@settings(max_examples=300, deadline=None)
+def test_one_force_in_floats_is_the_arrays_path_bit_for_bit(force_list, gravity, tilt, low,
+                                                            extra):
+    # Limits._apply_one (one vehicle: the controller at 1 kHz) against the same limits on a
+    # batch of those forces (numpy's path), element for element
+    limits = Limits(low + extra + 1.0 if extra else 0.0, tilt, low)
+    g = np.array(gravity)
+    batch, clipped = limits.apply(np.array(force_list, dtype=float), g)
+    for i, force in enumerate(force_list):
+        one, one_clipped = limits.apply(np.array(force, dtype=float), g)
+        assert one.tolist() == batch[i].tolist() and bool(one_clipped) == bool(clipped[i])
+    nan = limits.apply(np.array([np.nan, 1.0, 2.0]), g)
+    assert np.isnan(nan[0][0]) and not nan[1]
+
+
 def test_a_force_below_the_horizon_becomes_the_least_thrust_at_the_tilt_limit():
     # issue 18: with a tilt limit a force with no part against gravity became F = 0, and
     # rotorpy stopped on a zero-norm cmd_acc

@@ -33,6 +33,7 @@ eq. (17) is not given in the paper. It takes b_d, v_d, a_d at t_k and is held ov
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from types import SimpleNamespace
 from typing import NamedTuple
 
@@ -190,6 +191,11 @@ class Limits:
         if np.any((high > 0.0) & (low > high)):
             raise InvalidParameterError(f'min_thrust = {np.max(low):g} N is above max_thrust '
                                         f'= {np.min(high[high > 0.0]):g} N')
+        tilt = np.asarray(self.max_tilt)
+        object.__setattr__(self, '_tan_tilt', np.tan(np.radians(tilt)))
+        # one value each: one vehicle's force is limited in floats (_apply_one)
+        object.__setattr__(self, '_one', None if low.ndim or high.ndim or tilt.ndim else (
+            float(low), float(high), float(tilt), float(self._tan_tilt)))
 
     def apply(self, force: np.ndarray, gravity: np.ndarray):
         """
@@ -208,6 +214,8 @@ class Limits:
         there is no up: only ``max_thrust`` acts, on ‖F‖. A non-finite F is returned as it
         came (the law refuses it).
         """
+        if force.ndim == 1 and self._one is not None:
+            return self._apply_one(force, gravity)
         low, high = np.asarray(self.min_thrust), np.asarray(self.max_thrust)
         tilt = np.asarray(self.max_tilt)
         if not (np.any(low > 0.0) or np.any(high > 0.0) or np.any(tilt > 0.0)):
@@ -226,8 +234,7 @@ class Limits:
         room = np.where(high > 0.0, np.sqrt(np.maximum(ceiling * ceiling - new_up * new_up,
                                                        0.0)), np.inf)
         if np.any(tilt > 0.0):
-            room = np.minimum(room, np.where(tilt > 0.0, new_up * np.tan(np.radians(tilt)),
-                                             np.inf))
+            room = np.minimum(room, np.where(tilt > 0.0, new_up * self._tan_tilt, np.inf))
         shrink = h > room
         scale = np.where(shrink, room / np.where(shrink, h, 1.0), 1.0)
         limited = new_up[..., None] * up_axis + scale[..., None] * horizontal
@@ -236,6 +243,41 @@ class Limits:
         unchanged = ~saturated | ~finite
         return (np.where(unchanged[..., None], force, limited),
                 saturated & finite)
+
+    def _apply_one(self, force: np.ndarray, gravity: np.ndarray):
+        """
+        :meth:`apply` for one force and one value of each limit, in Python floats.
+
+        The same operations in the same order (IEEE doubles, sqrt correctly rounded both
+        ways), so the same bits as the arrays' path (test_core_limits.py), at a tenth of the
+        cost of numpy's calls on (3,) arrays: the controller at 1 kHz.
+        """
+        low, high, tilt, tan_tilt = self._one
+        no = np.bool_(False)
+        if not (low > 0.0 or high > 0.0 or tilt > 0.0):
+            return force, no
+        f0, f1, f2 = force.tolist()
+        if not (math.isfinite(f0) and math.isfinite(f1) and math.isfinite(f2)):
+            return force, no                               # as it came: the law refuses it
+        g0, g1, g2 = gravity.tolist()
+        g = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+        u0, u1, u2 = (-gravity / g).tolist() if g > 0.0 else (0.0, 0.0, 0.0)
+        up = f0 * u0 + f1 * u1 + f2 * u2
+        h0, h1, h2 = f0 - up * u0, f1 - up * u1, f2 - up * u2
+        h = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        ceiling = high if high > 0.0 else math.inf
+        floor = max(low if low > 0.0 else (0.0 if tilt > 0.0 else -math.inf), -ceiling)
+        new_up = min(max(up, floor), ceiling) if g > 0.0 else up
+        room = math.sqrt(max(ceiling * ceiling - new_up * new_up, 0.0)) if high > 0.0 \
+            else math.inf
+        if tilt > 0.0:
+            room = min(room, new_up * tan_tilt)
+        shrink = h > room
+        if not (shrink or new_up != up):
+            return force, no
+        scale = room / h if shrink else 1.0
+        return (np.array([new_up * u0 + scale * h0, new_up * u1 + scale * h1,
+                          new_up * u2 + scale * h2]), np.bool_(True))
 
 
 class _Law:

@@ -33,6 +33,7 @@ import numpy as np
 
 #: A state component beyond this (m, m/s) is a vehicle lost, not a vehicle flying.
 STATE_LIMIT = 1e6
+_LARGEST = float(np.finfo(float).max)
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,6 +131,14 @@ def check_vector(name: str, value, limit: float = STATE_LIMIT) -> np.ndarray:
         raise InvalidStateError(f'{name} must be 3 numbers, got {value!r}') from None
     if array.shape[-1:] != (3,):
         raise InvalidStateError(f'{name} must be 3 numbers, got {value!r}')
+    # the quick yes: within the limit (never so for NaN, nor for inf: the bound is finite)
+    bound = min(limit, _LARGEST)
+    if array.ndim == 1:     # one vector (each odometry, each reference point): in floats
+        x, y, z = array.tolist()
+        if abs(x) <= bound and abs(y) <= bound and abs(z) <= bound:
+            return array
+    elif np.abs(array).max(initial=0.0) <= bound:                     # NaN's max is NaN
+        return array
     if not np.isfinite(array).all():
         raise InvalidStateError(f'{name} is not finite: {_shown(array)}')
     if np.abs(array).max() > limit:
