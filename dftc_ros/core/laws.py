@@ -112,7 +112,8 @@ def _gain(name: str, value) -> np.ndarray:
 # contiguous row of a batch, so the sums of dot products and P x run over rows, not over
 # strided columns of (N, 3) arrays (4-6 times faster at N = 10 000). One vehicle's (3,) is
 # the same in both layouts. Elementwise, the arithmetic and its order are those of
-# model.dot and model.matvec, so the numbers are the same bits in either layout.
+# model.dot and of M x summed in the order x, y, z, so the numbers are the same bits in
+# either layout.
 def _first(x: np.ndarray, batch: int) -> np.ndarray:
     """
     Return (..., 3) as (3, ...) with ``batch`` axes after the first, contiguous.
@@ -141,7 +142,7 @@ def _product(P: np.ndarray):
     Return x ↦ P x on component-first vectors for a gain of shape (..., 3, 3).
 
     For a diagonal P, one product: it drops only products with P's zeros, which add exact
-    zeros, so the two forms give the same numbers. A full P is summed as model.matvec. One
+    zeros, so the two forms give the same numbers. A full P is summed in the order x, y, z. One
     gain for a batch of states broadcasts over it.
     """
     diagonal = np.diagonal(P, axis1=-2, axis2=-1)

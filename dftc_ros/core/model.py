@@ -185,8 +185,3 @@ def norm(x: np.ndarray) -> np.ndarray:
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """aᵀb over the last axis of two (..., 3) arrays, summed in the order x, y, z."""
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-
-
-def matvec(M: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """M x for M of shape (..., 3, 3) and x of shape (..., 3), summed in the order x, y, z."""
-    return M[..., :, 0] * x[..., 0:1] + M[..., :, 1] * x[..., 1:2] + M[..., :, 2] * x[..., 2:3]
