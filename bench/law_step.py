@@ -25,10 +25,11 @@ gains, Δt = 0.01 s, m = 4 kg. Every call is timed on its own; the implementatio
 in blocks of 50 input sets (common.per_call_ns). The p50 is the headline: a loaded machine
 inflates the p99 first.
 
-Limits: there is no target. The law is written once, in numpy over arrays of shape (..., 3),
-so that one vehicle and N vehicles run the same arithmetic (docs/model.md); on one vehicle
-that costs numpy's per-call overhead (some tenths of a µs) on each of its several tens of
-array operations. At 100 Hz, 40 µs a step is 0.4 % of a core.
+Limits: there is no target. The law is written once, in numpy over component-first arrays
+(3, ...), so that one vehicle and N vehicles run the same arithmetic (docs/model.md); on one
+vehicle that costs numpy's per-call overhead (some tenths of a µs) on each of its several
+tens of array operations (one vehicle's output limits are applied in Python floats, the same
+operations: test_core_limits.py). At 100 Hz, 40 µs a step is 0.4 % of a core.
 
 Run alone: ``python bench/law_step.py [--quick]`` prints the figures as JSON.
 """

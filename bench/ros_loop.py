@@ -42,7 +42,14 @@ sleep, the other half), each delivery to a reader the writer's and the reader's 
 work; the controller's own work per sample was about 50 µs before the redesign of issue 9
 and is 150-200 µs since (the law in numpy over (..., 3) arrays, about 40 µs instead of 1.5;
 its checks and monitor; a third publication, accel_setpoint), which took the loop from
-~1040 to ~680 steps/s. Done: /clock every 10th step, CDR decoding by rosbags instead of
+~1040 to ~680 steps/s (on the Intel machine of the earlier figures). On 2026-12-22, on this
+AMD machine, the law's component-first arithmetic, one vehicle's limits in floats and a
+reference window checked as three columns took the controller's in-process work per sample
+(decode to answer, config/enu_helix.yaml at 1 kHz) from ~400 to ~235 µs and this loop from
+534 steps/s (0.40 of the ping-pong, the law change alone) to 600 (0.45); issue 16 asks for
+0.5. py-spy of that loop: the controller and the plant each spend about a fifth of their
+wall time in ``Publisher.publish`` (on two cores beside two other busy processes: mostly
+waiting for a core), and the rest in rclpy's executor. Done: /clock every 10th step, CDR decoding by rosbags instead of
 rclpy's message objects, a recorder that drains every 5 ms, no timeout timer per wait,
 gc.freeze(): 583 -> ~1040 steps/s (0.28 -> 0.51) before the redesign. Not done: a wait set
 kept between waits (rclpy has no public API for it; about 10 % by the figures above), a
