@@ -49,9 +49,10 @@ reference window checked as three columns took the controller's in-process work 
 534 steps/s (0.40 of the ping-pong, the law change alone) to 600 (0.45); issue 16 asks for
 0.5. py-spy of that loop: the controller and the plant each spend about a fifth of their
 wall time in ``Publisher.publish`` (on two cores beside two other busy processes: mostly
-waiting for a core), and the rest in rclpy's executor. Done: /clock every 10th step, CDR decoding by rosbags instead of
-rclpy's message objects, a recorder that drains every 5 ms, no timeout timer per wait,
-gc.freeze(): 583 -> ~1040 steps/s (0.28 -> 0.51) before the redesign. Not done: a wait set
+waiting for a core), and the rest in rclpy's executor. Done: /clock every 10th step, CDR
+decoding by rosbags instead of rclpy's message objects, a recorder that drains every 5 ms,
+no timeout timer per wait, gc.freeze(): 583 -> ~1040 steps/s (0.28 -> 0.51) before the
+redesign. Not done: a wait set
 kept between waits (rclpy has no public API for it; about 10 % by the figures above), a
 best-effort recorder (risks a lost sample).
 
