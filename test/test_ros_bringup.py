@@ -71,8 +71,7 @@ def test_two_vehicles_fly_until_one_ctrl_c_and_a_dead_node_comes_back(tmp_path, 
     assert bringup.returncode == 0, err
     assert f'up: 6 nodes (/{one}, /{two})' in err and 'starting it again (1/3)' in err, err
     assert 'bag closed' in err and (tmp_path / 'live' / 'bag' / 'metadata.yaml').exists()
-    time.sleep(0.3)
-    assert pids(f'__ns:=/{tag}_') == [], 'nodes left behind'
+    wait_until(lambda: pids(f'__ns:=/{tag}_') == [], 2, 'no node left behind')
     fault_matrix.add('process', 'dftc_bringup: a controller of two vehicles killed (-9)', back,
                      'started again by the supervisor, the other vehicle flies on; one Ctrl-C '
                      'stops all six nodes and closes the bag, nothing left behind')
@@ -102,5 +101,4 @@ def test_bringup_flies_rotorpy_on_the_wall_clock_until_ctrl_c(tmp_path, probe):
     assert f'up: 3 nodes (/{ns})' in err, err
     log = (tmp_path / 'logs' / f'{ns}_fts_controller.log').read_text()
     assert 'sampling on timer' in log and 'Traceback' not in log
-    time.sleep(0.3)
-    assert pids(f'__ns:=/{ns}') == [], 'nodes left behind'
+    wait_until(lambda: pids(f'__ns:=/{ns}') == [], 2, 'no node left behind')
