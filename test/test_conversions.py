@@ -120,6 +120,30 @@ def test_reference_point_off_the_grid_is_rejected():
         cv.trajectory_to_preview(msg, dt_ns)
 
 
+@pytest.mark.parametrize('faults, error, match', [
+    ({0: 'velocity', 1: 'position'}, InvalidStateError, 'reference point 0 velocity'),
+    ({0: 'position', 1: 'transform'}, InvalidStateError, 'reference point 0 position'),
+    ({2: 'acceleration'}, InvalidStateError, 'reference point 2 acceleration is not finite'),
+    ({1: 'transform'}, PreviewError, 'reference point 1 has no transform'),
+])
+def test_a_window_s_refusal_names_its_first_bad_point(faults, error, match):
+    # the values are checked as columns (a window at 1 kHz); a refusal still names the first
+    # bad point in the window's order, as the point-by-point check did (a review of issue 16)
+    msg = cv.preview_to_trajectory(Helix().preview(0, 0.01, 4), 0, dt_nanoseconds(0.01),
+                                   'odom')
+    for i, what in faults.items():
+        point = msg.points[i]
+        if what == 'transform':
+            point.transforms = []
+        elif what == 'position':
+            point.transforms[0].translation.x = math.nan
+        else:
+            getattr(point, {'velocity': 'velocities', 'acceleration': 'accelerations'}[what]
+                    )[0].linear.y = math.inf
+    with pytest.raises(error, match=match):
+        cv.trajectory_to_points(msg)
+
+
 def test_certificate_message_is_labelled_with_the_law_output():
     law = law_from(ControllerSettings(gravity=(0.0, 0.0, 9.81)))
     out = law.force(np.array((1.0, 0.0, 0.0)), np.zeros(3), Helix().preview(0, 0.01, 3))

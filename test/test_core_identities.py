@@ -29,10 +29,12 @@ mutants).
 """
 
 from dftc_ros.core.laws import (
+    ContinuousGains,
     DiscreteFTSLaw,
+    DiscreteGains,
     SampledContinuousFTSLaw,
 )
-from dftc_ros.core.model import State
+from dftc_ros.core.model import State, VehicleModel
 from dftc_ros.core.plant import LGVIPlant
 from dftc_ros.core.trajectory import ReferencePoint
 from hypothesis import assume, given, settings
@@ -48,6 +50,7 @@ from paper_form import (
     spd_matrices,
     vectors,
 )
+import pytest
 
 EXAMPLES = settings(max_examples=150, deadline=None)
 TOL = 1e-11
@@ -241,6 +244,24 @@ def test_continuous_force_equals_reference(model, gains, b, bd, v, vd, ad):
     slow = ref.continuous_force(model, gains, b, v, bd, vd, ad)
     assert isinstance(slow, np.ndarray)
     assert_same_force(fast, slow, np.linalg.norm(slow))
+
+
+@pytest.mark.parametrize('law_of', [
+    lambda m: DiscreteFTSLaw(m, DiscreteGains(beta=np.array([0.01, 0.02, 0.03]))),
+    lambda m: SampledContinuousFTSLaw(m, ContinuousGains()),
+])
+def test_one_state_with_masses_or_gains_per_vehicle_is_that_many_vehicles(law_of):
+    # a state (3,) with per-vehicle parameters (N,) is N vehicles in that state, as numpy
+    # broadcasts (..., 3) arrays; the component-first arithmetic broadcast it per x, y, z
+    law = law_of(VehicleModel(mass=np.array([1.0, 1.5, 2.0]), dt=0.01))
+    preview = tuple(ReferencePoint(np.array([0.1, 0.2, 0.3])) for _ in range(3))
+    b, v = np.array([1.0, 0.0, 0.5]), np.array([0.0, 0.2, 0.0])
+    one = law.step(b, v, preview)
+    many = law.step(np.tile(b, (3, 1)), np.tile(v, (3, 1)), preview)
+    assert one.force.shape == (3, 3)
+    for name, value in many._asdict().items():   # what does not depend on them broadcasts
+        np.testing.assert_array_equal(np.broadcast_to(getattr(one, name), value.shape), value,
+                                      err_msg=name)
 
 
 @EXAMPLES

@@ -250,8 +250,9 @@ class Limits:
         :meth:`apply` for one force and one value of each limit, in Python floats.
 
         The same operations in the same order (IEEE doubles, sqrt correctly rounded both
-        ways), so the same bits as the arrays' path (test_core_limits.py), at a tenth of the
-        cost of numpy's calls on (3,) arrays: the controller at 1 kHz.
+        ways), so the same numbers as the arrays' path (test_core_limits.py), at a tenth of
+        the cost of numpy's calls on (3,) arrays: the controller at 1 kHz. Only a zero's sign
+        may differ: Python's max(-0.0, 0.0) keeps the first, numpy's SIMD maximum the second.
         """
         low, high, tilt, tan_tilt = self._one
         no = np.bool_(False)
@@ -292,6 +293,13 @@ class _Law:
         # the model's constants for component-first (3, ...) arrays: m, m/Δt
         self._m = np.asarray(model.mass)
         self._m_dt = self._m / model.dt
+        # the batch axes the parameters bring: a state (3,) with masses or gains one per
+        # vehicle (N,) is N vehicles in that state, as numpy broadcasts (..., 3) arrays
+        given = vars(gains)
+        self._batch = max([self._m.ndim]
+                          + [np.ndim(given[k]) for k in ('beta', 'kappa', 'kappa_t', 'p')
+                             if k in given]
+                          + [np.ndim(given[k]) - 2 for k in ('P', 'P_r') if k in given])
         for name in ('max_tilt', 'min_thrust'):
             if np.any(np.asarray(getattr(self.limits, name)) > 0.0) and not np.any(
                     model.gravity):
@@ -338,6 +346,10 @@ class _Law:
         error^(1 - 2(1 - 1/p)), so a model error of 1e-12 m can carry 𝒱 far above 1e-20.
         """
         raise NotImplementedError  # pragma: no cover - each law has its own
+
+    def _batch_of(self, *vectors) -> int:
+        """Return the number of batch axes of the arithmetic for these (..., 3) inputs."""
+        return max(self._batch, *(np.ndim(x) - 1 for x in vectors))
 
     def _limited(self, force, *certificate) -> LawOutput:
         with np.errstate(invalid='ignore'):   # a non-finite force is refused by force()
@@ -395,7 +407,7 @@ class DiscreteFTSLaw(_Law):
         dt = self.model.dt
         P, beta, kappa = self.gains.times_P, self.gains.beta, self.gains.kappa
         r = 1.0 - 1.0 / self.gains.p
-        n = b.ndim - 1
+        n = self._batch_of(b, v, *(point.position for point in preview[:3]))
         b, v = _first(b, n), _first(v, n)
         d0, d1, d2 = (_first(point.position, n) for point in preview[:3])
         with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
@@ -476,9 +488,9 @@ class SampledContinuousFTSLaw(_Law):
         dt = self.model.dt
         P, kappa_t = self.gains.times_P_r, self.gains.kappa_t
         r = 1.0 - 1.0 / self.gains.p
-        n = b.ndim - 1
-        g = _first(self.model.gravity, n)
         point = preview[0]
+        n = self._batch_of(b, v, point.position, point.velocity, point.acceleration)
+        g = _first(self.model.gravity, n)
         with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
             e = _first(b, n) - _first(point.position, n)         # b̃
             w = _first(v, n) - _first(point.velocity, n)         # ṽ

@@ -31,7 +31,7 @@ import time
 from builtin_interfaces.msg import Duration, Time
 from dftc_ros.core.errors import InvalidStateError, PreviewError
 from dftc_ros.core.laws import LawOutput
-from dftc_ros.core.model import check_vector, State, STATE_LIMIT
+from dftc_ros.core.model import check_vector, State
 from dftc_ros.core.timing import dt_nanoseconds, NANOSECONDS, sample_index
 from dftc_ros.core.trajectory import ReferencePoint
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -249,8 +249,33 @@ def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1
 
     """
     start = from_time(msg.header.stamp)
-    times, last = [], None
-    for i, point in enumerate(msg.points):
+    try:                    # a window is 50 points at 1 kHz: its values checked as columns
+        return _points_at_once(start, msg.points, position_limit)
+    except (PreviewError, InvalidStateError):
+        pass                # the refusal names the first bad point, as point by point
+    return _points_one_by_one(start, msg.points, position_limit)
+
+
+def _points_at_once(start: int, points, position_limit: float) -> dict[int, ReferencePoint]:
+    times = [start + from_time(p.time_from_start) for p in points]
+    if not all(p.transforms for p in points) or any(a >= b for a, b in zip(times, times[1:])):
+        raise PreviewError('refused')                   # the slow path names it
+    zero = _ZERO_VECTOR
+    columns = (
+        check_vector('reference positions', [_xyz(p.transforms[0].translation)
+                                             for p in points] or np.zeros((0, 3)),
+                     position_limit),
+        check_vector('reference velocities', [_xyz(p.velocities[0].linear) if p.velocities
+                                              else zero for p in points] or np.zeros((0, 3))),
+        check_vector('reference accelerations', [_xyz(p.accelerations[0].linear)
+                                                 if p.accelerations else zero for p in points]
+                     or np.zeros((0, 3))))
+    return {t: ReferencePoint(b, v, a) for t, b, v, a in zip(times, *columns)}
+
+
+def _points_one_by_one(start: int, points, position_limit: float) -> dict[int, ReferencePoint]:
+    result, last = {}, None
+    for i, point in enumerate(points):
         if not point.transforms:
             raise PreviewError(f'reference point {i} has no transform')
         t = start + from_time(point.time_from_start)
@@ -258,25 +283,17 @@ def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1
             order = 'a duplicate of' if t == last else 'before'
             raise PreviewError(f'reference point {i} at t = {t * 1e-9:.6f} s is {order} point '
                                f'{i - 1}: the times of a trajectory must increase')
-        times.append(last := t)
-    if not times:
-        return {}
-    zero = _ZERO_VECTOR
-    columns = (
-        [_xyz(p.transforms[0].translation) for p in msg.points],
-        [_xyz(p.velocities[0].linear) if p.velocities else zero for p in msg.points],
-        [_xyz(p.accelerations[0].linear) if p.accelerations else zero for p in msg.points])
-    # one check of each column (a window is 50 points at 1 kHz); the named point on a refusal
-    arrays = []
-    for (name, limit), column in zip((('position', position_limit), ('velocity', STATE_LIMIT),
-                                      ('acceleration', STATE_LIMIT)), columns):
-        try:
-            arrays.append(check_vector(f'reference {name}', column, limit))
-        except InvalidStateError:
-            for i, value in enumerate(column):
-                check_vector(f'reference point {i} {name}', value, limit)
-            raise                                        # pragma: no cover - found above
-    return {t: ReferencePoint(b, v, a) for t, b, v, a in zip(times, *arrays)}
+        last = t
+        position = check_vector(f'reference point {i} position',
+                                _xyz(point.transforms[0].translation), position_limit)
+        velocity = (check_vector(f'reference point {i} velocity',
+                                 _xyz(point.velocities[0].linear))
+                    if point.velocities else np.zeros(3))
+        acceleration = (check_vector(f'reference point {i} acceleration',
+                                     _xyz(point.accelerations[0].linear))
+                        if point.accelerations else np.zeros(3))
+        result[t] = ReferencePoint(position, velocity, acceleration)
+    return result
 
 
 def trajectory_to_preview(msg: MultiDOFJointTrajectory, dt_ns: int,
