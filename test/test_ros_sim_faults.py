@@ -25,6 +25,7 @@ import json
 import os
 from pathlib import Path
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -85,11 +86,29 @@ def running(process, out, what='the loop to run'):
 def finish(process, timeout=60):
     try:
         _, err = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        where = stacks(process.pid)      # before the kill: where it hung
+        process.kill()
+        process.communicate()
+        pytest.fail(f'dftc_sim did not end within {timeout} s; its threads then:\n{where}')
     finally:
         if process.poll() is None:
             process.kill()
             process.communicate()
     return err
+
+
+def stacks(pid: int) -> str:
+    """Every thread's stack of process ``pid``, Python and native, by py-spy (.ci's set-up)."""
+    spy = shutil.which('py-spy') or os.path.join(os.path.dirname(sys.executable), 'py-spy')
+    if not os.access(spy, os.X_OK):
+        return '(py-spy is not installed: no stacks)'
+    try:
+        done = subprocess.run([spy, 'dump', '--native', '--pid', str(pid)],
+                              capture_output=True, text=True, timeout=30)
+    except subprocess.TimeoutExpired:
+        return '(py-spy dump timed out)'
+    return (done.stdout + done.stderr)[-8000:]
 
 
 def error_line(err):
