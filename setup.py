@@ -60,18 +60,19 @@ def _direct(script_name, contents):
     return text.encode() if isinstance(contents, bytes) else text
 
 
-class InstallScripts(install_scripts):
-    """``setup.py install`` (colcon build) writing ``_direct`` scripts."""
+class _DirectScripts:
+    """A script-writing command of setuptools that writes ``_direct`` scripts."""
 
     def write_script(self, script_name, contents, *args):
         super().write_script(script_name, _direct(script_name, contents), *args)
 
 
-class Develop(develop):
-    """``setup.py develop`` (pip install -e, colcon build --symlink-install) likewise."""
+class InstallScripts(_DirectScripts, install_scripts):
+    """``setup.py install`` (colcon build)."""
 
-    def write_script(self, script_name, contents, *args):
-        super().write_script(script_name, _direct(script_name, contents), *args)
+
+class Develop(_DirectScripts, develop):
+    """``setup.py develop`` (pip install -e, colcon build --symlink-install)."""
 
 
 setup(

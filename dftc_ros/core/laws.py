@@ -110,8 +110,8 @@ def _gain(name: str, value) -> np.ndarray:
 
 # The laws compute on component-first vectors, shape (3, ...): x[0] is every vehicle's x, one
 # contiguous row of a batch, so the sums of dot products and P x run over rows, not over
-# strided columns of (N, 3) arrays (4-6 times faster at N = 10 000). One vehicle's (3,) is
-# the same in both layouts. Elementwise, the arithmetic and its order are those of
+# strided columns of (N, 3) arrays (bench/batch_sim.py, docs/benchmarks.md). One vehicle's
+# (3,) is the same in both layouts. Elementwise, the arithmetic and its order are those of
 # model.dot and of M x summed in the order x, y, z, so the numbers are the same bits in
 # either layout.
 def _first(x: np.ndarray, batch: int) -> np.ndarray:

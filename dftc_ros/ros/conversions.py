@@ -260,16 +260,17 @@ def _points_at_once(start: int, points, position_limit: float) -> dict[int, Refe
     times = [start + from_time(p.time_from_start) for p in points]
     if not all(p.transforms for p in points) or any(a >= b for a, b in zip(times, times[1:])):
         raise PreviewError('refused')                   # the slow path names it
+    if not points:
+        return {}
     zero = _ZERO_VECTOR
     columns = (
-        check_vector('reference positions', [_xyz(p.transforms[0].translation)
-                                             for p in points] or np.zeros((0, 3)),
-                     position_limit),
-        check_vector('reference velocities', [_xyz(p.velocities[0].linear) if p.velocities
-                                              else zero for p in points] or np.zeros((0, 3))),
-        check_vector('reference accelerations', [_xyz(p.accelerations[0].linear)
-                                                 if p.accelerations else zero for p in points]
-                     or np.zeros((0, 3))))
+        check_vector('reference positions',
+                     [_xyz(p.transforms[0].translation) for p in points], position_limit),
+        check_vector('reference velocities',
+                     [_xyz(p.velocities[0].linear) if p.velocities else zero for p in points]),
+        check_vector('reference accelerations',
+                     [_xyz(p.accelerations[0].linear) if p.accelerations else zero
+                      for p in points]))
     return {t: ReferencePoint(b, v, a) for t, b, v, a in zip(times, *columns)}
 
 
