@@ -21,7 +21,9 @@ import sys
 from conftest import CONFIG
 from dftc_ros.config import load_params
 from dftc_ros.core.errors import InvalidParameterError
+from dftc_ros.core.flight import fly_stream, Stream
 from dftc_ros.core.laws import discrete_gains_of
+from dftc_ros.core.settings import ControllerSettings
 from dftc_ros.sim import compare
 from dftc_ros.sim.quadrotor import (
     CASES,
@@ -30,6 +32,8 @@ from dftc_ros.sim.quadrotor import (
     FTSController,
     GRAVITY,
     Quadrotor,
+    QuadrotorPlant,
+    SE3Controller,
     Wind,
 )
 import numpy as np
@@ -111,6 +115,33 @@ def test_the_fts_law_with_per_second_gains_tracks_the_helix_within_the_target(dt
     assert not flight.diverged
     assert flight.rms_error <= target
     assert flight.max_thrust < 20.0      # 4.9 N of weight; the start at rest asks for more
+
+
+def test_a_comparison_flight_flies_the_nodes_controller_loop_and_reports_its_statuses():
+    # issue 16, defect 6: quadrotor.fly was a flight loop of its own beside core.flight's, the
+    # law called without the controller's decisions. Every comparison flight is now
+    # fly_stream's: the FTS rows fly fts_controller's ControllerLoop, so the 1 m + 0.5 m step
+    # reads as /diagnostics would show it, WARN clipped while the law previews the step, then
+    # OK again; SE3Control flies the same loop, its status OK throughout
+    case = replace(CASES['hover_step'], t_final=2.0)
+    flight = fly(FTSController('fts', ControllerSettings()), case, 0.01)
+    assert not flight.diverged
+    changes = [(round(t, 6), level, code) for t, level, code in flight.statuses]
+    assert changes[-2:] == [(0.98, 1, 'clipped'), (1.0, 0, 'tracking')]
+    np.testing.assert_array_equal(np.flatnonzero(flight.series['saturated']), [98, 99])
+    se3 = fly(SE3Controller(), case, 0.01)
+    assert [code for _, _, code in se3.statuses] == ['tracking'] and se3.dv_max is None
+
+
+def test_a_comparison_controller_refuses_a_stream_that_is_not_ideal():
+    # it reads the vehicle's whole state (attitude and rates too) from the plant, so it must
+    # read it now: a latency would hand it a state newer than its odometry's
+    quad = Quadrotor('hummingbird')
+    case = replace(CASES['helix'], t_final=0.5)
+    plant = QuadrotorPlant(quad, reference=case.trajectory)
+    with pytest.raises(InvalidParameterError, match='ideal Stream'):
+        fly_stream(SE3Controller().loop(0.01, case.trajectory, plant), plant, case.trajectory,
+                   Stream(latency=0.02), case.t_final)
 
 
 def test_the_quick_comparison_writes_its_table_json_and_figures(tmp_path):

@@ -40,9 +40,8 @@ def test_the_setpoint_step_asks_for_at_most_twice_the_weight_within_the_tilt(dt,
     # limit made F = 0: rotorpy stopped on "Found zero norm quaternions"
     settings = ControllerSettings() if max_tilt is None else ControllerSettings(
         max_tilt=max_tilt)
-    tilts = []
-    flight = fly(FTSController('fts', settings), replace(CASES['hover_step'], t_final=4.0), dt,
-                 on_tick=lambda k, state, c: tilts.append(math.degrees(state.tilt)))
+    flight = fly(FTSController('fts', settings), replace(CASES['hover_step'], t_final=4.0), dt)
+    tilts = flight.series['tilt']
     assert not flight.diverged, flight.reason
     assert flight.max_thrust <= 2.0 * WEIGHT * (1 + 1e-12)
     limit = max_tilt or 45.0
@@ -58,10 +57,8 @@ def test_the_shaped_step_asks_for_little_and_settles_within_1_cm_in_3_s():
     # settles within 1 cm of the new setpoint 2.07 s after the step (SE3Control: 3.6 s)
     case = CASES['hover_step_shaped']
     assert case.trajectory.duration == pytest.approx(1.886, abs=1e-3)
-    saturated = []
-    flight = fly(FTSController('fts', ControllerSettings()), case, 0.01,
-                 on_tick=lambda k, state, c: saturated.append(bool(c.last.saturated)))
-    assert not flight.diverged and not any(saturated)
+    flight = fly(FTSController('fts', ControllerSettings()), case, 0.01)
+    assert not flight.diverged and not flight.series['saturated'].any()
     assert flight.max_thrust < 1.2 * WEIGHT
     assert commanded_tilt(flight.series['force']).max() < 30.0
     away = np.linalg.norm(flight.series['position'] - (1.0, 0.0, 0.5), axis=1)
@@ -89,9 +86,8 @@ def test_a_start_off_the_tracks_velocity_stays_within_the_default_tilt():
     # at rest at the helix's start, where it moves at 1.3 m/s, Δt = 0.05 s: on the old
     # defaults the vehicle leaned 58.7 deg (the law asked for 60 deg, 10 x the weight)
     case = replace(CASES['helix'], t_final=5.0, initial_position=(0.0, 0.6, 0.0))
-    tilts = []
-    flight = fly(FTSController('fts', ControllerSettings()), case, 0.05,
-                 on_tick=lambda k, state, c: tilts.append(math.degrees(state.tilt)))
+    flight = fly(FTSController('fts', ControllerSettings()), case, 0.05)
+    tilts = flight.series['tilt']
     assert not flight.diverged
     assert max(tilts) < 46.0 and commanded_tilt(flight.series['force']).max() <= 45.0 + 1e-9
     assert flight.series['error'].max() < 0.3

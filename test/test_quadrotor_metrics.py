@@ -26,20 +26,16 @@ from dftc_ros.sim.quadrotor import (
     PerSecondGains,
     SE3Controller,
 )
-import numpy as np
 import pytest
 
 CASE = replace(CASES['helix'], t_final=1.0)
 
 
 def test_an_fts_flight_reports_the_peak_of_its_forces_not_of_its_errors():
-    forces = []
-    flight = fly(FTSController('fts', FTS_GAINS), CASE, 0.05,
-                 on_tick=lambda k, state, c: forces.append(c.last.force))
-    peak = float(norm(np.array(forces)).max())
+    flight = fly(FTSController('fts', FTS_GAINS), CASE, 0.05)
+    peak = float(norm(flight.series['force']).max())
     assert peak > 1.0                            # newtons, against errors of about 1 m
     assert flight.metrics.max_thrust == peak == flight.max_thrust
-    np.testing.assert_array_equal(flight.series['force'], forces)
     assert flight.metrics.final_position_error == flight.series['error'][-1]
     assert flight.dv_max == flight.metrics.dv_max
 

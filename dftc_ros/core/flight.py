@@ -38,7 +38,7 @@ from dftc_ros.core.model import norm, State, STATE_LIMIT
 from dftc_ros.core.plant import plant_from
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import metrics_of, Run
-from dftc_ros.core.trajectory import trajectory_from
+from dftc_ros.core.trajectory import Trajectory, trajectory_from
 import numpy as np
 
 WINDOW = 50  # points of each reference window, as trajectory_publisher's preview_points
@@ -165,15 +165,20 @@ class StreamFlight:
                    series)
 
 
-def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream(),
+def fly_stream(controller, plant, trajectory, stream: Stream = Stream(),
                t_final: float | None = None, first_tick: int = 0) -> StreamFlight:
     """
     Fly ``ControllerLoop`` on ``plant`` through ``stream`` for ``t_final`` s.
 
     Parameters
     ----------
-    controller, trajectory_settings : settings
-        ``ControllerSettings``, ``TrajectorySettings`` (one Δt).
+    controller : ControllerSettings or a loop
+        The settings of the controller loop flown, or a loop already made: a
+        ``ControllerLoop``, or any object with its inputs (``odometry``, ``reference``,
+        ``tick``, ``watch``), ``settings``, ``dt_ns``, ``timer_mode``, ``watch_period`` and
+        ``status`` (``sim.quadrotor``'s comparison controllers).
+    trajectory : TrajectorySettings or Trajectory
+        The reference (one Δt with the controller).
     plant : PlantSettings or PlantModel
         The LGVI plant's settings (:class:`PointMass`), or a plant model.
     stream : Stream
@@ -188,10 +193,12 @@ def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream()
     reason.
 
     """
-    loop = ControllerLoop(controller, law_from(controller))
+    loop = (controller if hasattr(controller, 'odometry')
+            else ControllerLoop(controller, law_from(controller)))
     model = plant if isinstance(plant, PlantModel) else PointMass(plant)
-    trajectory = trajectory_from(trajectory_settings)
-    dt, dt_ns = controller.dt, loop.dt_ns
+    if not isinstance(trajectory, Trajectory):
+        trajectory = trajectory_from(trajectory)
+    dt, dt_ns, frame = loop.settings.dt, loop.dt_ns, loop.settings.world_frame
     n = steps_for(t_final or plant.t_final, dt)
     times = np.arange(n + 1) * dt
     delays = stream.delays(times)
@@ -220,10 +227,9 @@ def fly_stream(controller, plant, trajectory_settings, stream: Stream = Stream()
             rows.append((times[k], state.position, trajectory.sample(times[k]).position, force,
                          state.velocity))
             window = {(k + i) * dt_ns: trajectory.sample((k + i) * dt) for i in range(WINDOW)}
-            commands = loop.reference(controller.world_frame, window, now, now)
+            commands = loop.reference(frame, window, now, now)
         elif kind == 'odometry':
-            commands = loop.odometry(k * dt_ns, controller.world_frame, odometry.pop(k), now,
-                                     now)
+            commands = loop.odometry(k * dt_ns, frame, odometry.pop(k), now, now)
         elif kind == 'tick':
             commands = loop.tick(now, now)
         elif now <= n * dt_ns:

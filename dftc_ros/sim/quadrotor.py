@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-rotorpy's quadrotor as a second plant, the controllers compared on it, and one flight loop.
+rotorpy's quadrotor as a second plant, and the controllers compared on it.
 
 The plant is ``rotorpy.vehicles.multirotor.Multirotor`` (rotor speeds with a first-order
 motor lag, rigid-body attitude, parasitic and rotor drag, translational lift) driven through
@@ -36,7 +36,9 @@ force, so ``cmd_acc = F/m = a - g`` for an acceleration setpoint a = F/m + g;
 Every controller here gives a world-frame acceleration setpoint a at its ticks t_k = kΔt,
 held (zero-order hold) until t_{k+1}; the plant integrates with rotorpy's ``step`` (its
 RK45) at steps of at most ``step`` s that divide Δt. The controllers read the true position
-and velocity at t_k: an **idealised odometry** (no noise, no delay, no estimator).
+and velocity at t_k: an **idealised odometry** (no noise, no delay, no estimator). Every
+flight is ``core.flight.fly_stream``'s, the one flight loop: the FTS laws in the controller
+node's ``ControllerLoop``, the others in a :class:`ComparisonLoop`.
 """
 
 from __future__ import annotations
@@ -47,12 +49,16 @@ import math
 import sys
 import types
 
+from dftc_ros.core.controller import Command as ControllerCommand
+from dftc_ros.core.controller import ControllerLoop, Status
 from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
 from dftc_ros.core.flight import fly_stream, PlantModel, Stream
-from dftc_ros.core.laws import discrete_gains_of, law_from, Limits, max_thrust_of
+from dftc_ros.core.laws import discrete_gains_of, law_from, LawOutput, Limits, max_thrust_of
 from dftc_ros.core.model import norm, State
-from dftc_ros.core.settings import ControllerSettings, steps_for
-from dftc_ros.core.simulate import Metrics, metrics_of
+from dftc_ros.core.monitor import OK
+from dftc_ros.core.settings import ControllerSettings
+from dftc_ros.core.simulate import Metrics
+from dftc_ros.core.timing import dt_nanoseconds
 from dftc_ros.core.trajectory import Blend, Helix, Hover, ReferencePoint, Trajectory
 from dftc_ros.sim.extras import extra
 import numpy as np
@@ -352,15 +358,17 @@ class QuadrotorPlant(PlantModel):
     The force F (N) is held as the acceleration setpoint a = F/m + g (``Quadrotor.hold``),
     as ``rotorpy_plant`` with ``command: force`` takes it. The vehicle is lost beyond
     ``LOST_ERROR`` + 10 m from where it started (the plant does not know the reference, which
-    may lie 10 m away) or ``LOST_SPEED`` m/s, or when rotorpy refuses.
+    may lie 10 m away), or ``LOST_ERROR`` from ``reference`` (a Trajectory) if given, or
+    beyond ``LOST_SPEED`` m/s, or when rotorpy refuses. ``tilts`` holds the vehicle's tilt
+    (rad) at the start and at the end of each hold.
     """
 
-    def __init__(self, quad: Quadrotor, saturation: bool = False):
-        self.quad, self.saturation = quad, saturation
+    def __init__(self, quad: Quadrotor, saturation: bool = False, reference=None):
+        self.quad, self.saturation, self.reference = quad, saturation, reference
         self.start = quad.state.position
         self.idle_force = -quad.mass * GRAVITY       # a = 0, as rotorpy_plant before a command
         self.rotor_peak = self.time_saturated = 0.0  # of the holds (``saturation``: looked at)
-        self.max_tilt = 0.0                          # rad: the vehicle's, at the end of each hold
+        self.tilts = [quad.state.tilt]
 
     @property
     def state(self) -> State:
@@ -371,16 +379,22 @@ class QuadrotorPlant(PlantModel):
         try:
             held = self.quad.hold(np.asarray(force) / self.quad.mass + GRAVITY, duration,
                                   saturation=self.saturation)
-        except ValueError as exc:
+        except ValueError as exc:         # rotorpy's own refusal (a zero-norm cmd_acc, ...)
             raise InvalidStateError(f't = {t:.3f} s: rotorpy failed: {exc}') from None
         s = self.quad.state
         self.rotor_peak = max(self.rotor_peak, held.max_rotor_thrust)
         self.time_saturated += held.time_saturated
-        self.max_tilt = max(self.max_tilt, s.tilt)
-        away, speed = float(norm(s.position - self.start)), float(norm(s.velocity))
-        if not (away <= LOST_ERROR + 10.0 and speed <= LOST_SPEED):
-            raise InvalidStateError(f't = {t + duration:.3f} s: {away:.3g} m from the start, '
-                                    f'speed {speed:.3g} m/s')
+        self.tilts.append(s.tilt)
+        speed = float(norm(s.velocity))
+        if self.reference is None:
+            away, what = float(norm(s.position - self.start)), 'm from the start'
+            lost = not away <= LOST_ERROR + 10.0
+        else:
+            away = float(norm(s.position - self.reference.sample(t + duration).position))
+            what, lost = 'm from the reference (‖b̃‖)', not away <= LOST_ERROR
+        if lost or not speed <= LOST_SPEED:
+            raise InvalidStateError(f't = {t + duration:.3f} s: {away:.3g} {what}, speed '
+                                    f'{speed:.3g} m/s')
 
 
 # --- trajectories --------------------------------------------------------------------------
@@ -429,36 +443,75 @@ def flat_output(trajectory: Trajectory, t: float) -> dict:
 
 # --- controllers ---------------------------------------------------------------------------
 
-@dataclass
-class Command:
-    """
-    A controller's answer at t_k: the acceleration setpoint a (m/s², world frame).
-
-    ``lyapunov`` and ``saturated`` are the FTS laws' certificate (𝒱_k, and whether their
-    limit clipped the force); None for the others. ``force`` is the FTS law's F_k (N, world
-    frame) as it computed it; for the others the flight takes m (a - g).
-    """
-
-    acceleration: np.ndarray
-    lyapunov: float | None = None
-    saturated: bool = False
-    force: np.ndarray | None = None
-
-
 class Controller:
     """
-    Interface: ``start(dt, trajectory, vehicle)`` once, then ``command(k, state)`` per tick.
+    Interface: ``loop(dt, trajectory, plant)``, the loop ``core.flight.fly_stream`` flies.
 
-    ``vehicle`` is the :class:`Quadrotor` flown (its ``mass``, ``max_thrust``, ``params``).
+    The FTS laws' is ``ControllerLoop``, the others' :class:`ComparisonLoop`, which calls
+    ``start`` once and ``command(k, state)`` at each tick.
+
+    ``plant`` is the :class:`QuadrotorPlant` flown (``plant.quad``: its ``mass``,
+    ``max_thrust``, ``params``).
     """
 
     name = ''
 
+    def loop(self, dt: float, trajectory: Trajectory, plant: QuadrotorPlant):
+        return ComparisonLoop(self, dt, trajectory, plant)
+
     def start(self, dt: float, trajectory: Trajectory, vehicle: Quadrotor) -> None:
         self.dt, self.trajectory, self.mass = dt, trajectory, vehicle.mass
 
-    def command(self, k: int, state: QuadState) -> Command:  # pragma: no cover - interface
+    def command(self, k: int, state: QuadState):  # pragma: no cover - interface
+        """Return (a, saturated): the acceleration setpoint of tick k (m/s², world frame)."""
         raise NotImplementedError
+
+
+class ComparisonLoop:
+    """
+    A comparison controller (SE3Control, the cascade) in the controller loop's place.
+
+    It answers each odometry sample at once with ``controller.command`` on the vehicle's
+    whole state (attitude, body rates and rotor speeds too, read from the plant: so the
+    stream must be ideal, no latency), F = m (a - g); no screening, no failsafe, its status
+    OK. Its answers carry a ``LawOutput`` without a certificate (𝒱 NaN).
+    """
+
+    timer_mode = False
+    status = Status(OK, 'tracking', 'tracking')
+
+    def __init__(self, controller: Controller, dt: float, trajectory: Trajectory,
+                 plant: QuadrotorPlant):
+        self.controller, self.plant, self.trajectory = controller, plant, trajectory
+        self.settings = ControllerSettings(dt=dt, mass=plant.quad.mass)
+        self.dt_ns = dt_nanoseconds(dt)
+        controller.start(dt, trajectory, plant.quad)
+
+    def watch_period(self) -> int:
+        return self.dt_ns
+
+    def reference(self, frame_id, points, node_ns, steady_ns) -> list:
+        return []          # it reads the trajectory itself
+
+    def tick(self, node_ns, steady_ns) -> list:
+        return []
+
+    def watch(self, node_ns, steady_ns) -> list:
+        return []
+
+    def odometry(self, stamp, frame_id, state, node_ns, steady_ns) -> list:
+        k = round(stamp / self.dt_ns)
+        full = self.plant.quad.state
+        if not (np.array_equal(full.position, state.position)
+                and np.array_equal(full.velocity, state.velocity)):
+            raise InvalidParameterError('a comparison controller reads the whole state of the '
+                                        'vehicle now: fly it through an ideal Stream()')
+        acceleration, saturated = self.controller.command(k, full)
+        force = self.plant.quad.mass * (acceleration - GRAVITY)
+        error = state.position - self.trajectory.sample(k * self.settings.dt).position
+        nan = np.full(3, np.nan)
+        output = LawOutput(force, error, nan, nan, np.nan, np.nan, np.nan, bool(saturated))
+        return [ControllerCommand('law', stamp, force, acceleration, output)]
 
 
 @dataclass(frozen=True)
@@ -498,34 +551,32 @@ class PerSecondGains:
 
 class FTSController(Controller):
     """
-    A law of ``core.laws`` (discrete or sampled continuous FTS): a = F/m + g.
+    A law of ``core.laws`` (discrete or sampled continuous FTS) in the node's controller loop.
 
     ``settings`` is a ``ControllerSettings`` (its raw β, κ or its ``beta_rate``,
     ``kappa_rate``) or a :class:`PerSecondGains`. The run's Δt and mass replace those of
     the settings, rotorpy's gravity their gravity. With ``max_thrust`` 0 the law may ask
     for ``thrust_to_weight`` times the vehicle's weight, and never more than its largest
-    collective thrust (the hummingbird's rotors give 10.2 × its weight).
+    collective thrust (the hummingbird's rotors give 10.2 × its weight). It flies as
+    ``fts_controller`` does (``core.controller.ControllerLoop``: the reference in windows,
+    the status, the failsafe), sampling on odometry.
     """
 
     def __init__(self, name: str, settings):
         self.name, self.gains = name, settings
 
-    def start(self, dt, trajectory, vehicle):
-        super().start(dt, trajectory, vehicle)
+    def settings_for(self, dt: float, vehicle: Quadrotor) -> ControllerSettings:
+        """Return the ``ControllerSettings`` flown at Δt = ``dt`` on ``vehicle``."""
         settings = (self.gains.settings(dt) if isinstance(self.gains, PerSecondGains)
                     else self.gains)
-        settings = settings.changed({'dt': dt, 'mass': vehicle.mass, 'gravity': list(GRAVITY)},
-                                    running=False)
+        settings = settings.changed({'dt': dt, 'mass': vehicle.mass, 'gravity': list(GRAVITY),
+                                     'sampling': 'odometry'}, running=False)
         most = min(max_thrust_of(settings) or vehicle.max_thrust, vehicle.max_thrust)
-        settings = settings.changed({'max_thrust': settings.max_thrust or most}, running=False)
-        self.settings, self.law = settings, law_from(settings)
+        return settings.changed({'max_thrust': settings.max_thrust or most}, running=False)
 
-    def command(self, k, state):
-        preview = self.trajectory.preview(k, self.dt, self.law.preview_points)
-        out = self.law.force(state.position, state.velocity, preview)
-        self.last = out
-        return Command(self.law.model.acceleration(out.force), float(out.lyapunov),
-                       bool(out.saturated), out.force)
+    def loop(self, dt, trajectory, plant):
+        settings = self.settings_for(dt, plant.quad)
+        return ControllerLoop(settings, law_from(settings))
 
 
 class SE3Controller(Controller):
@@ -549,7 +600,7 @@ class SE3Controller(Controller):
         t = k * self.dt
         out = self.se3.update(t, state.as_rotorpy(),
                               flat_output(self.trajectory, t + self.lead * self.dt))
-        return Command(np.asarray(out['cmd_acc'], dtype=float) + GRAVITY)
+        return np.asarray(out['cmd_acc'], dtype=float) + GRAVITY, False
 
 
 @dataclass(frozen=True)
@@ -607,10 +658,10 @@ class CascadeController(Controller):
         a = (np.multiply(g.velocity_p, velocity_error) + self.integral
              - np.multiply(g.velocity_d, rate) + point.acceleration)
         force, saturated = self.limits.apply(self.mass * (a - GRAVITY), GRAVITY)
-        return Command(force / self.mass + GRAVITY, None, bool(saturated))
+        return force / self.mass + GRAVITY, bool(saturated)
 
 
-# --- cases and the flight loop -------------------------------------------------------------
+# --- cases and flights ---------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class Case:
@@ -694,7 +745,8 @@ class Flight:
         ROS run accumulates them.
     series : dict
         ``t``, ``position``, ``velocity``, ``desired``, ``force``, ``thrust``, ``lyapunov``,
-        ``error`` (‖b̃_k‖), ticks ``first_tick`` … K.
+        ``error`` (‖b̃_k‖), ``saturated``, ``tilt`` (the vehicle's, deg), ticks
+        ``first_tick`` … K.
 
     """
 
@@ -711,78 +763,54 @@ class Flight:
     dv_max: float | None
     metrics: Metrics = field(repr=False, default=None)
     series: dict = field(default_factory=dict, repr=False)
-    max_vehicle_tilt: float | None = None   # deg: the vehicle's own, at the ticks (rotorpy_run)
+    max_vehicle_tilt: float | None = None   # deg: the vehicle's own, its largest
+    #: (t, level, code) of the controller's status at each change, as /diagnostics shows it
+    statuses: list = field(default_factory=list, repr=False)
 
     def summary(self) -> dict:
-        """JSON-ready, without the series and the metrics."""
-        return {k: v for k, v in self.__dict__.items() if k not in ('series', 'metrics')}
+        """JSON-ready, without the series, the metrics and the statuses."""
+        return {k: v for k, v in self.__dict__.items()
+                if k not in ('series', 'metrics', 'statuses')}
 
 
 def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbird',
-        step: float = 0.002, first_tick: int = 0, on_tick=None) -> Flight:
+        step: float = 0.002, first_tick: int = 0) -> Flight:
     """
     Fly ``controller`` on rotorpy's ``vehicle`` through ``case`` at the period Δt = ``dt``.
 
-    At every tick t_k = kΔt, k = ``first_tick`` … round(t_final/Δt), the controller reads
-    the true position and velocity and answers an acceleration setpoint, held until t_{k+1}.
-    Before ``first_tick`` the vehicle gets a = 0 (the hover thrust), as ``rotorpy_plant``
-    gives it before a controller's first answer: a controller on a timer under /clock
-    answers first at t_1 (``rotorpy_plant`` in lockstep, docs/comparison.md).
-    ``on_tick(k, state, controller)``, if given, is called after each answer.
+    The one flight loop, ``core.flight.fly_stream``, on an ideal stream: at every tick
+    t_k = kΔt, k = ``first_tick`` … round(t_final/Δt), the controller reads the true state
+    and answers, its force held until t_{k+1}. Before ``first_tick`` the vehicle gets a = 0
+    (the hover thrust), as ``rotorpy_plant`` gives it before a controller's first answer.
+    The flight stops, diverged, when ‖b̃‖ passes ``LOST_ERROR`` or the speed ``LOST_SPEED``,
+    or when the FTS controller's loop falls back to its failsafe.
     """
     quad = Quadrotor(vehicle, step, case.wind, case.t_final, case.initial_position,
                      case.initial_velocity, case.aero)
-    controller.start(dt, case.trajectory, quad)
-    n = steps_for(case.t_final, dt)
-    series = {name: [] for name in ('t', 'position', 'velocity', 'desired', 'force',
-                                    'lyapunov')}
-    rotor_peak, saturated, diverged, reason = 0.0, 0.0, False, ''
-    for k in range(first_tick):
-        held = quad.hold(np.zeros(3), dt)
-        rotor_peak = max(rotor_peak, held.max_rotor_thrust)
-        saturated += held.time_saturated
-    for k in range(first_tick, n + 1):
-        state = quad.state
-        desired = case.trajectory.sample(k * dt).position
-        error = float(norm(state.position - desired))
-        if (error > LOST_ERROR or float(norm(state.velocity)) > LOST_SPEED
-                or not np.isfinite(state.position).all()):
-            diverged, reason = True, (f't = {k * dt:.3f} s: ‖b̃‖ = {error:.3g} m, speed '
-                                      f'{float(norm(state.velocity)):.3g} m/s')
-            break
-        try:
-            command = controller.command(k, state)
-        except InvalidStateError as exc:
-            diverged, reason = True, f't = {k * dt:.3f} s: {exc}'
-            break
-        if on_tick is not None:
-            on_tick(k, state, controller)
-        force = (quad.mass * (command.acceleration - GRAVITY) if command.force is None
-                 else command.force)
-        for name, value in (('t', k * dt), ('position', state.position), ('desired', desired),
-                            ('velocity', state.velocity), ('force', force),
-                            ('lyapunov', np.nan if command.lyapunov is None
-                             else command.lyapunov)):
-            series[name].append(value)
-        if k == n:
-            break
-        try:
-            held = quad.hold(command.acceleration, dt)
-        except ValueError as exc:         # rotorpy's own refusal (a zero-norm cmd_acc, ...)
-            diverged, reason = True, f't = {k * dt:.3f} s: rotorpy failed: {exc}'
-            break
-        rotor_peak = max(rotor_peak, held.max_rotor_thrust)
-        saturated += held.time_saturated
-    series = {name: np.array(values) for name, values in series.items()}
-    series['force'] = series['force'].reshape(-1, 3)
-    position_error = series['position'].reshape(-1, 3) - series['desired'].reshape(-1, 3)
-    series['error'], series['thrust'] = norm(position_error), norm(series['force'])
-    metrics, _ = metrics_of(series['t'], series['lyapunov'], position_error, series['force'])
-    rms, max_e = settled_errors(series['t'], series['error'], case, diverged)
-    fts = isinstance(controller, FTSController) and len(series['t'])
-    return Flight(controller.name, case.name, dt, rms, max_e, float(metrics.max_thrust),
-                  rotor_peak, saturated, diverged, reason,
-                  float(metrics.dv_max) if fts else None, metrics, series)
+    plant = QuadrotorPlant(quad, saturation=True, reference=case.trajectory)
+    flown = fly_stream(controller.loop(dt, case.trajectory, plant), plant, case.trajectory,
+                       Stream(), case.t_final, first_tick)
+    failsafe = next((t for t, kind, _ in flown.commands if kind == 'failsafe'), None)
+    if failsafe is not None and not flown.diverged:
+        flown.diverged, flown.reason = True, f't = {failsafe:.3f} s: failsafe'
+    return flight_of(controller.name, case, dt, flown, plant,
+                     fts=isinstance(controller, FTSController))
+
+
+def flight_of(name: str, case: Case, dt: float, flown, plant: QuadrotorPlant,
+              fts: bool = True) -> Flight:
+    """Return the :class:`Flight` of a ``core.flight.StreamFlight`` of ``plant`` in ``case``."""
+    run = flown.run('', dt, case.t_final)
+    series, metrics = run.series, run.metrics
+    ks = np.rint(series['t'] / dt).astype(int)
+    error = norm(series['position_error'])
+    rms, max_e = settled_errors(series['t'], error, case, flown.diverged)
+    series.update(error=error, thrust=norm(series['force']),
+                  tilt=np.degrees(np.asarray(plant.tilts)[ks]))
+    return Flight(name, case.name, dt, rms, max_e, float(metrics.max_thrust), plant.rotor_peak,
+                  plant.time_saturated, flown.diverged, flown.reason,
+                  float(metrics.dv_max) if fts and ks.size else None, metrics, series,
+                  math.degrees(max(plant.tilts)), flown.statuses)
 
 
 def settled_errors(t, error, case: Case, diverged: bool) -> tuple:
@@ -906,13 +934,5 @@ def rotorpy_run(params: dict, stream=None):
                            saturation=True)
     flown = fly_stream(controller, model, params['trajectory_publisher'], stream or Stream(),
                        plant.t_final, first_tick=1)
-    run = flown.run(controller.scheme, plant.dt, plant.t_final)
-    series, metrics = run.series, run.metrics
-    error = norm(series['position_error'])
-    rms, max_e = settled_errors(series['t'], error, case, flown.diverged)
-    flight = Flight('fts_controller', case.name, plant.dt, rms, max_e, float(metrics.max_thrust),
-                    model.rotor_peak, model.time_saturated, flown.diverged, flown.reason,
-                    float(metrics.dv_max), metrics,
-                    {**series, 'error': error, 'thrust': norm(series['force'])},
-                    math.degrees(model.max_tilt))
-    return run, flight
+    flight = flight_of('fts_controller', case, plant.dt, flown, model)
+    return flown.run(controller.scheme, plant.dt, plant.t_final), flight
