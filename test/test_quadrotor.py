@@ -20,11 +20,12 @@ import sys
 
 from conftest import CONFIG
 from dftc_ros.config import load_params
-from dftc_ros.core.errors import InvalidParameterError
+from dftc_ros.core.errors import InvalidParameterError, InvalidStateError
 from dftc_ros.core.flight import fly_stream, Stream
 from dftc_ros.core.laws import discrete_gains_of
 from dftc_ros.core.settings import ControllerSettings
 from dftc_ros.sim import compare
+from dftc_ros.sim.cases import case_params
 from dftc_ros.sim.quadrotor import (
     CASES,
     fly,
@@ -33,6 +34,7 @@ from dftc_ros.sim.quadrotor import (
     GRAVITY,
     Quadrotor,
     QuadrotorPlant,
+    rotorpy_run,
     SE3Controller,
     Wind,
 )
@@ -131,6 +133,41 @@ def test_a_comparison_flight_flies_the_nodes_controller_loop_and_reports_its_sta
     np.testing.assert_array_equal(np.flatnonzero(flight.series['saturated']), [98, 99])
     se3 = fly(SE3Controller(), case, 0.01)
     assert [code for _, _, code in se3.statuses] == ['tracking'] and se3.dv_max is None
+
+
+class FailingFTSController(FTSController):
+    """The FTS law, refusing every sample from its 21st call on."""
+
+    def loop(self, dt, trajectory, plant):
+        loop = super().loop(dt, trajectory, plant)
+        force, calls = loop.law.force, []
+
+        def failing(*args):
+            calls.append(None)
+            if len(calls) > 20:
+                raise InvalidStateError('law gave a non-finite force')
+            return force(*args)
+        loop.law.force = failing
+        return loop
+
+
+def test_a_comparison_flight_whose_law_refuses_a_sample_stops_diverged():
+    # the old loop stopped on the law's exception; the controller loop refuses the sample
+    # (ERROR) and would fly on with the last force: the comparison stops there, diverged
+    flight = fly(FailingFTSController('fts', FTS_GAINS), replace(CASES['helix'], t_final=1.0),
+                 0.01)
+    assert flight.diverged and flight.rms_error is None
+    assert flight.reason.startswith('t = 0.200 s: the controller gave up: ')
+    assert 'non-finite' in flight.reason
+    assert flight.series['t'][-1] == pytest.approx(0.19) and len(flight.series['t']) == 20
+
+
+def test_a_late_tick_of_an_offline_rotorpy_run_is_flown_not_an_index_error():
+    # a timer tick a step late answers t_{N+1}, past the plant's last state (the campaign's
+    # tick_delay axis): its row is the last state, as the run's
+    run, flight = rotorpy_run(case_params('rotorpy_helix.yaml', t_final=0.5),
+                              Stream(tick_delay=0.012))
+    assert not flight.diverged and len(run.series['t']) == len(flight.series['tilt']) > 40
 
 
 def test_a_comparison_controller_refuses_a_stream_that_is_not_ideal():

@@ -24,16 +24,25 @@ from dftc_ros.sim.quadrotor import (
     FTS_GAINS,
     FTSController,
     PerSecondGains,
+    Quadrotor,
     SE3Controller,
 )
+import numpy as np
 import pytest
 
 CASE = replace(CASES['helix'], t_final=1.0)
 
 
 def test_an_fts_flight_reports_the_peak_of_its_forces_not_of_its_errors():
-    flight = fly(FTSController('fts', FTS_GAINS), CASE, 0.05)
-    peak = float(norm(flight.series['force']).max())
+    controller = FTSController('fts', FTS_GAINS)
+    flight = fly(controller, CASE, 0.05)
+    # the forces recorded are the law's own F_k at the states flown, computed again here
+    law = law_from(controller.settings_for(0.05, Quadrotor()))
+    s = flight.series
+    again = [law.force(b, v, CASE.trajectory.preview(k, 0.05, law.preview_points)).force
+             for k, (b, v) in enumerate(zip(s['position'], s['velocity']))]
+    np.testing.assert_array_equal(s['force'], again)
+    peak = float(norm(s['force']).max())
     assert peak > 1.0                            # newtons, against errors of about 1 m
     assert flight.metrics.max_thrust == peak == flight.max_thrust
     assert flight.metrics.final_position_error == flight.series['error'][-1]

@@ -16,7 +16,8 @@
 Flights of the controller loop through a stream model: latency, jitter, losses, late ticks.
 
 :func:`fly_stream` flies ``core.controller.ControllerLoop`` (the node's decisions, failsafe
-and status included) against a plant model in real time on one simulated clock: the LGVI
+and status included), or another loop with its inputs (``sim.quadrotor``'s comparison
+controllers), against a plant model in real time on one simulated clock: the LGVI
 point mass of ``core.plant``, or any :class:`PlantModel` (rotorpy's quadrotor:
 ``sim.quadrotor.QuadrotorPlant``). The plant steps at Δt holding the newest command
 (zero-order hold, as ``lgvi_plant`` in realtime), its
@@ -35,6 +36,7 @@ from dftc_ros.core.controller import ControllerLoop
 from dftc_ros.core.errors import InvalidStateError
 from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import norm, State, STATE_LIMIT
+from dftc_ros.core.monitor import ERROR
 from dftc_ros.core.plant import plant_from
 from dftc_ros.core.settings import steps_for
 from dftc_ros.core.simulate import metrics_of, Run
@@ -166,7 +168,8 @@ class StreamFlight:
 
 
 def fly_stream(controller, plant, trajectory, stream: Stream = Stream(),
-               t_final: float | None = None, first_tick: int = 0) -> StreamFlight:
+               t_final: float | None = None, first_tick: int = 0,
+               stop_at_error: bool = False) -> StreamFlight:
     """
     Fly ``ControllerLoop`` on ``plant`` through ``stream`` for ``t_final`` s.
 
@@ -188,6 +191,9 @@ def fly_stream(controller, plant, trajectory, stream: Stream = Stream(),
     first_tick : int
         Timer sampling: the first tick k (a timer under /clock ticks first at t_1, as beside
         ``rotorpy_plant`` in lockstep); the plant holds ``idle_force`` until an answer.
+    stop_at_error : bool
+        End the flight, ``diverged``, at the loop's first ERROR status or failsafe output:
+        the controller gave up on the vehicle (the comparison study's rule).
 
     A plant that raises ``InvalidStateError`` ends the flight there: ``diverged``, with the
     reason.
@@ -244,6 +250,11 @@ def fly_stream(controller, plant, trajectory, stream: Stream = Stream(),
         status = loop.status
         if not flight.statuses or flight.statuses[-1][1:] != (status.level, status.code):
             flight.statuses.append((now * 1e-9, status.level, status.code))
+        if stop_at_error and (status.level == ERROR
+                              or any(c.kind == 'failsafe' for c in commands)):
+            flight.diverged = True
+            flight.reason = f't = {now * 1e-9:.3f} s: the controller gave up: {status.message}'
+            break
     flight.t = np.array([r[0] for r in rows])
     flight.position, flight.desired, flight.force, flight.velocity = (
         np.array([r[i] for r in rows]) for i in (1, 2, 3, 4))

@@ -358,9 +358,10 @@ defaults. Its thrust limit (2 × the weight) is tighter than the cascade's (the 
 
 Columns: RMS and max ‖b̃‖ over t ≥ 5 s; max thrust = the largest commanded m‖a − g‖;
 saturated = time during which rotorpy clipped a rotor-speed command to [0, 1500] rad/s;
-diverged = ‖b̃‖ > 5 m, speed > 50 m/s or a non-finite force (the run stops there; marked,
-not dropped); ΔV_max = eq. (35) on the law's own 𝒱_k (FTS laws only; the rotorpy plant is
-not the LGVI model the certificate is proved on, so it is not ~1e-26 here).
+diverged = ‖b̃‖ > 5 m, speed > 50 m/s, rotorpy refusing the command or the controller giving
+up, an ERROR status or its failsafe (the run stops there; marked, not dropped); ΔV_max =
+eq. (35) on the law's own 𝒱_k (FTS laws only; the rotorpy plant is not the LGVI model the
+certificate is proved on, so it is not ~1e-26 here).
 
 ## Targets (issue 11, item 5)
 

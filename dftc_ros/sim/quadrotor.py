@@ -396,8 +396,9 @@ class QuadrotorPlant(PlantModel):
         if self.reference is None:
             away, what = float(norm(s.position - self.start)), 'm from the start'
             lost = not away <= LOST_ERROR + 10.0
-        else:
-            away = float(norm(s.position - self.reference.sample(t + duration).position))
+        else:      # at the tick's own t_k = kΔt, as the flight's desired (t + Δt: an ulp off)
+            t_k = round(t / duration + 1.0) * duration
+            away = float(norm(s.position - self.reference.sample(t_k).position))
             what, lost = 'm from the reference (‖b̃‖)', not away <= LOST_ERROR
         if lost or not speed <= LOST_SPEED:
             raise InvalidStateError(f't = {t + duration:.3f} s: {away:.3g} {what}, speed '
@@ -479,9 +480,9 @@ class ComparisonLoop:
     A comparison controller (SE3Control, the cascade) in the controller loop's place.
 
     It answers each odometry sample at once with ``controller.command`` on the vehicle's
-    whole state (attitude, body rates and rotor speeds too, read from the plant: so the
-    stream must be ideal, no latency), F = m (a - g); no screening, no failsafe, its status
-    OK. Its answers carry a ``LawOutput`` without a certificate (𝒱 NaN).
+    whole state (attitude, body rates and rotor speeds too, read from the plant, so a sample
+    that arrives after the plant moved on is refused), F = m (a - g); no screening, no
+    failsafe, its status OK. Its answers carry a ``LawOutput`` without a certificate (𝒱 NaN).
     """
 
     timer_mode = False
@@ -743,7 +744,8 @@ class Flight:
     time_saturated : float
         Time during which rotorpy clipped a rotor speed command, s.
     diverged : bool
-        Stopped early: ‖b̃‖ > ``LOST_ERROR``, speed > ``LOST_SPEED``, or a non-finite force.
+        Stopped early: ‖b̃‖ > ``LOST_ERROR``, speed > ``LOST_SPEED``, rotorpy refused the
+        command, or the controller gave up (an ERROR status or its failsafe: ``fly``).
     reason : str
     dv_max : float or None
         ΔV_max of eq. (35) from the FTS law's 𝒱_k (0 if it never rose); None for the others.
@@ -751,9 +753,11 @@ class Flight:
         ``core.simulate.metrics_of`` of the ticks flown (𝒱_k, b̃_k, F_k), as an offline or a
         ROS run accumulates them.
     series : dict
-        ``t``, ``position``, ``velocity``, ``desired``, ``force``, ``thrust``, ``lyapunov``,
-        ``error`` (‖b̃_k‖), ``saturated``, ``tilt`` (the vehicle's, deg), ticks
-        ``first_tick`` … K.
+        At the ticks answered: those of ``core.simulate.SERIES`` (``t``, ``position``,
+        ``velocity``, ``desired``, ``force``, ``position_error``, ``velocity_error``,
+        ``lyapunov``, ``position_lyapunov``, ``saturated``; NaN certificates for the
+        controllers that have none) and ``thrust``, ``error`` (‖b̃_k‖), ``tilt`` (the
+        vehicle's, deg).
 
     """
 
@@ -781,42 +785,39 @@ class Flight:
 
 
 def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbird',
-        step: float = 0.002, first_tick: int = 0) -> Flight:
+        step: float = 0.002) -> Flight:
     """
     Fly ``controller`` on rotorpy's ``vehicle`` through ``case`` at the period Δt = ``dt``.
 
     The one flight loop, ``core.flight.fly_stream``, on an ideal stream: at every tick
-    t_k = kΔt, k = ``first_tick`` … round(t_final/Δt), the controller reads the true state
-    and answers, its force held until t_{k+1}. Before ``first_tick`` the vehicle gets a = 0
-    (the hover thrust), as ``rotorpy_plant`` gives it before a controller's first answer.
-    The flight stops, diverged, when ‖b̃‖ passes ``LOST_ERROR`` or the speed ``LOST_SPEED``,
-    or when the FTS controller's loop falls back to its failsafe.
+    t_k = kΔt, k = 0 … round(t_final/Δt), the controller reads the true state and answers,
+    its force held until t_{k+1}. The flight stops, diverged, when ‖b̃‖ passes
+    ``LOST_ERROR`` or the speed ``LOST_SPEED``, when rotorpy refuses the command, or when
+    the controller gives up (an ERROR status, such as a sample its law refused, or its
+    failsafe).
     """
     quad = Quadrotor(vehicle, step, case.wind, case.t_final, case.initial_position,
                      case.initial_velocity, case.aero)
     plant = QuadrotorPlant(quad, reference=case.trajectory)
     flown = fly_stream(controller.loop(dt, case.trajectory, plant), plant, case.trajectory,
-                       Stream(), case.t_final, first_tick)
-    failsafe = next((t for t, kind, _ in flown.commands if kind == 'failsafe'), None)
-    if failsafe is not None and not flown.diverged:
-        flown.diverged, flown.reason = True, f't = {failsafe:.3f} s: failsafe'
-    return flight_of(controller.name, case, dt, flown, plant,
+                       Stream(), case.t_final, stop_at_error=True)
+    return flight_of(controller.name, case, flown, flown.run('', dt, case.t_final), plant,
                      fts=isinstance(controller, FTSController))
 
 
-def flight_of(name: str, case: Case, dt: float, flown, plant: QuadrotorPlant,
+def flight_of(name: str, case: Case, flown, run, plant: QuadrotorPlant,
               fts: bool = True) -> Flight:
-    """Return the :class:`Flight` of a ``core.flight.StreamFlight`` of ``plant`` in ``case``."""
-    run = flown.run('', dt, case.t_final)
+    """Return the :class:`Flight` of ``flown`` (a ``StreamFlight``, its ``run()``) in ``case``."""
     series, metrics = run.series, run.metrics
-    ks = np.rint(series['t'] / dt).astype(int)
+    # a timer's late tick may answer t_{N+1}: its state is the last step's, as in run()
+    rows = np.minimum(np.rint(series['t'] / run.dt).astype(int), len(flown.t) - 1)
     error = norm(series['position_error'])
     rms, max_e = settled_errors(series['t'], error, case, flown.diverged)
     series.update(error=error, thrust=norm(series['force']),
-                  tilt=np.degrees(np.asarray(plant.tilts)[ks]))
-    return Flight(name, case.name, dt, rms, max_e, float(metrics.max_thrust), plant.rotor_peak,
-                  plant.time_saturated, flown.diverged, flown.reason,
-                  float(metrics.dv_max) if fts and ks.size else None, metrics, series,
+                  tilt=np.degrees(np.asarray(plant.tilts)[rows]))
+    return Flight(name, case.name, run.dt, rms, max_e, float(metrics.max_thrust),
+                  plant.rotor_peak, plant.time_saturated, flown.diverged, flown.reason,
+                  float(metrics.dv_max) if fts and rows.size else None, metrics, series,
                   math.degrees(max(plant.tilts)), flown.statuses)
 
 
@@ -940,5 +941,5 @@ def rotorpy_run(params: dict, stream=None):
                                      case.initial_position, case.initial_velocity, case.aero))
     flown = fly_stream(controller, model, params['trajectory_publisher'], stream or Stream(),
                        plant.t_final, first_tick=1)
-    flight = flight_of('fts_controller', case, plant.dt, flown, model)
-    return flown.run(controller.scheme, plant.dt, plant.t_final), flight
+    run = flown.run(controller.scheme, plant.dt, plant.t_final)
+    return run, flight_of('fts_controller', case, flown, run, model)
