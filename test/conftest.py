@@ -116,7 +116,7 @@ def launch(tmp_path):
 
     ``launch(name, *ros_args)`` starts one and returns its ``NodeProcess``.
     """
-    from dftc_ros.sim.orchestrate import NodeProcess
+    from dftc_ros.sim.orchestrate import NodeProcess, stop_all
     started = []
 
     def start(name, *args, log_name=None):
@@ -127,8 +127,7 @@ def launch(tmp_path):
         return process
 
     yield start
-    for process in started:
-        process.stop()
+    stop_all(started)                  # together, as dftc_sim stops its nodes
     alive = [p.name for p in started if p.proc.poll() is None]
     assert not alive, f'processes left behind: {alive}'
     crashed = [p.log_path.name for p in started if 'Traceback' in p.log_path.read_text()]
