@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import threading
 import time
 
@@ -41,6 +42,11 @@ import pytest
 if not os.environ.get('ROS_DOMAIN_ID'):
     os.environ['ROS_DOMAIN_ID'] = str(free_domain_id())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+# A run started in the background of a non-interactive shell (`bash .ci/run &` in a script)
+# inherits SIGINT ignored, and so would every process a test starts: a Ctrl-C before a
+# node's own first line (test_ros_plant's signal tests) would be lost. Give them a terminal's.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
 # Fast DDS with the fast-discovery profile of config/ (docs/benchmarks.md, start-up).
 os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', os.path.join(
