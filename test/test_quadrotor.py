@@ -175,7 +175,7 @@ def test_a_comparison_controller_refuses_a_stream_that_is_not_ideal():
     # read it now: a latency would hand it a state newer than its odometry's
     quad = Quadrotor('hummingbird')
     case = replace(CASES['helix'], t_final=0.5)
-    plant = QuadrotorPlant(quad, reference=case.trajectory)
+    plant = QuadrotorPlant(quad, saturation=True, reference=case.trajectory)
     with pytest.raises(InvalidParameterError, match='ideal Stream'):
         fly_stream(SE3Controller().loop(0.01, case.trajectory, plant), plant, case.trajectory,
                    Stream(latency=0.02), case.t_final)

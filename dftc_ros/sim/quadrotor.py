@@ -302,7 +302,7 @@ class Quadrotor:
         self._wind = WindSeries(wind or Wind())
         if self._wind.wind.kind == 'dryden':  # drawn up front: the same gust for every run
             self._wind.extend(int(math.ceil((duration + step) / WIND_STEP)) + 2)
-        self._model = _Multirotor(self.params, control_abstraction='cmd_acc', aero=aero)
+        self._model = Multirotor(self.params, control_abstraction='cmd_acc', aero=aero)
         self._state = {'x': np.array(initial_position, dtype=float),
                        'v': np.array(initial_velocity, dtype=float),
                        'q': np.array((0.0, 0.0, 0.0, 1.0)), 'w': np.zeros(3),
@@ -320,14 +320,15 @@ class Quadrotor:
         """Return the wind velocity at t, m/s (held over each ``WIND_STEP``)."""
         return self._wind.at(t)
 
-    def hold(self, acceleration, duration: float, on_step=None) -> Hold:
+    def hold(self, acceleration, duration: float, on_step=None, saturation: bool = True) -> Hold:
         """
         Fly the acceleration setpoint a (m/s², world frame) for ``duration`` s.
 
         rotorpy gets ``cmd_acc = a - g`` (F/m, see the module docstring). A step counts as
-        saturated when a rotor speed that rotorpy's allocation asked for is outside
-        [``rotor_speed_min``, ``rotor_speed_max``] (it clips them). ``on_step(i, n)``, if
-        given, is called after each step i = 1 ... n (``state`` is then the state at its end).
+        saturated when a rotor speed that rotorpy's allocation asks for is outside
+        [``rotor_speed_min``, ``rotor_speed_max``] (it clips them); ``saturation`` False
+        skips that look (a quarter of the time of a step). ``on_step(i, n)``, if given, is
+        called after each step i = 1 ... n (``state`` is then the state at its end).
         """
         control = {'cmd_acc': np.asarray(acceleration, dtype=float) - GRAVITY}
         n = max(1, int(math.ceil(duration / self.step - 1e-9)))
@@ -339,24 +340,15 @@ class Quadrotor:
         peak, saturated = 0.0, 0.0
         for i in range(n):
             self._state['wind'] = self.wind_at(self.t).copy()
+            if saturation:
+                wanted = self._model.get_cmd_motor_speeds(self._state, control)
+                saturated += h * bool(np.any(wanted < lo) or np.any(wanted > hi))
             self._state = self._model.step(self._state, control, h)
-            wanted = self._model.wanted
-            saturated += h * bool(np.any(wanted < lo) or np.any(wanted > hi))
             self.t += h
             peak = max(peak, float(k_eta * np.sum(self._state['rotor_speeds'] ** 2)))
             if on_step is not None:
                 on_step(i + 1, n)
         return Hold(peak, saturated)
-
-
-class _Multirotor(Multirotor):
-    """rotorpy's ``Multirotor``, keeping the rotor speeds its allocation last asked for."""
-
-    def get_cmd_motor_speeds(self, state, control):
-        # ``step`` calls it once, first, on the state it integrates from: the speeds wanted
-        # over that step, before rotorpy clips them (asking again would cost a quarter of it)
-        self.wanted = super().get_cmd_motor_speeds(state, control)
-        return self.wanted
 
 
 class QuadrotorPlant(PlantModel):
@@ -371,11 +363,11 @@ class QuadrotorPlant(PlantModel):
     (rad) at the start and at the end of each hold.
     """
 
-    def __init__(self, quad: Quadrotor, reference=None):
-        self.quad, self.reference = quad, reference
+    def __init__(self, quad: Quadrotor, saturation: bool = False, reference=None):
+        self.quad, self.saturation, self.reference = quad, saturation, reference
         self.start = quad.state.position
         self.idle_force = -quad.mass * GRAVITY       # a = 0, as rotorpy_plant before a command
-        self.rotor_peak = self.time_saturated = 0.0  # of the holds
+        self.rotor_peak = self.time_saturated = 0.0  # of the holds (``saturation``: looked at)
         self.tilts = [quad.state.tilt]
 
     @property
@@ -385,7 +377,8 @@ class QuadrotorPlant(PlantModel):
 
     def hold(self, force, t, duration):
         try:
-            held = self.quad.hold(np.asarray(force) / self.quad.mass + GRAVITY, duration)
+            held = self.quad.hold(np.asarray(force) / self.quad.mass + GRAVITY, duration,
+                                  saturation=self.saturation)
         except ValueError as exc:         # rotorpy's own refusal (a zero-norm cmd_acc, ...)
             raise InvalidStateError(f't = {t:.3f} s: rotorpy failed: {exc}') from None
         s = self.quad.state
@@ -798,7 +791,7 @@ def fly(controller: Controller, case: Case, dt: float, vehicle: str = 'hummingbi
     """
     quad = Quadrotor(vehicle, step, case.wind, case.t_final, case.initial_position,
                      case.initial_velocity, case.aero)
-    plant = QuadrotorPlant(quad, reference=case.trajectory)
+    plant = QuadrotorPlant(quad, saturation=True, reference=case.trajectory)
     flown = fly_stream(controller.loop(dt, case.trajectory, plant), plant, case.trajectory,
                        Stream(), case.t_final, stop_at_error=True)
     return flight_of(controller.name, case, flown, flown.run('', dt, case.t_final), plant,
@@ -938,7 +931,8 @@ def rotorpy_run(params: dict, stream=None):
     """
     plant, controller, case = rotorpy_scenario(params)
     model = QuadrotorPlant(Quadrotor(plant.vehicle, plant.step, case.wind, case.t_final,
-                                     case.initial_position, case.initial_velocity, case.aero))
+                                     case.initial_position, case.initial_velocity, case.aero),
+                           saturation=True)
     flown = fly_stream(controller, model, params['trajectory_publisher'], stream or Stream(),
                        plant.t_final, first_tick=1)
     run = flown.run(controller.scheme, plant.dt, plant.t_final)
