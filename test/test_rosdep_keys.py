@@ -20,9 +20,14 @@ which commit): a key resolves when it is a top-level key of rosdep_base.yaml or
 rosdep_python.yaml with an installer on **both** of Jazzy's Tier 1 platforms that this package
 meets, Ubuntu noble and Debian bookworm (a ``pip`` entry counts), or a package released in
 Jazzy's distribution.yaml.
+
+A clone with no snapshot beside it (``mktemp -d``) checks against ``rosdistro_keys.yaml``, the
+snapshot's rules for the keys checked here; where the snapshot is, a test holds the two equal.
+``python test/test_rosdep_keys.py`` writes that file anew from the snapshot.
 """
 
 from pathlib import Path
+import re
 import xml.etree.ElementTree as ElementTree
 
 import pytest
@@ -30,19 +35,23 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 ROSDISTRO = ROOT.parent / 'shared' / 'rosdistro'
+#: The snapshot's rules for the keys of package.xml and of the checker's own test.
+EXTRACT = Path(__file__).with_name('rosdistro_keys.yaml')
 #: The platforms a key must resolve on: (rosdep OS name, codename).
 PLATFORMS = (('ubuntu', 'noble'), ('debian', 'bookworm'))
 #: libyaml's loader where PyYAML has it: the three files are 35 000 lines.
 LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+#: Keys with the answer the checker must give (a ROS package, system and pip keys; invented
+#: -pip keys resolve nowhere).
+KNOWN = [('rclpy', []), ('python3-numpy', []), ('python3-rosbags-pip', []),
+         ('mcap-ros2-support', []), ('python3-rotorpy-pip', ['anywhere']),
+         ('python3-mcap-pip', ['anywhere'])]
 TAGS = ('depend', 'build_depend', 'buildtool_depend', 'build_export_depend', 'exec_depend',
         'test_depend', 'doc_depend')
 
 
-@pytest.fixture(scope='module')
-def rosdistro():
-    if not ROSDISTRO.is_dir():
-        pytest.fail(f'no rosdistro snapshot at {ROSDISTRO}: copy shared/rosdistro beside the '
-                    'repository (shared/rosdistro/README.md says from which commit)')
+def snapshot() -> tuple[dict, set]:
+    """Return the snapshot's rosdep rules by key and the names of the released packages."""
     rules = {}
     for name in ('rosdep_base.yaml', 'rosdep_python.yaml'):
         rules |= yaml.load((ROSDISTRO / name).read_text(), Loader=LOADER)
@@ -52,6 +61,23 @@ def rosdistro():
         if 'release' in repository:
             released |= set(repository['release'].get('packages', [name]))
     return rules, released
+
+
+def extract(rules: dict, released: set) -> dict:
+    """Return the rules and releases of the keys checked here (``rosdistro_keys.yaml``)."""
+    keys = sorted({key for _, key in dependencies()} | {key for key, _ in KNOWN})
+    commit = re.search(r'commit ([0-9a-f]{40})', (ROSDISTRO / 'README.md').read_text())
+    return {'snapshot': commit and commit.group(1),
+            'rules': {key: rules[key] for key in keys if key in rules},
+            'released': [key for key in keys if key in released]}
+
+
+@pytest.fixture(scope='module')
+def rosdistro():
+    if ROSDISTRO.is_dir():
+        return snapshot()
+    data = yaml.safe_load(EXTRACT.read_text())
+    return data['rules'], set(data['released'])
 
 
 def installs(rule, codename: str) -> bool:
@@ -88,10 +114,7 @@ def test_dependency_resolves_in_rosdep_or_jazzy(rosdistro, tag, key):
                          f'(no rosdep key, no released Jazzy package in {ROSDISTRO})')
 
 
-@pytest.mark.parametrize('key, expected', [
-    ('rclpy', []), ('python3-numpy', []), ('python3-rosbags-pip', []),
-    ('mcap-ros2-support', []), ('python3-rotorpy-pip', ['anywhere']),
-    ('python3-mcap-pip', ['anywhere'])])
+@pytest.mark.parametrize('key, expected', KNOWN)
 def test_the_rule_on_known_keys(rosdistro, key, expected):
     # the checker itself: ROS packages, system and pip keys resolve, invented -pip keys do not
     assert unresolved(key, *rosdistro) == expected
@@ -100,3 +123,19 @@ def test_the_rule_on_known_keys(rosdistro, key, expected):
 def test_a_codename_set_to_null_does_not_resolve():
     rules = {'k': {'ubuntu': {'*': ['k'], 'noble': None}, 'debian': {'pip': {'packages': ['k']}}}}
     assert unresolved('k', rules, set()) == ['ubuntu noble']
+
+
+def test_the_extract_is_the_snapshots():
+    if not ROSDISTRO.is_dir():
+        pytest.skip(f'no rosdistro snapshot at {ROSDISTRO}: the keys were checked against '
+                    f'{EXTRACT.name}')
+    assert yaml.safe_load(EXTRACT.read_text()) == extract(*snapshot()), (
+        f"{EXTRACT.name} is not the snapshot's: python test/test_rosdep_keys.py writes it")
+
+
+if __name__ == '__main__':
+    EXTRACT.write_text("# The rosdistro snapshot's rules for the keys test_rosdep_keys.py checks "
+                       '(written by\n# python test/test_rosdep_keys.py from shared/rosdistro; '
+                       'do not edit).\n'
+                       + yaml.safe_dump(extract(*snapshot()), sort_keys=True))
+    print(f'wrote {EXTRACT}')
