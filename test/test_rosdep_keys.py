@@ -39,6 +39,7 @@ ROSDISTRO = ROOT.parent / 'shared' / 'rosdistro'
 EXTRACT = Path(__file__).with_name('rosdistro_keys.yaml')
 #: The platforms a key must resolve on: (rosdep OS name, codename).
 PLATFORMS = (('ubuntu', 'noble'), ('debian', 'bookworm'))
+OSES = {os for os, _ in PLATFORMS}
 #: libyaml's loader where PyYAML has it: the three files are 35 000 lines.
 LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 #: Keys with the answer the checker must give (a ROS package, system and pip keys; invented
@@ -68,7 +69,8 @@ def extract(rules: dict, released: set) -> dict:
     keys = sorted({key for _, key in dependencies()} | {key for key, _ in KNOWN})
     commit = re.search(r'commit ([0-9a-f]{40})', (ROSDISTRO / 'README.md').read_text())
     return {'snapshot': commit and commit.group(1),
-            'rules': {key: rules[key] for key in keys if key in rules},
+            'rules': {key: {os: rule for os, rule in rules[key].items() if os in OSES}
+                      for key in keys if isinstance(rules.get(key), dict)},
             'released': [key for key in keys if key in released]}
 
 

@@ -38,7 +38,7 @@ from dftc_ros.core.laws import law_from
 from dftc_ros.core.model import norm, State, STATE_LIMIT
 from dftc_ros.core.monitor import ERROR
 from dftc_ros.core.plant import plant_from
-from dftc_ros.core.settings import steps_for
+from dftc_ros.core.settings import ControllerSettings, steps_for
 from dftc_ros.core.simulate import metrics_of, Run
 from dftc_ros.core.trajectory import Trajectory, trajectory_from
 import numpy as np
@@ -199,8 +199,8 @@ def fly_stream(controller, plant, trajectory, stream: Stream = Stream(),
     reason.
 
     """
-    loop = (controller if hasattr(controller, 'odometry')
-            else ControllerLoop(controller, law_from(controller)))
+    loop = (ControllerLoop(controller, law_from(controller))
+            if isinstance(controller, ControllerSettings) else controller)
     model = plant if isinstance(plant, PlantModel) else PointMass(plant)
     if not isinstance(trajectory, Trajectory):
         trajectory = trajectory_from(trajectory)
