@@ -32,6 +32,8 @@ Run alone: ``python bench/batch_sim.py [--quick]`` prints the figures as JSON.
 
 from __future__ import annotations
 
+from pathlib import Path
+import sys
 import time
 
 from common import Figure, median, print_figures
@@ -47,17 +49,14 @@ from dftc_ros.core.simulate import simulate
 from dftc_ros.core.trajectory import Helix
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
+from paper_form import random_spd  # noqa: E402 - the tests' own matrices, from test/
+
 NAME = 'batch'
 TITLE = 'Batch simulation: N vehicles in one numpy closed loop, against one vehicle'
 COMMAND = 'bash .ci/dev bench --only batch'
 DT, STEPS = 0.01, 200
 GRAVITY = (0.0, 0.0, 9.81)
-
-
-def random_spd(rng, n: int, scale: float) -> np.ndarray:
-    """N full symmetric positive definite 3×3 matrices around ``scale``·I (as the tests')."""
-    a = rng.uniform(-0.4, 0.4, (n, 3, 3))
-    return scale * (np.eye(3) + 0.5 * (a + a.transpose(0, 2, 1))) + np.eye(3) * scale * 0.5
 
 
 def batch_inputs(scheme: str, n: int, seed: int = 1):

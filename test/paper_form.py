@@ -286,3 +286,9 @@ discrete_gains = st.builds(DiscreteGains, P=spd_matrices(), beta=gains_scale, ka
                            p=exponents)
 continuous_gains = st.builds(ContinuousGains, P_r=spd_matrices(), kappa_t=gains_scale,
                              p=exponents)
+
+
+def random_spd(rng, n, scale):
+    """Return N full symmetric positive definite 3×3 matrices around ``scale``·I."""
+    a = rng.uniform(-0.4, 0.4, (n, 3, 3))
+    return scale * (np.eye(3) + 0.5 * (a + a.transpose(0, 2, 1))) + np.eye(3) * scale * 0.5

@@ -37,17 +37,12 @@ from dftc_ros.core.plant import Disturbance, LGVIPlant
 from dftc_ros.core.simulate import simulate
 from dftc_ros.core.trajectory import Helix, Hover
 import numpy as np
+from paper_form import random_spd
 import pytest
 
 RTOL = 1e-12
 PAPER_GRAVITY = (0.0, 0.0, 9.81)
 SIGNALS = ('position', 'velocity', 'force', 'position_error', 'lyapunov')
-
-
-def random_spd(rng, n, scale):
-    """N full symmetric positive definite 3×3 matrices around ``scale``·I."""
-    a = rng.uniform(-0.4, 0.4, (n, 3, 3))
-    return scale * (np.eye(3) + 0.5 * (a + a.transpose(0, 2, 1))) + np.eye(3) * scale * 0.5
 
 
 def random_batch(scheme, n, seed, full=False):

@@ -112,6 +112,23 @@ def test_preview_round_trip_is_exact():
             assert np.array_equal(getattr(points[k], name), getattr(sent, name)), (k, name)
 
 
+def test_a_valid_window_is_read_as_columns_not_point_by_point(monkeypatch):
+    # the quick path of a 50-point window at 1 kHz: a valid one never reaches the point by
+    # point reading (which names a refusal); the same points either way
+    dt_ns = dt_nanoseconds(0.01)
+    msg = cv.preview_to_trajectory(Helix().preview(7, 0.01, 50), 7 * dt_ns, dt_ns, 'odom')
+    slow = cv.trajectory_to_preview(msg, dt_ns)
+
+    def refused(*args):
+        raise AssertionError('a valid window was read point by point')
+    monkeypatch.setattr(cv, '_points_one_by_one', refused)
+    fast = cv.trajectory_to_preview(msg, dt_ns)
+    assert sorted(fast) == sorted(slow) == list(range(7, 57))
+    for k in fast:
+        for name in ('position', 'velocity', 'acceleration'):
+            assert np.array_equal(getattr(fast[k], name), getattr(slow[k], name)), (k, name)
+
+
 def test_reference_point_off_the_grid_is_rejected():
     dt_ns = dt_nanoseconds(0.01)
     msg = cv.preview_to_trajectory(Helix().preview(0, 0.01, 3), 0, dt_ns, 'odom')

@@ -264,6 +264,32 @@ def test_one_state_with_masses_or_gains_per_vehicle_is_that_many_vehicles(law_of
                                       err_msg=name)
 
 
+SCALES = np.array([1.0, 1.5, 2.0, 2.5])   # four vehicles: not the three components
+
+
+@pytest.mark.parametrize('law_of, gains_of', [
+    (lambda m, x: DiscreteFTSLaw(m, DiscreteGains(beta=0.01 * x)),
+     lambda x: DiscreteGains(beta=0.01 * x)),
+    (lambda m, x: DiscreteFTSLaw(m, DiscreteGains(P=x[:, None, None] * np.eye(3))),
+     lambda x: DiscreteGains(P=x * np.eye(3))),
+    (lambda m, x: SampledContinuousFTSLaw(m, ContinuousGains(kappa_t=x)),
+     lambda x: ContinuousGains(kappa_t=x)),
+], ids=['beta', 'P', 'kappa_t'])
+def test_one_state_with_only_gains_per_vehicle_is_each_vehicles_own_law(law_of, gains_of):
+    # one mass, one gain per vehicle (N = 4): vehicle i is the one-vehicle law of gain i
+    model = VehicleModel(mass=1.2, dt=0.01)
+    preview = tuple(ReferencePoint(np.array([0.1, 0.2, 0.3])) for _ in range(3))
+    b, v = np.array([1.0, 0.0, 0.5]), np.array([0.0, 0.2, 0.0])
+    many = law_of(model, SCALES).step(b, v, preview)
+    assert many.force.shape == (4, 3)
+    for i, x in enumerate(SCALES):
+        alone = type(law_of(model, SCALES))(model, gains_of(x)).step(b, v, preview)
+        np.testing.assert_allclose(many.force[i], alone.force, rtol=1e-12, atol=1e-12,
+                                   err_msg=f'vehicle {i}')
+        lyapunov = np.broadcast_to(many.lyapunov, (4,))   # 𝒱 needs no κ: it broadcasts
+        np.testing.assert_allclose(lyapunov[i], alone.lyapunov, rtol=1e-12, atol=0.0)
+
+
 @EXAMPLES
 @given(model=models, gains=discrete_gains, b=points, v=vectors(1e-3, 10.0),
        d=st.tuples(points, points, points))

@@ -104,6 +104,7 @@ def test_one_force_in_floats_is_the_arrays_path_bit_for_bit(force_list, gravity,
     # Limits._apply_one (one vehicle: the controller at 1 kHz) against the same limits on a
     # batch of those forces (numpy's path), element for element
     limits = Limits(low + extra + 1.0 if extra else 0.0, tilt, low)
+    assert limits._one is not None       # one value each: the float path is the one taken
     g = np.array(gravity)
     batch, clipped = limits.apply(np.array(force_list, dtype=float), g)
     for i, force in enumerate(force_list):

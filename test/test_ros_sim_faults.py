@@ -87,9 +87,7 @@ def finish(process, timeout=60):
     try:
         _, err = process.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        where = stacks(process.pid)      # before the kill: where it hung
-        process.kill()
-        process.communicate()
+        where = stacks(process.pid)      # before the kill (finally): where it hung
         pytest.fail(f'dftc_sim did not end within {timeout} s; its threads then:\n{where}')
     finally:
         if process.poll() is None:
