@@ -54,7 +54,8 @@ millisecond (the timer and the odometry); ``on_tick`` a third. The processing fi
 from the law call to the publication, so its tail is mostly the process preempted. Not
 done: odometry below the tick rate (one wake-up per tick fewer), a wait set kept between
 waits (no public rclpy API). On 2026-12-22, on the AMD machine of these figures, the timer
-answered 73 % of its ticks at 103 % of a core, with a p99 of 230 µs (one run).
+answered 73 % of its ticks at 103 % of a core, with a p99 of 230 µs (the
+medians of 3 runs in the table).
 
 Run alone: ``python bench/ros_latency_timer.py [--quick]`` prints the figures as JSON;
 ``python bench/ros_latency_timer.py --rate 1000 --seconds 10`` one timer-mode measurement.

@@ -45,8 +45,9 @@ its checks and monitor; a third publication, accel_setpoint), which took the loo
 ~1040 to ~680 steps/s (on the Intel machine of the earlier figures). On 2026-12-22, on this
 AMD machine, the law's component-first arithmetic, one vehicle's limits in floats and a
 reference window checked as three columns took the controller's in-process work per sample
-(decode to answer, config/enu_helix.yaml at 1 kHz) from ~400 to ~235 µs and this loop from
-534 steps/s (0.40 of the ping-pong, the law change alone) to 600 (0.45); issue 16 asks for
+(decode to answer, config/enu_helix.yaml at 1 kHz, timed by hand, no bench row) from ~400
+to ~235 µs and this loop from 534 steps/s (0.40 of the ping-pong, the law change alone,
+one run of this bench) to 600 (0.45, the row above); issue 16 asks for
 0.5. py-spy of that loop: the controller and the plant each spend about a fifth of their
 wall time in ``Publisher.publish`` (on two cores beside two other busy processes: mostly
 waiting for a core), and the rest in rclpy's executor. Done: /clock every 10th step, CDR
