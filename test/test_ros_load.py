@@ -110,11 +110,10 @@ def test_the_readme_realtime_example_under_load_holds_within_10_cm_or_halts_sayi
     if halted:
         assert halted[0].level == DiagnosticStatus.ERROR
         assert 'use mode lockstep' in halted[0].message
-        # the claim: it halts saying why, not lost 30 m off later. Until then the starved
-        # processes fly a wrong loop (the controller predicts a vehicle that moved while the
-        # plant stood still in the time it skipped): 0-5 cm in most runs here, 0.3 m, 1.2 m
-        # and 2.4 m once each; "not lost" is that, with room
-        assert error.max() < 5.0, 'lost before it halted'
+        # the claim: it halts saying why, not lost 30 m off later, and holds until then.
+        # Before the plant took its queued commands at each step it flew them a backlog old,
+        # climbing 0.1-0.8 m in 6 runs of 6 here (once 15 m) before it halted; now 1-5 mm
+        assert error.max() < 0.1, 'off by more than 10 cm before it halted'
         factor = float({v.key: v.value for v in halted[0].values}['real_time_factor'])
         outcome = (f'halted after {time.monotonic() - started:.1f} s: ERROR "halted: the '
                    f'machine cannot integrate the vehicle in real time ..." (real_time_factor '

@@ -466,3 +466,51 @@ def test_nested_namespace_sections_are_the_node_s_own(tmp_path):
     with pytest.raises(InvalidParameterError, match='has no value'):
         params.write_text('/**:\n  ros__parameters:\n    robot_name:\n')
         startup_values(argv, 'lgvi_plant')
+
+
+# -- a realtime plant starved of CPU flies the newest command, never a backlog ----------------
+def test_a_realtime_plant_back_from_a_stall_holds_the_newest_command(launch, probe):
+    # a loaded machine starves the plant: the commands pile up in its queue. Taken one an
+    # executor wake, it flew them in order, each a backlog old: beside one busy process a
+    # core the README's realtime rotorpy example climbed 0.1-0.8 m off its hover setpoint in
+    # 2 s while the controller asked for the least thrust (6 runs of 6). Here the plant is
+    # stopped (SIGSTOP) while 400 commands pushing +x come, then one pushing -x: back, it
+    # must fly the last one at once
+    mass, queued = 4.0, 400
+    arrivals = []
+    odom_sub = probe.node.create_subscription(
+        Odometry, 'odom', lambda m: arrivals.append((time.monotonic(), m)), qos.RECORDER)
+    pub = probe.node.create_publisher(WrenchStamped, 'force_setpoint', qos.CONTROL)
+    plant = launch('lgvi_plant', '-p', 'mode:=realtime', '-p', 't_final:=0.0')
+    probe.matched(odom_sub)
+    wait_until(lambda: pub.get_subscription_count() > 0, 20, 'the plant to hear commands')
+    k = 0
+
+    def command(push: float):
+        nonlocal k
+        msg = WrenchStamped()
+        msg.header.stamp = cv.to_time(k * DT_NS)
+        msg.wrench.force.x, msg.wrench.force.z = push * mass, 9.81 * mass
+        pub.publish(msg)
+        k += 1
+    command(1.0)                                  # answers t = 0: the plant runs
+    wait_until(lambda: len({cv.from_time(m.header.stamp) for _, m in list(arrivals)}) > 20,
+               20, 'the plant to run')
+    os.kill(plant.proc.pid, signal.SIGSTOP)
+    try:
+        time.sleep(0.1)                           # what was on its way has come
+        stopped = time.monotonic()
+        for _ in range(queued):
+            command(1.0)
+        command(-1.0)
+        time.sleep(0.3)
+    finally:
+        os.kill(plant.proc.pid, signal.SIGCONT)
+    wait_until(lambda: sum(t > stopped for t, _ in list(arrivals)) > 20, 20,
+               'odometry after the stall')
+    before = [m for t, m in list(arrivals) if t <= stopped]
+    after = [m for t, m in list(arrivals) if t > stopped]
+    v = [cv.odometry_to_state(m).velocity[0] for m in [before[-1]] + after[:20]]
+    pushes = np.sign(np.diff(v))                  # each step's x acceleration: +1 or -1
+    # the stall's first step may hold the command before it (taken before the queue came)
+    assert (pushes[1:] < 0).all(), pushes

@@ -77,13 +77,12 @@ class LGVIPlantNode(SelfEnding, Node):
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                      qos.DIAGNOSTICS)
-        self.force_sub = self.create_subscription(
-            WrenchStamped, 'force_setpoint', self.on_force, qos.CONTROL, raw=True)  # wire
+        self.command_sub = self.create_subscription(
+            WrenchStamped, 'force_setpoint', self.on_command, qos.CONTROL, raw=True)  # wire
         self.watch_parameters(lambda new: plant_from(new)[0])
         self.serve()
         if self.settings.mode == 'realtime':
-            self.create_timer(self.settings.dt, lambda: self.act(self.run.tick(self.now())),
-                              clock=self.wall)
+            self.create_timer(self.settings.dt, self.on_step, clock=self.wall)
         self.get_logger().info(
             f'{self.settings.mode} plant: m = {self.settings.mass} kg, '
             f'dt = {self.settings.dt} s, t_final = {self.settings.t_final} s')
@@ -111,7 +110,7 @@ class LGVIPlantNode(SelfEnding, Node):
         self.show(self.run.status)
 
     # -- callbacks --------------------------------------------------------------------------
-    def on_force(self, data: bytes):
+    def on_command(self, data: bytes):
         """Lockstep: a force stamped t_k advances the plant; realtime: the force to hold."""
         if not self.run.listening:
             return
@@ -127,7 +126,7 @@ class LGVIPlantNode(SelfEnding, Node):
 
     def on_timer(self):
         """Publish sample 0 while waiting; lockstep: re-send odom_k, or time out."""
-        self.act(self.run.on_timer(self.now(), self.force_sub.get_publisher_count))
+        self.act(self.run.on_timer(self.now(), self.command_sub.get_publisher_count))
 
     def on_reset(self, request, response):
         """~/reset: back to the initial state at k = 0, as at start-up."""

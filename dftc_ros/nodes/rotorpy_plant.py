@@ -88,8 +88,7 @@ class RotorpyPlantNode(SelfEnding, Node):
         self.watch_parameters()
         self.serve()
         if s.mode == 'realtime':
-            self.create_timer(1.0 / s.odom_rate, lambda: self.act(self.run.tick(self.now())),
-                              clock=self.wall)
+            self.create_timer(1.0 / s.odom_rate, self.on_step, clock=self.wall)
         self.begin()
         self.get_logger().info(
             f'{s.mode} rotorpy {s.vehicle}: m = {self.vehicle.quad.mass} kg, largest thrust '

@@ -24,7 +24,7 @@ import threading
 from dftc_ros.core.errors import DftcError
 from dftc_ros.core.monitor import ERROR, WARN
 from dftc_ros.core.phase import FINISHED, HEARTBEAT_PERIOD, RunSettings
-from dftc_ros.ros import qos
+from dftc_ros.ros import inputs, qos
 from dftc_ros.ros.parameters import as_declared_types, changed_settings, startup_values
 from nav_msgs.msg import Odometry
 import rclpy
@@ -48,7 +48,8 @@ class SelfEnding:
     ``finished`` is the future :func:`run_node` waits on; ``odom_pub`` its odometry publisher,
     None after the end of a run (see :meth:`on_heartbeat`); the node keeps ``status``
     ((level, message) last reported), has ``report(level, message)`` and ``act(action)``
-    (does what a :class:`dftc_ros.core.phase.PlantRun` call returned).
+    (does what a :class:`dftc_ros.core.phase.PlantRun` call returned), ``run`` (that
+    PlantRun), ``command_sub`` and its callback ``on_command``.
     """
 
     def finish(self, code: int):
@@ -61,6 +62,20 @@ class SelfEnding:
         self.get_logger().error(message)
         self.report(ERROR, message)
         self.finish(EXIT_FAILED)
+
+    def on_step(self):
+        """
+        Realtime, on the step timer: take the commands queued since the last step, then step.
+
+        So the step holds the newest command. Taken one an executor wake, a plant starved of
+        CPU (a loaded machine) fell behind its command stream and flew commands a backlog
+        old: beside one busy process a core the README's realtime rotorpy example climbed
+        0.1-0.8 m off its hover setpoint in its first 2 s while the controller asked for
+        the least thrust (`test_ros_load.py`).
+        """
+        for data, _ in inputs.queued(self.command_sub):
+            self.on_command(data)
+        self.act(self.run.tick(self.now()))
 
     def on_diagnostics(self):
         """Report the last status again (a /diagnostics heartbeat)."""
