@@ -469,7 +469,8 @@ def test_nested_namespace_sections_are_the_node_s_own(tmp_path):
 
 
 # -- a realtime plant starved of CPU flies the newest command, never a backlog ----------------
-def test_a_realtime_plant_back_from_a_stall_holds_the_newest_command(launch, probe):
+def test_a_realtime_plant_back_from_a_stall_holds_the_newest_command(launch, probe,
+                                                                     fault_matrix):
     # a loaded machine starves the plant: the commands pile up in its queue. Taken one an
     # executor wake, it flew them in order, each a backlog old: beside one busy process a
     # core the README's realtime rotorpy example climbed 0.1-0.8 m off its hover setpoint in
@@ -514,3 +515,7 @@ def test_a_realtime_plant_back_from_a_stall_holds_the_newest_command(launch, pro
     pushes = np.sign(np.diff(v))                  # each step's x acceleration: +1 or -1
     # the stall's first step may hold the command before it (taken before the queue came)
     assert (pushes[1:] < 0).all(), pushes
+    fault_matrix.add('timing', f'realtime plant stopped 0.4 s (SIGSTOP) while {queued + 1} '
+                     'commands came, the last one different', None,
+                     'flies the newest command from the step after the stall on (each step '
+                     'takes the commands queued since the last), never the backlog in order')

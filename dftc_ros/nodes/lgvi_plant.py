@@ -124,16 +124,9 @@ class LGVIPlantNode(SelfEnding, Node):
             return
         self.act(action)
 
-    def on_timer(self):
-        """Publish sample 0 while waiting; lockstep: re-send odom_k, or time out."""
-        self.act(self.run.on_timer(self.now(), self.command_sub.get_publisher_count))
-
-    def on_reset(self, request, response):
-        """~/reset: back to the initial state at k = 0, as at start-up."""
+    def begin(self):
+        """Put the vehicle at its initial state (``~/reset``)."""
         self.state = plant_from(self.settings)[1]
-        reply = self.run.reset(self.now())
-        self.get_logger().info(reply.message)
-        return self.answer(reply, response)
 
     def report(self, level: int, message: str):
         """Publish the plant's status on /diagnostics (on a change, and once a period)."""

@@ -155,17 +155,6 @@ class RotorpyPlantNode(SelfEnding, Node):
             return
         self.act(action)
 
-    def on_timer(self):
-        """Publish the initial state while waiting; lockstep: re-send t_k, or time out."""
-        self.act(self.run.on_timer(self.now(), self.command_sub.get_publisher_count))
-
-    def on_reset(self, request, response):
-        """~/reset: the run again from the initial state at t = 0."""
-        self.begin()
-        reply = self.run.reset(self.now())
-        self.get_logger().info(reply.message)
-        return self.answer(reply, response)
-
     def report(self, level: int, message: str):
         """Publish the plant's status on /diagnostics (on a change, and once a period)."""
         self.status = (level, message)

@@ -49,7 +49,8 @@ class SelfEnding:
     None after the end of a run (see :meth:`on_heartbeat`); the node keeps ``status``
     ((level, message) last reported), has ``report(level, message)`` and ``act(action)``
     (does what a :class:`dftc_ros.core.phase.PlantRun` call returned), ``run`` (that
-    PlantRun), ``command_sub`` and its callback ``on_command``.
+    PlantRun), ``command_sub`` and its callback ``on_command``, and ``begin()`` (the vehicle
+    at its initial state: start-up, ``~/reset``).
     """
 
     def finish(self, code: int):
@@ -144,6 +145,17 @@ class SelfEnding:
     def now(self) -> int:
         """Return the steady clock, ns: the run's wall time."""
         return self.wall.now().nanoseconds
+
+    def on_timer(self):
+        """Publish the initial state while waiting; lockstep: re-send the sample, or time out."""
+        self.act(self.run.on_timer(self.now(), self.command_sub.get_publisher_count))
+
+    def on_reset(self, request, response):
+        """~/reset: the run again from the initial state at t = 0, as at start-up."""
+        self.begin()
+        reply = self.run.reset(self.now())
+        self.get_logger().info(reply.message)
+        return self.answer(reply, response)
 
     def on_start(self, request, response):
         """~/start: begin the run (for ``autostart: false``)."""
