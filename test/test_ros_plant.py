@@ -512,9 +512,11 @@ def test_a_realtime_plant_back_from_a_stall_holds_the_newest_command(launch, pro
     before = [m for t, m in list(arrivals) if t <= stopped]
     after = [m for t, m in list(arrivals) if t > stopped]
     v = [cv.odometry_to_state(m).velocity[0] for m in [before[-1]] + after[:20]]
-    pushes = np.sign(np.diff(v))                  # each step's x acceleration: +1 or -1
-    # the stall's first step may hold the command before it (taken before the queue came)
-    assert (pushes[1:] < 0).all(), pushes
+    pushes = list(np.sign(np.diff(v)))            # each step's x acceleration: +1 or -1
+    # the stall's first steps may hold an older command: the timer, overdue, may step before
+    # the plant's DDS threads have put the 401 in its queue (before: one a wake, 15-17 steps)
+    first = pushes.index(-1.0) if -1.0 in pushes else len(pushes)
+    assert first <= 2 and set(pushes[first:]) == {-1.0}, pushes
     fault_matrix.add('timing', f'realtime plant stopped 0.4 s (SIGSTOP) while {queued + 1} '
                      'commands came, the last one different', None,
                      'flies the newest command from the step after the stall on (each step '

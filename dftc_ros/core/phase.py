@@ -49,7 +49,8 @@ BEHIND_HOLD = 1.0        # s, steady: the ERROR of a skip holds this long after 
 #: now and then falls 0.1 s behind; a load it cannot keep up with (a skip every tick) is not:
 #: beside two busy processes on two cores the vehicle was a metre off within the 3 s that a
 #: windowed real-time factor took to fall below 0.75, and lost 30 m off later; halted at
-#: the fifth skip it is held within centimetres (test_ros_load.py).
+#: the fifth skip it is held within millimetres (test_ros_load.py; centimetres before each
+#: step took the commands queued since the last, ``SelfEnding.on_step``).
 HALT_WINDOW, HALT_SKIPS, HALT_SKIPPED = 3.0, 5, 0.5
 
 #: What a call asks the node to do, combined with ``|``.

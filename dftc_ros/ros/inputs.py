@@ -15,6 +15,8 @@
 """
 The controller's inputs from their CDR bytes to ``ControllerLoop``: what its callbacks do.
 
+(:func:`queued` serves the plants too: each realtime step takes the commands queued since.)
+
 ``fts_controller`` hands each odom and reference message to these as the bytes DDS gave it;
 the tests hand them bytes of their own making with the node's clock readings, so every input
 fault is tried on the node's own path with no process and no DDS (test_core_fault_matrix.py).
@@ -63,7 +65,12 @@ def reference(loop, data: bytes, node_ns: int, steady_ns: int,
 
 
 def queued(sub):
-    """Yield the (data, info) the middleware holds for the raw ``sub``, as many as it holds."""
+    """
+    Yield the (message, info) the middleware holds for ``sub``, as many as it holds.
+
+    The message is its CDR bytes for a raw subscription, else the message object: what the
+    executor would hand the callback.
+    """
     for _ in range(qos.CONTROL.depth):      # what its queue can hold, at most
         with sub.handle:
             taken = sub.handle.take_message(sub.msg_type, sub.raw)

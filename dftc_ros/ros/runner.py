@@ -49,8 +49,8 @@ class SelfEnding:
     None after the end of a run (see :meth:`on_heartbeat`); the node keeps ``status``
     ((level, message) last reported), has ``report(level, message)`` and ``act(action)``
     (does what a :class:`dftc_ros.core.phase.PlantRun` call returned), ``run`` (that
-    PlantRun), ``command_sub`` and its callback ``on_command``, and ``begin()`` (the vehicle
-    at its initial state: start-up, ``~/reset``).
+    PlantRun), ``command_sub`` and its callback ``on_command``, and ``begin()`` (puts the
+    vehicle at its initial state; ``~/reset`` calls it).
     """
 
     def finish(self, code: int):
@@ -72,11 +72,14 @@ class SelfEnding:
         CPU (a loaded machine) fell behind its command stream and flew commands a backlog
         old: beside one busy process a core the README's realtime rotorpy example climbed
         0.1-0.8 m off its hover setpoint in its first 2 s while the controller asked for
-        the least thrust (`test_ros_load.py`).
+        the least thrust (`test_ros_load.py`); now 1-5 mm. A command still on its way when
+        the step comes is taken at the next one.
         """
-        for data, _ in inputs.queued(self.command_sub):
-            self.on_command(data)
-        self.act(self.run.tick(self.now()))
+        try:
+            for data, _ in inputs.queued(self.command_sub):
+                self.on_command(data)
+        finally:  # a message rclpy cannot take (run_node counts it) costs no step
+            self.act(self.run.tick(self.now()))
 
     def on_diagnostics(self):
         """Report the last status again (a /diagnostics heartbeat)."""
