@@ -249,28 +249,32 @@ def trajectory_to_points(msg: MultiDOFJointTrajectory, position_limit: float = 1
 
     """
     start = from_time(msg.header.stamp)
-    try:                    # a window is 50 points at 1 kHz: its values checked as columns
-        return _points_at_once(start, msg.points, position_limit)
-    except (PreviewError, InvalidStateError):
-        pass                # the refusal names the first bad point, as point by point
-    return _points_one_by_one(start, msg.points, position_limit)
+    points = _points_at_once(start, msg.points, position_limit)
+    # a refusal is named by the point-by-point reading: its first bad point
+    return points if points is not None else _points_one_by_one(start, msg.points,
+                                                                position_limit)
 
 
-def _points_at_once(start: int, points, position_limit: float) -> dict[int, ReferencePoint]:
+def _points_at_once(start: int, points, position_limit: float) -> dict | None:
+    """Return the points of a valid window, its values checked as columns; else None."""
     times = [start + from_time(p.time_from_start) for p in points]
     if not all(p.transforms for p in points) or any(a >= b for a, b in zip(times, times[1:])):
-        raise PreviewError('refused')                   # the slow path names it
+        return None
     if not points:
         return {}
     zero = _ZERO_VECTOR
-    columns = (
-        check_vector('reference positions',
-                     [_xyz(p.transforms[0].translation) for p in points], position_limit),
-        check_vector('reference velocities',
-                     [_xyz(p.velocities[0].linear) if p.velocities else zero for p in points]),
-        check_vector('reference accelerations',
-                     [_xyz(p.accelerations[0].linear) if p.accelerations else zero
-                      for p in points]))
+    try:
+        columns = (
+            check_vector('reference positions',
+                         [_xyz(p.transforms[0].translation) for p in points], position_limit),
+            check_vector('reference velocities',
+                         [_xyz(p.velocities[0].linear) if p.velocities else zero
+                          for p in points]),
+            check_vector('reference accelerations',
+                         [_xyz(p.accelerations[0].linear) if p.accelerations else zero
+                          for p in points]))
+    except InvalidStateError:
+        return None
     return {t: ReferencePoint(b, v, a) for t, b, v, a in zip(times, *columns)}
 
 
