@@ -30,7 +30,10 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -55,6 +58,19 @@ os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', os.path.join(
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIG = os.path.join(REPO, 'config')
+
+
+def stacks(pid: int) -> str:
+    """Every thread's stack of process ``pid``, Python and native, by py-spy (.ci's set-up)."""
+    spy = shutil.which('py-spy') or os.path.join(os.path.dirname(sys.executable), 'py-spy')
+    if not os.access(spy, os.X_OK):
+        return '(py-spy is not installed: no stacks)'
+    try:
+        done = subprocess.run([spy, 'dump', '--native', '--pid', str(pid)],
+                              capture_output=True, text=True, timeout=30)
+    except subprocess.TimeoutExpired:
+        return '(py-spy dump timed out)'
+    return (done.stdout + done.stderr)[-8000:]
 
 
 def wait_until(predicate, timeout: float, what: str, poll: float = 0.02):

@@ -25,13 +25,12 @@ import json
 import os
 from pathlib import Path
 import re
-import shutil
 import signal
 import subprocess
 import sys
 import time
 
-from conftest import CONFIG, wait_until
+from conftest import CONFIG, stacks, wait_until
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.simulate import run_scenario
 from dftc_ros.sim.cli import main
@@ -94,19 +93,6 @@ def finish(process, timeout=60):
             process.kill()
             process.communicate()
     return err
-
-
-def stacks(pid: int) -> str:
-    """Every thread's stack of process ``pid``, Python and native, by py-spy (.ci's set-up)."""
-    spy = shutil.which('py-spy') or os.path.join(os.path.dirname(sys.executable), 'py-spy')
-    if not os.access(spy, os.X_OK):
-        return '(py-spy is not installed: no stacks)'
-    try:
-        done = subprocess.run([spy, 'dump', '--native', '--pid', str(pid)],
-                              capture_output=True, text=True, timeout=30)
-    except subprocess.TimeoutExpired:
-        return '(py-spy dump timed out)'
-    return (done.stdout + done.stderr)[-8000:]
 
 
 def error_line(err):

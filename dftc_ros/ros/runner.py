@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import signal
 import sys
@@ -175,6 +176,34 @@ class SelfEnding:
 
 MAX_DROPPED = 1000  # messages rclpy failed to take before the node gives up
 WAKE_PERIOD = 0.25  # s, wall: the longest the loop sleeps without looking at the context
+STOP_LIMIT = 1.5  # s, wall: from a stop request to the process's end, whatever hangs
+
+
+def bound_the_stop():
+    """
+    End the process, with exit code 1, STOP_LIMIT s from the first call, if it is still there.
+
+    The backstop of a stop that hangs below Python. In one CI run a trajectory_publisher,
+    signalled 1 s after its start amid the start-up and discovery of three other nodes, was
+    still there 2 s later; over 2,000 runs of the same here never hung, and where it hung was
+    not recorded (the test now takes the stacks). Fast DDS has open reports of such hangs,
+    e.g. in the destruction of a reader or writer (eProsima/Fast-DDS#6193). faulthandler's
+    watchdog is a C thread that needs no GIL: at the limit it prints every Python thread's
+    stack to stderr under ``Timeout (0:00:01.500000)!``, then calls ``_exit(1)``. That skips
+    the middleware's clean-up, which a hung middleware would not finish either: the shared
+    memory segments stay, as after a kill (dftc_sim removes them after any non-zero exit).
+    Armed once, from the main thread of the node's own process (:func:`run_node` is a
+    process's main), and never re-armed.
+    """
+    if getattr(bound_the_stop, 'armed', False):
+        return
+    if threading.current_thread() is not threading.main_thread():
+        return
+    try:
+        faulthandler.dump_traceback_later(STOP_LIMIT, exit=True, file=sys.stderr)
+    except (AttributeError, OSError, ValueError):   # no stderr to write to: no backstop
+        return
+    bound_the_stop.armed = True
 
 
 class _StopRequests:
@@ -185,6 +214,8 @@ class _StopRequests:
     default) would unwind whatever the main thread is doing, half-built rclpy objects
     included, which then print "Exception ignored in ... __del__" at exit; and the default
     action (the process ends at once) would leave the DDS participant's shared memory behind.
+    rclpy's handlers, installed later, call this one before theirs, so every signal also
+    arms :func:`bound_the_stop` (when the main thread next runs Python).
     """
 
     def __init__(self):
@@ -195,6 +226,7 @@ class _StopRequests:
 
     def note(self, signum, frame):
         self.signals.append(signum)
+        bound_the_stop()
 
     def __bool__(self):
         return bool(self.signals)
@@ -285,6 +317,7 @@ def run_node(node_class, name: str, args=None) -> int:
             raise
         # stopped while starting: the context went down under the node's construction
     finally:
+        bound_the_stop()
         if executor is not None:
             # its guard conditions go before the context, not in Executor.__del__ at exit
             executor.shutdown()
