@@ -37,7 +37,7 @@ from dftc_ros.ros import conversions as cv
 from dftc_ros.ros import qos
 from dftc_ros.ros.parameters import startup_values
 from dftc_ros.ros.runner import STOP_LIMIT
-from dftc_ros.sim.orchestrate import node_command
+from dftc_ros.sim.orchestrate import node_command, remove_stale_shared_memory
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -478,6 +478,7 @@ def test_a_stop_that_hangs_below_python_still_ends_the_node(tmp_path, sig, fault
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
+            remove_stale_shared_memory()   # the backstop skips Fast DDS's clean-up
     out = log_path.read_text()
     assert code == 1, out
     assert BACKSTOP in out and 'in destroy_node' in out and 'in run_node' in out, out

@@ -214,19 +214,22 @@ class _StopRequests:
     default) would unwind whatever the main thread is doing, half-built rclpy objects
     included, which then print "Exception ignored in ... __del__" at exit; and the default
     action (the process ends at once) would leave the DDS participant's shared memory behind.
-    rclpy's handlers, installed later, call this one before theirs, so every signal also
-    arms :func:`bound_the_stop` (when the main thread next runs Python).
+    rclpy's handlers, installed later, call this one before theirs, so a signal while the
+    node spins also arms :func:`bound_the_stop` (when the main thread next runs Python); one
+    during the construction leaves that to the clean-up after it, which the backstop bounds.
     """
 
     def __init__(self):
         self.signals = []
+        self.spinning = False
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 signal.signal(sig, self.note)
 
     def note(self, signum, frame):
         self.signals.append(signum)
-        bound_the_stop()
+        if self.spinning:
+            bound_the_stop()
 
     def __bool__(self):
         return bool(self.signals)
@@ -247,7 +250,9 @@ def run_node(node_class, name: str, args=None) -> int:
     # here until the node and its executor are built, noted (``_StopRequests``) and obeyed
     # before the first spin; from then on rclpy's handler, installed only now, which shuts
     # the context down and wakes the executor, so the loop below ends, the node is destroyed
-    # and the exit code is 0. No window swallows a signal.
+    # and the exit code is 0. No window swallows a signal. From a signal while spinning, or
+    # the start of the clean-up, whichever is first, bound_the_stop ends the process
+    # STOP_LIMIT s later if it is still there (exit code 1).
     stop = _StopRequests()
     try:
         startup = startup_values(sys.argv if args is None else args, name)
@@ -282,7 +287,7 @@ def run_node(node_class, name: str, args=None) -> int:
         if stop:  # a signal came while the node was being built
             finished = Future()
             finished.set_result(EXIT_OK)
-        dropped = 0
+        dropped, stop.spinning = 0, True
         # spin_once in a loop, not spin_until_future_complete: Jazzy's rclpy adds a done-
         # callback to the future on every iteration of the latter, which leaks about 250
         # bytes a callback (30-44 MiB in a 10-minute soak at 100 Hz). No timeout: with one,
