@@ -27,6 +27,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 
 from conftest import CONFIG, stacks, wait_until
 from dftc_ros.core.errors import InvalidParameterError
@@ -413,9 +414,9 @@ def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_mat
                 'Exception ignored in: <function _get_module_lock.<locals>.cb')))
             if swallowed:
                 continue
-            # a stop that hung below Python, ended by runner.bound_the_stop (the test below):
-            # seen once in CI, never in 2,000 runs here; a hang of the package's own would
-            # end every run so, and fail the count below
+            # a stop that hung, ended by runner.bound_the_stop (the test below): one in CI
+            # was a hang (before the backstop), none in over 2,000 runs here; a hang of the
+            # package's own would end most runs so, and fail the count below
             if code == 1 and BACKSTOP in out:
                 backstopped.append((name, sig.name, round(float(delay), 2), out[-3000:]))
                 continue
@@ -430,6 +431,8 @@ def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_mat
         thread.join()
     assert not failures, failures
     assert len(backstopped) <= 1, backstopped
+    for run in backstopped:   # passed, but where it hung is worth reading in the CI log
+        warnings.warn(f'a stop ended by the backstop: {run}')
     assert len(runs) == 10 * len(SIGNALLED)
     fault_matrix.add('process', 'one SIGINT or SIGTERM 0.05-1.5 s after start (imports, '
                      'construction, discovery, spinning), 10 runs per node',
@@ -441,32 +444,44 @@ def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_mat
 
 
 HANGING_NODE = """
-import ctypes, sys
+import ctypes, os, sys, time
 from dftc_ros.ros.runner import run_node
 from rclpy.node import Node
+
+HANG_IN = os.environ['HANG_IN']
 
 class Hangs(Node):
     def __init__(self, startup):
         super().__init__('hangs')
+        self.timer = self.create_timer(0.05, self.on_timer)
+    def on_timer(self):
+        self.timer.cancel()
         self.get_logger().info('spinning')
+        while HANG_IN == 'callback':      # a callback that never returns
+            time.sleep(0.05)
     def destroy_node(self):
-        ctypes.PyDLL(None).sleep(30)   # in C and holding the GIL, as a hung middleware call
+        if HANG_IN == 'clean-up':         # in C and holding the GIL, as a hung middleware
+            ctypes.PyDLL(None).sleep(30)
+        super().destroy_node()
 
 sys.exit(run_node(Hangs, 'hangs'))
 """
 
 
+@pytest.mark.parametrize('where, frame', [('clean-up', 'in destroy_node'),
+                                          ('callback', 'in on_timer')])
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_a_stop_that_hangs_below_python_still_ends_the_node(tmp_path, sig, fault_matrix):
-    # the old runner waited out the 30 s; runner.bound_the_stop ends it STOP_LIMIT after the
-    # signal, with exit code 1 and the stack of the hang, though the GIL is held there
+def test_a_stop_that_hangs_still_ends_the_node(tmp_path, sig, where, frame, fault_matrix):
+    # the old runner never ended (or waited out the 30 s); runner.bound_the_stop ends it
+    # STOP_LIMIT after the signal, with exit code 1 and the stack of the hang, even with the
+    # GIL held there (the clean-up) or with the loop never reached again (the callback)
     log_path = tmp_path / 'hangs.log'
     with open(log_path, 'wb') as log:
         proc = subprocess.Popen([sys.executable, '-c', HANGING_NODE], stdout=log,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                env=dict(os.environ, PYTHONUNBUFFERED='1'))
+                                env=dict(os.environ, PYTHONUNBUFFERED='1', HANG_IN=where))
         try:
-            wait_until(lambda: 'spinning' in log_path.read_text(), 20, 'the node to start')
+            wait_until(lambda: 'spinning' in log_path.read_text(), 20, 'the node to spin')
             sent = time.monotonic()
             proc.send_signal(sig)
             try:
@@ -481,11 +496,12 @@ def test_a_stop_that_hangs_below_python_still_ends_the_node(tmp_path, sig, fault
             remove_stale_shared_memory()   # the backstop skips Fast DDS's clean-up
     out = log_path.read_text()
     assert code == 1, out
-    assert BACKSTOP in out and 'in destroy_node' in out and 'in run_node' in out, out
-    fault_matrix.add('process', f'{sig.name} to a node whose clean-up hangs in C, holding the '
-                     'GIL (a hung middleware)', took,
+    assert BACKSTOP in out and frame in out and 'in run_node' in out, out
+    hang = ('clean-up hangs in C, holding the GIL (a hung middleware)' if where == 'clean-up'
+            else 'callback never returns')
+    fault_matrix.add('process', f'{sig.name} to a node whose {hang}', took,
                      f'ended {STOP_LIMIT:g} s after the signal by the stop backstop, exit 1, '
-                     "every thread's stack on stderr")
+                     "its Python threads' stacks on stderr")
 
 
 # -- item 11: parameters files --------------------------------------------------------------

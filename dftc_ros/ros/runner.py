@@ -35,6 +35,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import install_signal_handlers, SignalHandlerOptions
 from rclpy.task import Future
+from rclpy.utilities import get_default_context
 from std_srvs.srv import Trigger
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_PARAMETERS = 0, 1, 2
@@ -179,6 +180,9 @@ WAKE_PERIOD = 0.25  # s, wall: the longest the loop sleeps without looking at th
 STOP_LIMIT = 1.5  # s, wall: from a stop request to the process's end, whatever hangs
 
 
+_stop_bound = False  # armed: bound_the_stop arms once, never again
+
+
 def bound_the_stop():
     """
     End the process, with exit code 1, STOP_LIMIT s from the first call, if it is still there.
@@ -188,22 +192,22 @@ def bound_the_stop():
     still there 2 s later; over 2,000 runs of the same here never hung, and where it hung was
     not recorded (the test now takes the stacks). Fast DDS has open reports of such hangs,
     e.g. in the destruction of a reader or writer (eProsima/Fast-DDS#6193). faulthandler's
-    watchdog is a C thread that needs no GIL: at the limit it prints every Python thread's
-    stack to stderr under ``Timeout (0:00:01.500000)!``, then calls ``_exit(1)``. That skips
-    the middleware's clean-up, which a hung middleware would not finish either: the shared
-    memory segments stay, as after a kill (dftc_sim removes them after any non-zero exit).
-    Armed once, from the main thread of the node's own process (:func:`run_node` is a
-    process's main), and never re-armed.
+    watchdog is a C thread that needs no GIL: at the limit it prints the stacks of the
+    process's Python threads to stderr under ``Timeout (0:00:01.500000)!``, then calls
+    ``_exit(1)``. That skips the middleware's clean-up, which a hung middleware would not
+    finish either: its shared memory segments stay in /dev/shm (about 0.5 MB each).
+    :func:`run_node` disarms it once its clean-up, the middleware's included, is done, before
+    the interpreter's own exit. Only from the main thread: :func:`run_node` is a node
+    process's main, never to be called inside another program.
     """
-    if getattr(bound_the_stop, 'armed', False):
-        return
-    if threading.current_thread() is not threading.main_thread():
+    global _stop_bound
+    if _stop_bound or threading.current_thread() is not threading.main_thread():
         return
     try:
         faulthandler.dump_traceback_later(STOP_LIMIT, exit=True, file=sys.stderr)
-    except (AttributeError, OSError, ValueError):   # no stderr to write to: no backstop
+    except (AttributeError, OSError, RuntimeError, ValueError):  # no stderr: no backstop
         return
-    bound_the_stop.armed = True
+    _stop_bound = True
 
 
 class _StopRequests:
@@ -243,7 +247,8 @@ def run_node(node_class, name: str, args=None) -> int:
     (``args``, else ``sys.argv``), read before ``rclpy.init``. A node sets ``self.finished``
     (a Future) to an exit code to stop itself, e.g. the plant on a force time-out. A bad
     parameter or parameters file at start-up ends the process with exit code 2 and one line
-    naming it, never a traceback.
+    naming it, never a traceback. It is a node process's main: a stop that hangs ends the
+    process (:func:`bound_the_stop`), so never call it inside another program.
     """
     # Signals, in the order a process meets them: during the imports of a node's module the
     # default action (dftc_ros/nodes/__init__.py: the process ends at once, quietly); from
@@ -264,6 +269,7 @@ def run_node(node_class, name: str, args=None) -> int:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as error:  # rcl's RCLError: arguments it cannot parse (a params file)
         return _bad_parameters(name, str(error).splitlines()[0])
+    context = get_default_context()
     node, executor, code = None, None, EXIT_OK
     try:
         node = node_class(startup)
@@ -329,6 +335,10 @@ def run_node(node_class, name: str, args=None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        # the middleware's own teardown (Fast DDS deletes its participant) here, inside the
+        # bound, rather than in the interpreter's exit, which the bound does not cover
+        context.destroy()
+        faulthandler.cancel_dump_traceback_later()
     return code
 
 

@@ -471,10 +471,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
                                   'dftc_sim': time.process_time() - own_cpu_at_start}}
     finally:
         stop_all(processes)
-        if any(p.proc.returncode for p in processes):
-            # a killed node, or one its stop backstop ended (runner.bound_the_stop), leaves
-            # its segments behind
-            remove_stale_shared_memory()
+        if any((p.proc.returncode or 0) < 0 for p in processes):
+            remove_stale_shared_memory()  # a killed node leaves its segments behind
         # The spinning thread must be gone before its node and context are destroyed: doing
         # it the other way round can crash the process in rclpy's C layer.
         stop_recording.set()
