@@ -34,6 +34,7 @@ from conftest import CONFIG, stacks, wait_until
 from dftc_ros.config import load_params, scenario_of, with_overrides
 from dftc_ros.core.simulate import run_scenario
 from dftc_ros.sim.cli import main
+from dftc_ros.sim.orchestrate import DEAF_AFTER
 import numpy as np
 import pytest
 from test_ros_faults import alive, command_name
@@ -317,7 +318,9 @@ def test_a_stalled_recorder_ends_the_run_counting_the_lost_samples(tmp_path, fau
             break
     assert process.returncode == 1, err
     line = error_line(err)
-    assert 'the recorder lost samples' in line, line
+    # or, when Fast DDS's shared memory lost the stopped recorder (about 1 run in 8), it
+    # hears nothing more and says so after DEAF_AFTER s: the test below
+    assert 'the recorder lost samples' in line or 'heard nothing of the loop' in line, line
     lost = {name: int(n) for name, n in
             re.findall(r'(odom|force_setpoint|certificate) (\d+)', line)}
     assert set(lost) == {'odom', 'force_setpoint', 'certificate'}, line
@@ -326,6 +329,40 @@ def test_a_stalled_recorder_ends_the_run_counting_the_lost_samples(tmp_path, fau
     fault_matrix.add('data', 'dftc_sim (its recorder) stopped 4 s by SIGSTOP mid-run', elapsed,
                      f'exit 1 on resuming, counting the lost samples per topic (odom '
                      f'{lost["odom"]}, force_setpoint {lost["force_setpoint"]})')
+
+
+def test_a_loop_that_goes_silent_ends_the_run_after_deaf_after(tmp_path, fault_matrix):
+    # a frozen lockstep plant: the controller waits for its odometry and nothing times out;
+    # the old dftc_sim waited for its --timeout (here 120 s), with nothing said
+    out = tmp_path / 'out'
+    process = sim(out, '--quiet', '--timeout', '120')
+    plant = None
+    try:
+        plant = running(process, out)['lgvi_plant']
+        os.kill(plant, signal.SIGSTOP)
+        frozen = time.monotonic()
+        err = finish(process, timeout=DEAF_AFTER + 20)
+        elapsed = time.monotonic() - frozen
+    finally:
+        if plant is not None:
+            try:
+                os.kill(plant, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 1, err
+    line = error_line(err)
+    # a recorder that lagged the loop when the plant froze may first find samples lost (the
+    # older message, within 2 s); else the silence, after DEAF_AFTER s
+    silent = f'the recorder heard nothing of the loop for {DEAF_AFTER:g} s after k = ' in line
+    assert silent or 'the recorder lost samples' in line, line
+    assert re.search(r'odom [1-9]\d*, force_setpoint [1-9]\d*, certificate [1-9]\d* of k = 0',
+                     line), line
+    fault_matrix.add('process', 'lgvi_plant frozen (SIGSTOP) mid-run under dftc_sim (lockstep)',
+                     elapsed, f'exit 1 after {DEAF_AFTER:g} s of silence, naming the last k '
+                     'heard and the samples the bag lacks (was: waited for --timeout)'
+                     if silent else 'exit 1, counting the samples the lagging recorder lost')
 
 
 # ---- 15. Inconsistent configuration ----------------------------------------------------------

@@ -78,6 +78,7 @@ ODOM_BYTES = 1600
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint of a node not yet known
 UNKNOWN_GRACE = 3.0    # s a loop publisher may stay nameless before it counts as foreign
+DEAF_AFTER = 5.0      # s of a running loop with no sample heard before the run is stopped
 MATCH_SETTLE = 0.5     # s after the recorder saw the controller's publishers, before ~/start
 
 
@@ -323,7 +324,7 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
                  sim_time={plant: False})
     ns = namespace.rstrip('/')
     progress = Progress(label or 'dftc_sim', steps, quiet)
-    state = {'k': 0, 'done': threading.Event(), 'signal': None, 'gap': None}
+    state = {'k': 0, 'done': threading.Event(), 'signal': None, 'gap': None, 'deaf': None}
     force_topic, odom_topic = f'{ns}/force_setpoint', f'{ns}/odom'
     last_k = {force_topic: first - 1, odom_topic: -1}
 
@@ -451,15 +452,33 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         cpu_at_start = {p.name: p.cpu_seconds() or 0.0 for p in processes}
         own_cpu_at_start = time.process_time()  # the recorder's thread, and this one
         # done: the last sample is in, or a signal came
+        heard, quiet_since = -1, time.monotonic()
         while not state['done'].is_set():
             check(f'running (sim time {state["k"] * dt:.2f} s)')
             if state['gap'] is not None and lost_all_told(state, last_k):
                 break
             progress.update(state['k'], dt)
+            polled = time.monotonic()
             state['done'].wait(RUN_POLL)
+            now = time.monotonic()
+            # silence: no new sample of a per-step topic (a failsafe output off the grid or
+            # /diagnostics is no step), counted from the last one, or from this loop's own
+            # last wake if dftc_sim itself was stopped or starved in between (its backlog of
+            # samples is then due)
+            progressed = sum(last_k.values())
+            if progressed != heard or now - polled > 10 * RUN_POLL:
+                heard, quiet_since = progressed, now
+            elif now - quiet_since > DEAF_AFTER:
+                # a stopped node the others wait for (nothing times out in lockstep), or a
+                # recorder deaf to the loop: a dftc_sim stopped for seconds can lose its Fast
+                # DDS shared-memory port (the nodes' writers recreate a port whose reader does
+                # not answer them; 2 in 16 runs of a 4 s SIGSTOP here, on the LOCALHOST range,
+                # where rmw_fastrtps always adds shared memory)
+                state['deaf'] = min(last_k.values())
+                break
         graph_checked[0] = 0.0
         check('finishing')  # a signal, a failed write, a foreign publisher at the very end
-        if state['gap'] is None:
+        if state['gap'] is None and state['deaf'] is None:
             progress.update(steps, dt)
         progress.done()
         del future
@@ -491,6 +510,15 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         raise KeyboardInterrupt
     if recorder.error is not None:
         raise RunFailedError(_write_failure(recorder.error, bag_path, state['k'] * dt))
+    if state['deaf'] is not None:
+        per_step = ('odom', 'force_setpoint', 'certificate')
+        samples = read_samples(bag_path, ns, dt)
+        missing = missing_samples({name: samples[name] for name in per_step}, steps,
+                                  dropped=dropped)
+        raise RunFailedError(
+            f'the recorder heard nothing of the loop for {DEAF_AFTER:g} s after k = '
+            f'{state["deaf"]}: a node stopped, or the recorder lost the stream (was dftc_sim '
+            f'stopped?); the bag lacks {per_topic(missing, steps)}; the run was stopped')
     if state['gap'] is not None:
         samples = read_samples(bag_path, ns, dt)
         topic, first, last = state['gap']
