@@ -341,7 +341,7 @@ def test_a_loop_that_goes_silent_ends_the_run_after_deaf_after(tmp_path, fault_m
         plant = running(process, out)['lgvi_plant']
         os.kill(plant, signal.SIGSTOP)
         frozen = time.monotonic()
-        err = finish(process, timeout=DEAF_AFTER + 20)
+        err = finish(process, timeout=DEAF_AFTER + 40)   # + the stop's graces: it ignores SIGINT
         elapsed = time.monotonic() - frozen
     finally:
         if plant is not None:
@@ -354,13 +354,14 @@ def test_a_loop_that_goes_silent_ends_the_run_after_deaf_after(tmp_path, fault_m
     assert process.returncode == 1, err
     line = error_line(err)
     # a recorder that lagged the loop when the plant froze may first find samples lost (the
-    # older message, within 2 s); else the silence, after DEAF_AFTER s
-    silent = f'the recorder heard nothing of the loop for {DEAF_AFTER:g} s after k = ' in line
+    # older message, within 2 s; seen once in four runs, not explained); else the silence,
+    # after the paper file's force_timeout (5 s) + 1 s
+    silent = 'the recorder heard nothing of the loop for 6 s after k = ' in line  # 5 s + 1
     assert silent or 'the recorder lost samples' in line, line
     assert re.search(r'odom [1-9]\d*, force_setpoint [1-9]\d*, certificate [1-9]\d* of k = 0',
                      line), line
     fault_matrix.add('process', 'lgvi_plant frozen (SIGSTOP) mid-run under dftc_sim (lockstep)',
-                     elapsed, f'exit 1 after {DEAF_AFTER:g} s of silence, naming the last k '
+                     elapsed, 'exit 1 after 6 s of silence, naming the last k '
                      'heard and the samples the bag lacks (was: waited for --timeout)'
                      if silent else 'exit 1, counting the samples the lagging recorder lost')
 

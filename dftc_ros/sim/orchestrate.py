@@ -78,7 +78,8 @@ ODOM_BYTES = 1600
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint of a node not yet known
 UNKNOWN_GRACE = 3.0    # s a loop publisher may stay nameless before it counts as foreign
-DEAF_AFTER = 5.0      # s of a running loop with no sample heard before the run is stopped
+DEAF_AFTER = 5.0      # s of a running loop with no step heard (at least the plant's
+#                       force_timeout + 1 s: a plant that gives up first says why itself)
 MATCH_SETTLE = 0.5     # s after the recorder saw the controller's publishers, before ~/start
 
 
@@ -324,7 +325,10 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
                  sim_time={plant: False})
     ns = namespace.rstrip('/')
     progress = Progress(label or 'dftc_sim', steps, quiet)
-    state = {'k': 0, 'done': threading.Event(), 'signal': None, 'gap': None, 'deaf': None}
+    state = {'k': 0, 'done': threading.Event(), 'signal': None, 'gap': None, 'deaf': None,
+             'clock': None, 'ticks': 0}
+    deaf_after = max(DEAF_AFTER, params[plant].force_timeout + 1.0)
+    clock_topic = f'{ns}/clock' if ns else '/clock'
     force_topic, odom_topic = f'{ns}/force_setpoint', f'{ns}/odom'
     last_k = {force_topic: first - 1, odom_topic: -1}
 
@@ -332,6 +336,8 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
     last_seen = {force_topic: False, certificate_topic: False}
 
     def on_message(topic, data):
+        if topic == clock_topic and data != state['clock']:   # a step (a re-send repeats)
+            state['clock'], state['ticks'] = data, state['ticks'] + 1
         if topic in last_k:  # each comes once per step, in order: a jump is a lost sample
             stamp = header_stamp_ns(data)
             try:
@@ -453,22 +459,23 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         own_cpu_at_start = time.process_time()  # the recorder's thread, and this one
         # done: the last sample is in, or a signal came
         heard, quiet_since = -1, time.monotonic()
+        woke = quiet_since
         while not state['done'].is_set():
             check(f'running (sim time {state["k"] * dt:.2f} s)')
             if state['gap'] is not None and lost_all_told(state, last_k):
                 break
             progress.update(state['k'], dt)
-            polled = time.monotonic()
             state['done'].wait(RUN_POLL)
             now = time.monotonic()
-            # silence: no new sample of a per-step topic (a failsafe output off the grid or
-            # /diagnostics is no step), counted from the last one, or from this loop's own
-            # last wake if dftc_sim itself was stopped or starved in between (its backlog of
-            # samples is then due)
-            progressed = sum(last_k.values())
-            if progressed != heard or now - polled > 10 * RUN_POLL:
+            # silence: no new step (a sample of a per-step topic, or a new /clock: a dropout
+            # steps on /clock alone; a failsafe output off the grid or /diagnostics is no
+            # step), counted from the last one, or from this loop's own last wake if
+            # dftc_sim itself was stopped or starved in between (its backlog is then due)
+            progressed = sum(last_k.values()) + state['ticks']
+            if progressed != heard or now - woke > 10 * RUN_POLL:
                 heard, quiet_since = progressed, now
-            elif now - quiet_since > DEAF_AFTER:
+            woke = now
+            if now - quiet_since > deaf_after:
                 # a stopped node the others wait for (nothing times out in lockstep), or a
                 # recorder deaf to the loop: a dftc_sim stopped for seconds can lose its Fast
                 # DDS shared-memory port (the nodes' writers recreate a port whose reader does
@@ -515,8 +522,9 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         samples = read_samples(bag_path, ns, dt)
         missing = missing_samples({name: samples[name] for name in per_step}, steps,
                                   dropped=dropped)
+    if state['deaf'] is not None and any(missing.values()):  # else the drain completed it
         raise RunFailedError(
-            f'the recorder heard nothing of the loop for {DEAF_AFTER:g} s after k = '
+            f'the recorder heard nothing of the loop for {deaf_after:g} s after k = '
             f'{state["deaf"]}: a node stopped, or the recorder lost the stream (was dftc_sim '
             f'stopped?); the bag lacks {per_topic(missing, steps)}; the run was stopped')
     if state['gap'] is not None:
