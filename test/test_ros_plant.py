@@ -389,14 +389,13 @@ def _before_our_code(traceback: str) -> bool:
 
 def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_matrix):
     delays = np.linspace(0.05, 1.5, 10)
-    runs, failures, backstopped = [], [], []
+    runs, failures, backstopped, swallowed_runs = [], [], [], []
 
     def node_runs(name):
         for i, delay in enumerate(delays):
             sig = (signal.SIGINT, signal.SIGTERM)[i % 2]
             code, took, out = _stop_once(name, ['--params-file', PAPER], float(delay), sig,
                                          tmp_path / f'{name}-{i}.log')
-            runs.append((name, took))
             quiet = 'Traceback' not in out and 'Exception ignored' not in out
             python_start = sig == signal.SIGINT and _before_our_code(out)  # rc -2, or 1
             # CPython itself catches a KeyboardInterrupt raised while it checks whether the
@@ -413,7 +412,9 @@ def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_mat
                 'Failed checking if argv[0] is an import path entry',
                 'Exception ignored in: <function _get_module_lock.<locals>.cb')))
             if swallowed:
+                swallowed_runs.append(name)   # it ran on, and was killed at 2 s
                 continue
+            runs.append((name, took))
             # a stop that hung, ended by runner.bound_the_stop (the test below): one in CI
             # was a hang (before the backstop), none in over 2,000 runs here; a hang of the
             # package's own would end most runs so, and fail the count below
@@ -433,14 +434,16 @@ def test_one_signal_ends_every_node_within_2_s_at_any_moment(tmp_path, fault_mat
     assert len(backstopped) <= 1, backstopped
     for run in backstopped:   # passed, but where it hung is worth reading in the CI log
         warnings.warn(f'a stop ended by the backstop: {run}')
-    assert len(runs) == 10 * len(SIGNALLED)
+    assert len(runs) + len(swallowed_runs) == 10 * len(SIGNALLED)
     fault_matrix.add('process', 'one SIGINT or SIGTERM 0.05-1.5 s after start (imports, '
                      'construction, discovery, spinning), 10 runs per node',
                      max(t for _, t in runs),
                      'every node ends within 2 s: exit 0, or killed by the signal itself '
                      'during the imports; no traceback from the package'
                      + (f'; {len(backstopped)} ended by the stop backstop' if backstopped
-                        else ''))
+                        else '')
+                     + (f"; {len(swallowed_runs)} SIGINT swallowed by CPython's own start-up "
+                        '(before the package: the node ran on)' if swallowed_runs else ''))
 
 
 HANGING_NODE = """
