@@ -32,7 +32,10 @@ def children(pid):
     """List the PIDs of the direct children of ``pid`` (Linux /proc)."""
     found = []
     for task in Path(f'/proc/{pid}/task').iterdir():
-        found += [int(c) for c in (task / 'children').read_text().split()]
+        try:
+            found += [int(c) for c in (task / 'children').read_text().split()]
+        except OSError:
+            continue  # a thread that ended meanwhile (seen once: FileNotFoundError)
     return found
 
 
