@@ -80,6 +80,7 @@ UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint of a node not
 UNKNOWN_GRACE = 3.0    # s a loop publisher may stay nameless before it counts as foreign
 DEAF_AFTER = 5.0      # s of a running loop with no step heard (at least the plant's
 #                       force_timeout + 1 s: a plant that gives up first says why itself)
+PER_STEP = ('odom', 'force_setpoint', 'certificate')  # once a step (reference: windows)
 MATCH_SETTLE = 0.5     # s after the recorder saw the controller's publishers, before ~/start
 
 
@@ -517,27 +518,24 @@ def ros_run(params: dict, out, label: str = '', timeout: float = 120.0,
         raise KeyboardInterrupt
     if recorder.error is not None:
         raise RunFailedError(_write_failure(recorder.error, bag_path, state['k'] * dt))
+    if state['deaf'] is not None or state['gap'] is not None:
+        samples = read_samples(bag_path, ns, dt)
+        per_step = {name: samples[name] for name in PER_STEP}
     if state['deaf'] is not None:
-        per_step = ('odom', 'force_setpoint', 'certificate')
-        samples = read_samples(bag_path, ns, dt)
-        missing = missing_samples({name: samples[name] for name in per_step}, steps,
-                                  dropped=dropped)
-    if state['deaf'] is not None and any(missing.values()):  # else the drain completed it
-        raise RunFailedError(
-            f'the recorder heard nothing of the loop for {deaf_after:g} s after k = '
-            f'{state["deaf"]}: a node stopped, or the recorder lost the stream (was dftc_sim '
-            f'stopped?); the bag lacks {per_topic(missing, steps)}; the run was stopped')
+        missing = missing_samples(per_step, steps, dropped=dropped)
+        if any(missing.values()):  # else the drain completed the bag
+            raise RunFailedError(
+                f'the recorder heard nothing of the loop for {deaf_after:g} s after k = '
+                f'{state["deaf"]}: a node stopped, or the recorder lost the stream (was '
+                f'dftc_sim stopped?); the bag lacks {per_topic(missing, steps)}; the run was '
+                'stopped')
     if state['gap'] is not None:
-        samples = read_samples(bag_path, ns, dt)
         topic, first, last = state['gap']
         # up to the last step the loop's three per-step topics all reached (reference comes
         # in windows that reach ahead), and at least to the gap's end: the loop ran on to it
         # (a bag whose forces stop before the gap counted 0 lost: a CI run here)
-        upto = max(last, min(max(samples[name], default=-1)
-                             for name in ('odom', 'force_setpoint', 'certificate')))
-        per_step = ('odom', 'force_setpoint', 'certificate')  # reference: windows, resent
-        missing = missing_samples({name: samples[name] for name in per_step}, upto,
-                                  dropped=dropped)
+        upto = max(last, min(max(k, default=-1) for k in per_step.values()))
+        missing = missing_samples(per_step, upto, dropped=dropped)
         raise RunFailedError(
             f'the recorder lost samples while the loop ran on (first {topic} k = {first} ... '
             f'{last}; its queues hold {qos_profiles.RECORDER.depth}, was dftc_sim stopped or '
